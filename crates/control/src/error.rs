@@ -1,0 +1,126 @@
+//! Configuration errors: returned once, at construction, naming the bad field.
+
+use core::fmt;
+
+/// What is wrong with a configuration value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ConfigErrorKind {
+    /// The value is NaN or infinite.
+    NonFinite,
+    /// The value must be `> 0`.
+    NotPositive,
+    /// The value must be `≥ 0`.
+    Negative,
+    /// The value must lie in `[min, max]` (bounds inclusive unless stated by the field doc).
+    OutOfRange {
+        /// Smallest allowed value.
+        min: f64,
+        /// Largest allowed value.
+        max: f64,
+    },
+    /// The value is inconsistent with another field (the message says which).
+    Inconsistent(&'static str),
+}
+
+/// A configuration error: which field (dotted path, e.g. `"adaptation.gamma"`), its value,
+/// and what was expected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConfigError {
+    /// Field name, as written in the config struct (dotted for nested structs).
+    pub field: &'static str,
+    /// The offending value (as `f64`; NaN for non-numeric problems).
+    pub value: f64,
+    /// What is wrong.
+    pub kind: ConfigErrorKind,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.kind {
+            ConfigErrorKind::NonFinite => write!(f, "`{}` must be finite, got {}", self.field, self.value),
+            ConfigErrorKind::NotPositive => write!(f, "`{}` must be > 0, got {}", self.field, self.value),
+            ConfigErrorKind::Negative => write!(f, "`{}` must be >= 0, got {}", self.field, self.value),
+            ConfigErrorKind::OutOfRange { min, max } => {
+                write!(f, "`{}` must be in [{}, {}], got {}", self.field, min, max, self.value)
+            }
+            ConfigErrorKind::Inconsistent(why) => write!(f, "`{}` = {}: {}", self.field, self.value, why),
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+/// Validation helpers used by every `new(config, ts)`.
+#[allow(dead_code)] // some helpers are used by only some controllers
+pub(crate) mod check {
+    use super::{ConfigError, ConfigErrorKind};
+    use crate::Real;
+
+    fn err<T: Real>(field: &'static str, v: T, kind: ConfigErrorKind) -> ConfigError {
+        ConfigError { field, value: v.to_f64_lossy(), kind }
+    }
+
+    /// `v` finite.
+    pub fn finite<T: Real>(field: &'static str, v: T) -> Result<T, ConfigError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(err(field, v, ConfigErrorKind::NonFinite))
+        }
+    }
+
+    /// `v` finite and `> 0`.
+    pub fn positive<T: Real>(field: &'static str, v: T) -> Result<T, ConfigError> {
+        let v = finite(field, v)?;
+        if v > T::zero() {
+            Ok(v)
+        } else {
+            Err(err(field, v, ConfigErrorKind::NotPositive))
+        }
+    }
+
+    /// `v` finite and `≥ 0`.
+    pub fn non_negative<T: Real>(field: &'static str, v: T) -> Result<T, ConfigError> {
+        let v = finite(field, v)?;
+        if v >= T::zero() {
+            Ok(v)
+        } else {
+            Err(err(field, v, ConfigErrorKind::Negative))
+        }
+    }
+
+    /// `v` finite and in `[min, max]`.
+    pub fn in_range<T: Real>(field: &'static str, v: T, min: f64, max: f64) -> Result<T, ConfigError> {
+        let v = finite(field, v)?;
+        let x = v.to_f64_lossy();
+        if x >= min && x <= max {
+            Ok(v)
+        } else {
+            Err(err(field, v, ConfigErrorKind::OutOfRange { min, max }))
+        }
+    }
+
+    /// A sample period: finite, `> 0` and at most 1 s.
+    pub fn sample_period<T: Real>(v: T) -> Result<T, ConfigError> {
+        let v = positive("ts", v)?;
+        in_range("ts", v, 0.0, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check;
+    use std::format;
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = check::positive("j", -1.0_f64).unwrap_err();
+        assert_eq!(e.field, "j");
+        let s = format!("{e}");
+        assert!(s.contains("`j`") && s.contains("> 0"), "{s}");
+        assert!(check::finite("c", f32::NAN).is_err());
+        assert!(check::sample_period(0.0_f64).is_err());
+        assert!(check::sample_period(1e-4_f64).is_ok());
+        assert!(check::in_range("alpha", 1.5_f64, 0.0, 1.0).is_err());
+    }
+}
