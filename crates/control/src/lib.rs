@@ -14,6 +14,24 @@
 //! Configuration is immutable and validated once, with the sample period, at construction
 //! (`new(config, ts) -> Result<_, ConfigError>`, the error naming the field); dynamic state
 //! is separate and `reset()` clears only the state.
+//!
+//! ## Paper equations → code: sliding-mode family (eqs. 24, 27–29, 35–42)
+//!
+//! | paper | what | where |
+//! |---|---|---|
+//! | eq. 38 | sliding surface `s = C e + ė` | [`model::surface`] |
+//! | eq. 39 | equivalent control `u_eq` from the nominal model (Ĵ, B̂, K̂_t, T̂_L) | [`model::NominalModel::u_eq`], [`model::EquivalentControl`] |
+//! | eq. 35, `\|CB\|` | `K̂_t/Ĵ`, control-to-`ṡ` gain | [`model::NominalModel::cb`] |
+//! | eqs. 24–26, 40 | constant rate `ṡ = −Q sgn(s)`; CVSC `u = u_eq + Q₁ sgn(s)` | [`smc::Switching::Sign`], [`smc::SlidingModeConfig::paper_cvsc`] |
+//! | eqs. 27–28 | saturation / boundary layer `sat(s/φ)` | [`smc::Switching::Saturation`], [`sat`] |
+//! | eq. 29 | power rate `ṡ = −k\|s\|^α sgn(s)` | [`smc::Switching::PowerRate`] |
+//! | eqs. 23, 41 | constant plus proportional; two-phase `u = u_eq + Q₂ sgn(s) + K₂ s` | [`smc::SlidingModeConfig::k`], [`smc::SlidingModeConfig::paper_two_phase`] |
+//! | eqs. 35–37, 42 | adaptive two-phase `u = u_eq + Ê sgn(s) + K₃ s`, `dÊ/dt = (1/γ)\|s·CB\|` | [`smc::Switching::Adaptive`], [`smc::AdaptiveConfig`], [`smc::SlidingModeConfig::paper_adaptive`] |
+//! | ref. [9] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`super_twisting::SuperTwisting`] |
+//!
+//! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate
+//! and adaptive two-phase VSC.
+//! <!-- end of sliding-mode section -->
 #![no_std]
 #![forbid(unsafe_code)]
 // The update paths must not panic: these lints are denied in library code (tests may unwrap).
@@ -26,9 +44,15 @@
 extern crate std;
 
 pub mod error;
+pub mod model;
 pub mod real;
 pub mod signals;
+pub mod smc;
+pub mod super_twisting;
 
 pub use error::{ConfigError, ConfigErrorKind};
+pub use model::NominalModel;
 pub use real::{clamp_or, sat, sgn, Real};
 pub use signals::{Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference, Telemetry};
+pub use smc::{AdaptiveConfig, SlidingMode, SlidingModeConfig, Switching};
+pub use super_twisting::{SuperTwisting, SuperTwistingConfig};

@@ -1,0 +1,531 @@
+//! The sliding-mode position controller of the paper (§§3–5, eqs. 24–29, 35–42): one type,
+//! [`SlidingMode`], whose configuration selects the reaching law.
+//!
+//! ```text
+//! s    = C e + ė                                   (eq. 38)   rad/s
+//! u    = u_eq + u_sw(s) + K s                      (eqs. 22, 40–42)   A
+//! u_eq = (Ĵ/K̂_t)[C(θ̇_d − ω) + θ̈_d + (B̂/Ĵ)ω + T̂_L/Ĵ]   (eq. 39, nominal model only)
+//! ```
+//!
+//! Since `ṡ = −(K_t/J)(u − u_eq)` for the nominal plant (see [`crate::model`]), a control
+//! term `u_sw` (A) produces the reaching rate `(K̂_t/Ĵ)·u_sw` (rad/s²) on `ṡ`:
+//!
+//! | [`Switching`] | `u_sw` (A) | reaching law on `ṡ` | paper |
+//! |---|---|---|---|
+//! | `Sign { q }` | `q sgn(s)` | `ṡ = −η sgn(s)`, `η = (K̂_t/Ĵ) q` | eqs. 24–26, 40 |
+//! | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
+//! | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
+//! | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
+//!
+//! and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
+//! "constant plus proportional rate" law). The paper's three controllers are presets:
+//! [`SlidingModeConfig::paper_cvsc`] (eq. 40), [`SlidingModeConfig::paper_two_phase`]
+//! (eq. 41), [`SlidingModeConfig::paper_adaptive`] (eq. 42).
+//!
+//! `sgn(0) = 0` ([`crate::sgn`]): exactly on the surface there is no switching term.
+//!
+//! **Sampled implementation.** `update` is called every `ts` seconds; the output is held
+//! (zero-order hold) until the next call. With the constant-rate law the sampled loop cannot
+//! stay exactly on `s = 0`: after reaching, `|s|` chatters in a band of order `η·ts`
+//! (quasi-sliding mode). The boundary layer of width φ removes that chatter when
+//! `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
+//! band is again of order `η·ts`.
+
+use crate::error::check;
+use crate::model::{surface, EquivalentControl, NominalModel};
+use crate::{
+    clamp_or, sat, sgn, Command, ConfigError, ConfigErrorKind, Fault, InputBounds, Measurement,
+    OutputLimit, PositionController, Real, Reference, Telemetry,
+};
+
+/// The switching term `u_sw(s)` of `u = u_eq + u_sw(s) + K s`, i.e. the reaching law
+/// (paper §3). Gains are currents in A; the resulting reaching rate on `ṡ` is
+/// `(K̂_t/Ĵ)` times the current (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
+pub enum Switching<T> {
+    /// Constant rate, eqs. 24–26 / 40: `u_sw = q sgn(s)`, i.e. `ṡ = −η sgn(s)` with
+    /// `η = (K̂_t/Ĵ) q` rad/s².
+    Sign {
+        /// Switching current Q, A (≥ 0). Paper: Q₁ = 40 (CVSC), Q₂ = 10 (two-phase).
+        q: T,
+    },
+    /// Saturation with a boundary layer, eqs. 27–28: `u_sw = q sat(s/φ)`.
+    Saturation {
+        /// Switching current Q outside the layer, A (≥ 0).
+        q: T,
+        /// Boundary-layer half-width φ, rad/s (> 0), measured on s.
+        phi: T,
+    },
+    /// Power rate, eq. 29: `u_sw = q |s|^α sgn(s)`, i.e. `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)`.
+    /// Reaches `s = 0` in finite time `|s₀|^(1−α) / ((K̂_t/Ĵ) q (1 − α))`.
+    PowerRate {
+        /// Gain q, A·(rad/s)^(−α) (≥ 0): the current at |s| = 1 rad/s.
+        q: T,
+        /// Exponent α, dimensionless, strictly inside (0, 1).
+        alpha: T,
+    },
+    /// Adaptive switching gain Ê, eqs. 35, 36, 42: `u_sw = Ê sgn(s)`.
+    Adaptive(AdaptiveConfig<T>),
+}
+
+/// Adaptation law of the adaptive two-phase controller (eq. 35) and its optional
+/// safeguards (all off by default, as in the paper).
+///
+/// Continuous law, with `|CB| = K̂_t/Ĵ` (1/(A·s²)):
+///
+/// ```text
+/// dÊ/dt = (1/γ) |s| |CB| · [|s| ≥ dead_zone]  −  σ (Ê − Ê₀)          (eq. 35 + σ-modification)
+/// ```
+///
+/// discretised explicitly (forward Euler at the sample period `ts`), using the `s` of the
+/// current sample, *after* the output has been computed with the current Ê:
+///
+/// ```text
+/// Ê[k+1] = P( Ê[k] + ts·(1/γ)|s[k]|·K̂_t/Ĵ·[|s[k]| ≥ dead_zone] − ts·σ·(Ê[k] − Ê₀) )
+/// ```
+///
+/// where `P` is the projection (clamp) onto `[e_hat_min, e_hat_max]`. With
+/// `freeze_on_saturation`, `Ê[k+1] = Ê[k]` whenever the output of sample k was clipped.
+/// If the update would be non-finite, Ê is held and the sample returns
+/// [`Command::safe`]`(`[`Fault::NON_FINITE_STATE`]`)`.
+///
+/// Units: Ê is a current (A); γ is in rad·A⁻²·s⁻² so that dÊ/dt is in A/s. With the paper's
+/// values (γ = 2000, |CB| = 510 s⁻¹·A⁻¹·s⁻¹) dÊ/dt ≈ 0.255 A/s per rad/s of |s|.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct AdaptiveConfig<T> {
+    /// Adaptation gain γ of eq. 35, rad·A⁻²·s⁻² (> 0); larger is slower. Paper: 2000.
+    pub gamma: T,
+    /// Initial gain Ê(0), A (≥ 0; default 0 **[assumed]**, the paper does not say). Also the
+    /// value the leakage pulls towards, and what [`PositionController::reset`] restores.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub e_hat0: T,
+    /// Dead-zone half-width on |s|, rad/s (≥ 0): no adaptation while `|s| < dead_zone`.
+    /// `None` = off.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub dead_zone: Option<T>,
+    /// Leakage (σ-modification) rate σ, 1/s (≥ 0, with `σ·ts ≤ 1`): Ê decays towards
+    /// `e_hat0` with time constant 1/σ when not driven. `None` = off.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub leakage: Option<T>,
+    /// Lower projection bound Ê_min, A (≥ 0, ≤ `e_hat0`). `None` = off.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub e_hat_min: Option<T>,
+    /// Upper projection bound Ê_max, A (≥ `e_hat0`). `None` = off.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub e_hat_max: Option<T>,
+    /// Hold Ê (no adaptation, no leakage) in samples whose output was clipped by the limit.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub freeze_on_saturation: bool,
+}
+
+impl<T: Real> AdaptiveConfig<T> {
+    /// The paper's law (eq. 35) with gain `gamma`, Ê(0) = 0 and every safeguard off.
+    pub fn new(gamma: T) -> Self {
+        Self {
+            gamma,
+            e_hat0: T::zero(),
+            dead_zone: None,
+            leakage: None,
+            e_hat_min: None,
+            e_hat_max: None,
+            freeze_on_saturation: false,
+        }
+    }
+}
+
+/// Configuration of [`SlidingMode`]: `u = u_eq + u_sw(s) + K s` with `s = C e + ė`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct SlidingModeConfig<T> {
+    /// Surface slope C of eq. 38, 1/s (> 0). Paper: 100.
+    pub c: T,
+    /// The controller's nominal plant model used by `u_eq` (eq. 39) and `|CB|` (eq. 35).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub model: NominalModel<T>,
+    /// Switching term / reaching law (eqs. 24–29, 35).
+    pub switching: Switching<T>,
+    /// Proportional gain K of the `K s` term (eqs. 41, 42), A·s/rad (≥ 0, and
+    /// `(K̂_t/Ĵ)·k·ts < 2` so that the sampled proportional term is stable).
+    /// Paper: 0 (CVSC), K₂ = 0.5 (two-phase), K₃ = 5 (adaptive two-phase).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub k: T,
+    /// Output current limit |i_q*| ≤ `limit.max`, A (`∞` = the paper's ideal current source).
+    #[cfg_attr(feature = "serde", serde(default = "OutputLimit::unlimited"))]
+    pub limit: OutputLimit<T>,
+    /// Input sanity bounds; a sample beyond them gives the safe output.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub bounds: InputBounds<T>,
+}
+
+impl<T: Real> SlidingModeConfig<T> {
+    fn paper(switching: Switching<T>, k: f64) -> Self {
+        Self {
+            c: T::lit(100.0),
+            model: NominalModel::default(),
+            switching,
+            k: T::lit(k),
+            limit: OutputLimit::unlimited(),
+            bounds: InputBounds::default(),
+        }
+    }
+
+    /// Conventional VSC, eq. 40 (paper §5): C = 100, `Sign { q: 40 }`, K = 0, Table 1 model,
+    /// no current limit.
+    pub fn paper_cvsc() -> Self {
+        Self::paper(Switching::Sign { q: T::lit(40.0) }, 0.0)
+    }
+
+    /// Two-phase VSC, eq. 41 (paper §5): C = 100, `Sign { q: 10 }`, K = 0.5 A·s/rad,
+    /// Table 1 model, no current limit.
+    pub fn paper_two_phase() -> Self {
+        Self::paper(Switching::Sign { q: T::lit(10.0) }, 0.5)
+    }
+
+    /// Adaptive two-phase VSC, eq. 42 (paper §5): C = 100, `Adaptive` with γ = 2000,
+    /// Ê(0) = 0 and no safeguards, K = 5 A·s/rad, Table 1 model, no current limit.
+    pub fn paper_adaptive() -> Self {
+        Self::paper(Switching::Adaptive(AdaptiveConfig::new(T::lit(2000.0))), 5.0)
+    }
+}
+
+/// The switching law with its constants precomputed for the update path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Law<T> {
+    Sign { q: T },
+    Saturation { q: T, inv_phi: T },
+    PowerRate { q: T, alpha: T },
+    Adaptive(Adapt<T>),
+}
+
+/// Precomputed adaptation constants (see [`AdaptiveConfig`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Adapt<T> {
+    /// `ts·|CB|/γ`, Ê increment per rad/s of |s| per sample, A·s/rad.
+    rate: T,
+    /// `ts·σ`, per sample (0 when off).
+    leak: T,
+    e_hat0: T,
+    /// Dead-zone width, rad/s (0 when off).
+    dead_zone: T,
+    lo: T,
+    hi: T,
+    freeze: bool,
+}
+
+/// Dynamic state, cleared by `reset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct State<T> {
+    /// Adaptive gain Ê for the next sample, A (unused by the fixed laws).
+    e_hat: T,
+    /// Telemetry of the last healthy sample: s (rad/s), u_eq (A), Ê used (A).
+    s: T,
+    u_eq: T,
+    e_hat_used: T,
+    /// False until the first healthy update after construction/reset.
+    valid: bool,
+}
+
+/// Sliding-mode position controller: CVSC, two-phase, boundary-layer, power-rate and
+/// adaptive two-phase VSC as configurations of one type (see the module docs).
+#[derive(Clone, Debug)]
+pub struct SlidingMode<T> {
+    cfg: SlidingModeConfig<T>,
+    ts: T,
+    ueq: EquivalentControl<T>,
+    law: Law<T>,
+    state: State<T>,
+}
+
+fn inconsistent<T: Real>(field: &'static str, v: T, why: &'static str) -> ConfigError {
+    ConfigError { field, value: v.to_f64_lossy(), kind: ConfigErrorKind::Inconsistent(why) }
+}
+
+/// Validates the fields shared by the sliding-mode family: `c`, `model`, `limit`, `bounds`.
+pub(crate) fn validate_common<T: Real>(
+    c: T,
+    model: &NominalModel<T>,
+    limit: &OutputLimit<T>,
+    bounds: &InputBounds<T>,
+) -> Result<(), ConfigError> {
+    check::positive("c", c)?;
+    model.validate()?;
+    if limit.max.is_nan() || limit.max <= T::zero() {
+        return Err(ConfigError {
+            field: "limit.max",
+            value: limit.max.to_f64_lossy(),
+            kind: ConfigErrorKind::NotPositive,
+        });
+    }
+    check::positive("bounds.angle", bounds.angle)?;
+    check::positive("bounds.speed", bounds.speed)?;
+    check::positive("bounds.accel", bounds.accel)?;
+    check::positive("bounds.current", bounds.current)?;
+    Ok(())
+}
+
+fn build_law<T: Real>(sw: &Switching<T>, cb: T, ts: T) -> Result<Law<T>, ConfigError> {
+    Ok(match *sw {
+        Switching::Sign { q } => Law::Sign { q: check::non_negative("switching.q", q)? },
+        Switching::Saturation { q, phi } => {
+            let q = check::non_negative("switching.q", q)?;
+            let phi = check::positive("switching.phi", phi)?;
+            let inv_phi = T::one() / phi;
+            if !inv_phi.is_finite() {
+                return Err(inconsistent("switching.phi", phi, "1/phi must be finite"));
+            }
+            Law::Saturation { q, inv_phi }
+        }
+        Switching::PowerRate { q, alpha } => {
+            let q = check::non_negative("switching.q", q)?;
+            let alpha = check::finite("switching.alpha", alpha)?;
+            if !(alpha > T::zero() && alpha < T::one()) {
+                return Err(ConfigError {
+                    field: "switching.alpha",
+                    value: alpha.to_f64_lossy(),
+                    kind: ConfigErrorKind::OutOfRange { min: 0.0, max: 1.0 },
+                });
+            }
+            Law::PowerRate { q, alpha }
+        }
+        Switching::Adaptive(a) => {
+            let gamma = check::positive("switching.gamma", a.gamma)?;
+            let rate = ts * cb / gamma;
+            if !rate.is_finite() {
+                return Err(inconsistent("switching.gamma", gamma, "ts·(K̂t/Ĵ)/gamma overflows"));
+            }
+            let e_hat0 = check::non_negative("switching.e_hat0", a.e_hat0)?;
+            let dead_zone = match a.dead_zone {
+                Some(w) => check::non_negative("switching.dead_zone", w)?,
+                None => T::zero(),
+            };
+            let leak = match a.leakage {
+                Some(sigma) => {
+                    let sigma = check::non_negative("switching.leakage", sigma)?;
+                    if sigma * ts > T::one() {
+                        return Err(inconsistent(
+                            "switching.leakage",
+                            sigma,
+                            "leakage·ts must be <= 1 (forward-Euler decay must not overshoot)",
+                        ));
+                    }
+                    sigma * ts
+                }
+                None => T::zero(),
+            };
+            let lo = match a.e_hat_min {
+                Some(v) => check::non_negative("switching.e_hat_min", v)?,
+                None => T::neg_infinity(),
+            };
+            let hi = match a.e_hat_max {
+                Some(v) => check::non_negative("switching.e_hat_max", v)?,
+                None => T::infinity(),
+            };
+            if hi < lo {
+                return Err(inconsistent("switching.e_hat_max", hi, "must be >= e_hat_min"));
+            }
+            if e_hat0 < lo || e_hat0 > hi {
+                return Err(inconsistent(
+                    "switching.e_hat0",
+                    e_hat0,
+                    "must lie in [e_hat_min, e_hat_max]",
+                ));
+            }
+            Law::Adaptive(Adapt {
+                rate,
+                leak,
+                e_hat0,
+                dead_zone,
+                lo,
+                hi,
+                freeze: a.freeze_on_saturation,
+            })
+        }
+    })
+}
+
+impl<T: Real> SlidingMode<T> {
+    /// Validates `config` with the sample period `ts` (s, in (0, 1]) and builds the
+    /// controller. Errors name the field: `"ts"`, `"c"`, `"k"`, `"model.j"`, `"limit.max"`,
+    /// `"bounds.speed"`, `"switching.q"`, `"switching.phi"`, `"switching.alpha"`,
+    /// `"switching.gamma"`, `"switching.e_hat0"`, `"switching.leakage"`, …
+    pub fn new(config: SlidingModeConfig<T>, ts: T) -> Result<Self, ConfigError> {
+        let ts = check::sample_period(ts)?;
+        validate_common(config.c, &config.model, &config.limit, &config.bounds)?;
+        let cb = config.model.cb();
+        let k = check::non_negative("k", config.k)?;
+        // Sampled `K s` term: s[k+1] ≈ (1 − (K̂t/Ĵ)·K·ts)·s[k]; unstable for a gain ≥ 2.
+        if cb * k * ts >= T::lit(2.0) {
+            return Err(inconsistent("k", k, "(K̂t/Ĵ)·k·ts must be < 2 (sampled loop unstable)"));
+        }
+        let law = build_law(&config.switching, cb, ts)?;
+        let ueq = EquivalentControl::new(config.c, &config.model);
+        let mut ctl = Self { cfg: config, ts, ueq, law, state: State::initial(T::zero()) };
+        ctl.reset();
+        Ok(ctl)
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &SlidingModeConfig<T> {
+        &self.cfg
+    }
+
+    /// The sample period, s.
+    pub fn ts(&self) -> T {
+        self.ts
+    }
+
+    /// Current adaptive gain Ê (the value the next sample will use), A; `None` for the
+    /// fixed-gain laws.
+    pub fn e_hat(&self) -> Option<T> {
+        match self.law {
+            Law::Adaptive(_) => Some(self.state.e_hat),
+            _ => None,
+        }
+    }
+}
+
+impl<T: Real> State<T> {
+    fn initial(e_hat: T) -> Self {
+        Self { e_hat, s: T::zero(), u_eq: T::zero(), e_hat_used: e_hat, valid: false }
+    }
+}
+
+impl<T: Real> PositionController<T> for SlidingMode<T> {
+    /// One sample of eqs. 38–42. Straight-line code (no data-dependent loops).
+    ///
+    /// A non-finite or out-of-bounds input, or a non-finite intermediate, returns
+    /// [`Command::safe`] with the fault bit, leaving state and telemetry untouched.
+    #[inline]
+    fn update(&mut self, r: &Reference<T>, m: &Measurement<T>) -> Command<T> {
+        let fault = self.cfg.bounds.check(r, m);
+        if !fault.is_none() {
+            return Command::safe(fault);
+        }
+        let s = surface(self.cfg.c, r, m);
+        let u_eq = self.ueq.eval(r, m);
+        let e_hat = self.state.e_hat;
+        let u_sw = match self.law {
+            Law::Sign { q } => q * sgn(s),
+            Law::Saturation { q, inv_phi } => q * sat(s * inv_phi),
+            // |s|^α is 0 at s = 0 (α > 0), so sgn(0) = 0 is kept.
+            Law::PowerRate { q, alpha } => q * s.abs().powf(alpha) * sgn(s),
+            Law::Adaptive(_) => e_hat * sgn(s),
+        };
+        let u = u_eq + u_sw + self.cfg.k * s;
+        if !u.is_finite() {
+            return Command::safe(Fault::NON_FINITE_STATE);
+        }
+        let cmd = self.cfg.limit.apply(u);
+        if let Law::Adaptive(a) = self.law {
+            if !(a.freeze && cmd.saturated) {
+                let abs_s = s.abs();
+                let drive = if abs_s >= a.dead_zone { a.rate * abs_s } else { T::zero() };
+                let next = e_hat + drive - a.leak * (e_hat - a.e_hat0);
+                if !next.is_finite() {
+                    return Command::safe(Fault::NON_FINITE_STATE);
+                }
+                // `next` is finite here, so the NaN fallback is never taken.
+                self.state.e_hat = clamp_or(next, a.lo, a.hi, e_hat);
+            }
+        }
+        self.state.s = s;
+        self.state.u_eq = u_eq;
+        self.state.e_hat_used = e_hat;
+        self.state.valid = true;
+        cmd
+    }
+
+    /// Clears the state: Ê ← `e_hat0`, telemetry emptied. Configuration is untouched.
+    fn reset(&mut self) {
+        let e0 = match self.law {
+            Law::Adaptive(a) => a.e_hat0,
+            _ => T::zero(),
+        };
+        self.state = State::initial(e0);
+    }
+
+    /// `s` (rad/s) and `u_eq` (A) of the last healthy sample, and for the adaptive law the
+    /// Ê (A) that sample used; all `None` before the first healthy sample.
+    fn telemetry(&self) -> Telemetry<T> {
+        if !self.state.valid {
+            return Telemetry::default();
+        }
+        Telemetry {
+            s: Some(self.state.s),
+            e_hat: match self.law {
+                Law::Adaptive(_) => Some(self.state.e_hat_used),
+                _ => None,
+            },
+            u_eq: Some(self.state.u_eq),
+            ..Telemetry::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_match_the_paper() {
+        let ts = 1e-4_f64;
+        let c = SlidingMode::new(SlidingModeConfig::<f64>::paper_cvsc(), ts).unwrap();
+        assert_eq!(c.config().switching, Switching::Sign { q: 40.0 });
+        assert_eq!(c.config().k, 0.0);
+        let t = SlidingMode::new(SlidingModeConfig::<f64>::paper_two_phase(), ts).unwrap();
+        assert_eq!((t.config().switching, t.config().k), (Switching::Sign { q: 10.0 }, 0.5));
+        let a = SlidingMode::new(SlidingModeConfig::<f32>::paper_adaptive(), 1e-4).unwrap();
+        assert_eq!(a.config().k, 5.0);
+        assert_eq!(a.config().c, 100.0);
+        assert_eq!(a.e_hat(), Some(0.0));
+        assert_eq!(c.e_hat(), None);
+    }
+
+    #[test]
+    fn errors_name_the_field_with_a_dotted_path() {
+        let ts = 1e-4_f64;
+        let field =
+            |cfg: SlidingModeConfig<f64>, ts: f64| SlidingMode::new(cfg, ts).unwrap_err().field;
+        let base = SlidingModeConfig::<f64>::paper_adaptive();
+        assert_eq!(field(base, 0.0), "ts");
+        assert_eq!(field(SlidingModeConfig { c: -1.0, ..base }, ts), "c");
+        assert_eq!(field(SlidingModeConfig { k: f64::NAN, ..base }, ts), "k");
+        assert_eq!(field(SlidingModeConfig { k: 40.0, ..base }, ts), "k"); // 510·40·1e-4 = 2.04
+        let mut m = base;
+        m.model.j = 0.0;
+        assert_eq!(field(m, ts), "model.j");
+        let mut l = base;
+        l.limit.max = 0.0;
+        assert_eq!(field(l, ts), "limit.max");
+        let mut b = base;
+        b.bounds.speed = f64::NAN;
+        assert_eq!(field(b, ts), "bounds.speed");
+        let sw = |s: Switching<f64>| field(SlidingModeConfig { switching: s, ..base }, ts);
+        assert_eq!(sw(Switching::Sign { q: -1.0 }), "switching.q");
+        assert_eq!(sw(Switching::Saturation { q: 1.0, phi: 0.0 }), "switching.phi");
+        assert_eq!(sw(Switching::PowerRate { q: 1.0, alpha: 1.0 }), "switching.alpha");
+        assert_eq!(sw(Switching::PowerRate { q: 1.0, alpha: 0.0 }), "switching.alpha");
+        let ad = |f: fn(&mut AdaptiveConfig<f64>)| {
+            let mut a = AdaptiveConfig::new(2000.0);
+            f(&mut a);
+            sw(Switching::Adaptive(a))
+        };
+        assert_eq!(ad(|a| a.gamma = 0.0), "switching.gamma");
+        assert_eq!(ad(|a| a.e_hat0 = -1.0), "switching.e_hat0");
+        assert_eq!(ad(|a| a.dead_zone = Some(-1.0)), "switching.dead_zone");
+        assert_eq!(ad(|a| a.leakage = Some(2e4)), "switching.leakage"); // σ·ts = 2 > 1
+        assert_eq!(ad(|a| a.e_hat_min = Some(-1.0)), "switching.e_hat_min");
+        assert_eq!(
+            ad(|a| (a.e_hat_min, a.e_hat_max) = (Some(2.0), Some(1.0))),
+            "switching.e_hat_max"
+        );
+        assert_eq!(ad(|a| (a.e_hat0, a.e_hat_max) = (5.0, Some(1.0))), "switching.e_hat0");
+        // Unlimited output is valid (paper mode).
+        assert!(SlidingMode::new(base, ts).is_ok());
+    }
+}
