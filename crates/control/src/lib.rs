@@ -43,14 +43,18 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod cascade;
 pub mod error;
+pub mod pid;
 pub mod model;
 pub mod real;
 pub mod signals;
 pub mod smc;
 pub mod super_twisting;
 
+pub use cascade::{Cascade, CascadeConfig};
 pub use error::{ConfigError, ConfigErrorKind};
+pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use model::NominalModel;
 pub use real::{clamp_or, sat, sgn, Real};
 pub use signals::{Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference, Telemetry};

@@ -163,6 +163,8 @@ pub trait PositionController<T: Real> {
 /// The defaults are far outside any servo's operating range but well inside the range where
 /// `f32` arithmetic on them stays finite.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct InputBounds<T> {
     /// Largest |θ|, |θ_d|, rad (default 1e6 rad ≈ 160 000 turns).
     pub angle: T,
@@ -209,6 +211,8 @@ impl<T: Real> InputBounds<T> {
 
 /// Symmetric output (current) limit: |i_q*| ≤ `max`, A.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct OutputLimit<T> {
     /// Largest |i_q*|, A. `T::infinity()` means unlimited (the paper's ideal current source).
     pub max: T,
