@@ -1,0 +1,364 @@
+//! Figures: a grid of time-series panels, rendered to PNG and SVG with plotters.
+//!
+//! Text is drawn with DejaVu Sans, embedded in the binary (`assets/DejaVuSans.ttf`, licence
+//! beside it) and registered with plotters' `ab_glyph` font backend, so rendering needs no
+//! system font package. PNG output is rendered into an RGB buffer and encoded in memory with
+//! the `png` crate, so that it can be written atomically like every other output.
+//!
+//! Long traces are decimated before drawing ([`decimate_min_max`]): each pixel-wide bucket
+//! of samples is replaced by its minimum and maximum, in time order, so a command that
+//! chatters between two levels still fills its band instead of being aliased away.
+
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::{CliError, Result};
+
+/// The embedded font (DejaVu Sans; Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+/// The family name the font is registered under.
+const FAMILY: &str = "sans-serif";
+
+fn register_font() -> Result<()> {
+    static ONCE: Once = Once::new();
+    let mut ok = true;
+    ONCE.call_once(|| {
+        ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok();
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(CliError::run("the embedded plot font could not be loaded"))
+    }
+}
+
+/// Line colours, in series order (colour-blind-safe Okabe–Ito palette).
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+];
+
+/// One line in a panel.
+#[derive(Clone, Debug)]
+pub struct Series<'a> {
+    /// Legend text.
+    pub label: String,
+    /// Time axis, s.
+    pub t: &'a [f64],
+    /// Values (unit given by the panel's `y_label`); non-finite values are skipped.
+    pub y: &'a [f64],
+    /// Line colour.
+    pub color: RGBColor,
+}
+
+/// One panel (subplot).
+#[derive(Clone, Debug)]
+pub struct Panel<'a> {
+    /// Caption above the panel, e.g. `"(a) Position response of P-PI"`.
+    pub caption: String,
+    /// Y-axis label with unit, e.g. `"θ (rad)"`.
+    pub y_label: String,
+    /// The lines drawn.
+    pub series: Vec<Series<'a>>,
+}
+
+/// A figure: panels laid out row-major on a `rows × cols` grid.
+#[derive(Clone, Debug)]
+pub struct Figure<'a> {
+    /// Title across the top.
+    pub title: String,
+    /// Number of columns of the grid (rows follow from the panel count).
+    pub cols: usize,
+    /// Panels, row-major.
+    pub panels: Vec<Panel<'a>>,
+    /// Size of one panel in pixels (width, height).
+    pub panel_size: (u32, u32),
+}
+
+impl Figure<'_> {
+    fn rows(&self) -> usize {
+        self.panels.len().div_ceil(self.cols.max(1))
+    }
+
+    /// Total size in pixels (width, height), including the title band.
+    pub fn size(&self) -> (u32, u32) {
+        let (w, h) = self.panel_size;
+        (w * self.cols.max(1) as u32, h * self.rows() as u32 + TITLE_BAND)
+    }
+}
+
+const TITLE_BAND: u32 = 40;
+
+/// Min/max decimation of `(t, y)` into at most `2 · buckets` points, in time order.
+///
+/// Samples are split into `buckets` consecutive groups of (nearly) equal count; each group
+/// contributes its minimum and maximum sample, in the order they occur. Non-finite samples
+/// are dropped. Traces with at most `2 · buckets` finite points are returned unchanged.
+pub fn decimate_min_max(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(&a, &b)| (a, b))
+        .collect();
+    let buckets = buckets.max(1);
+    if pts.len() <= 2 * buckets {
+        return pts;
+    }
+    let mut out = Vec::with_capacity(2 * buckets);
+    for b in 0..buckets {
+        let lo = b * pts.len() / buckets;
+        let hi = ((b + 1) * pts.len() / buckets).max(lo + 1);
+        let Some(chunk) = pts.get(lo..hi) else { continue };
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if chunk.get(imin).is_some_and(|m| p.1 < m.1) {
+                imin = i;
+            }
+            if chunk.get(imax).is_some_and(|m| p.1 > m.1) {
+                imax = i;
+            }
+        }
+        let (first, second) = if imin <= imax { (imin, imax) } else { (imax, imin) };
+        out.extend(chunk.get(first).copied());
+        if second != first {
+            out.extend(chunk.get(second).copied());
+        }
+    }
+    out
+}
+
+/// Finite (min, max) over all series of a panel, padded by 5 % (or ±1 for a flat line).
+fn y_range(panel: &Panel<'_>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &panel.series {
+        for &v in s.y.iter().filter(|v| v.is_finite()) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    if hi - lo < 1e-12 * (1.0 + hi.abs()) {
+        return (lo - 1.0, hi + 1.0);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+fn t_range(panel: &Panel<'_>) -> (f64, f64) {
+    let lo = panel.series.iter().filter_map(|s| s.t.first()).fold(f64::INFINITY, |a, &b| a.min(b));
+    let hi =
+        panel.series.iter().filter_map(|s| s.t.last()).fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+    if lo.is_finite() && hi.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+fn draw_err<E: std::fmt::Debug>(e: E) -> CliError {
+    CliError::run(format!("drawing a plot failed: {e:?}"))
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure<'_>) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_err)?;
+    let (title_area, grid) = root.split_vertically(TITLE_BAND);
+    title_area.titled(&fig.title, (FAMILY, 22).into_font().color(&BLACK)).map_err(draw_err)?;
+    let cells = grid.split_evenly((fig.rows(), fig.cols.max(1)));
+    let plot_width = fig.panel_size.0.saturating_sub(90).max(10) as usize;
+    for (panel, area) in fig.panels.iter().zip(cells) {
+        let (t0, t1) = t_range(panel);
+        let (y0, y1) = y_range(panel);
+        let mut chart = ChartBuilder::on(&area)
+            .caption(&panel.caption, (FAMILY, 15))
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(62)
+            .build_cartesian_2d(t0..t1, y0..y1)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(panel.y_label.as_str())
+            .label_style((FAMILY, 12))
+            .axis_desc_style((FAMILY, 13))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(draw_err)?;
+        for s in &panel.series {
+            let pts = decimate_min_max(s.t, s.y, plot_width);
+            let color = s.color;
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(1)))
+                .map_err(draw_err)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        if panel.series.len() > 1 {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .label_font((FAMILY, 12))
+                .draw()
+                .map_err(draw_err)?;
+        }
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+/// Renders the figure as an SVG document.
+pub fn render_svg(fig: &Figure<'_>) -> Result<String> {
+    register_font()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
+        draw(root, fig)?;
+    }
+    Ok(svg)
+}
+
+/// Renders the figure as a PNG image (8-bit RGB).
+pub fn render_png(fig: &Figure<'_>) -> Result<Vec<u8>> {
+    register_font()?;
+    let (w, h) = fig.size();
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw(root, fig)?;
+    }
+    let mut png_bytes = Vec::with_capacity(rgb.len() / 8);
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        let png_err = |e: png::EncodingError| CliError::run(format!("encoding a PNG failed: {e}"));
+        let mut writer = enc.write_header().map_err(png_err)?;
+        writer.write_image_data(&rgb).map_err(png_err)?;
+        writer.finish().map_err(png_err)?;
+    }
+    Ok(png_bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn demo<'a>(t: &'a [f64], a: &'a [f64], b: &'a [f64]) -> Figure<'a> {
+        let panel = |c: &str| Panel {
+            caption: c.to_string(),
+            y_label: "θ (rad)".into(),
+            series: vec![
+                Series { label: "θ_d".into(), t, y: a, color: PALETTE[1] },
+                Series { label: "θ".into(), t, y: b, color: PALETTE[0] },
+            ],
+        };
+        Figure {
+            title: "Demo".into(),
+            cols: 2,
+            panels: vec![panel("(a)"), panel("(b)"), panel("(c)")],
+            panel_size: (300, 200),
+        }
+    }
+
+    fn signals() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..5000).map(|k| k as f64 * 1e-3).collect();
+        let a: Vec<f64> = t.iter().map(|&x| if x % 2.0 < 1.0 { 4.0 } else { 0.0 }).collect();
+        let b: Vec<f64> = t.iter().map(|&x| 4.0 * (1.0 - (-5.0 * (x % 1.0)).exp())).collect();
+        (t, a, b)
+    }
+
+    #[test]
+    fn png_is_valid_and_has_the_figure_size() {
+        let (t, a, b) = signals();
+        let fig = demo(&t, &a, &b);
+        let bytes = render_png(&fig).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        let dec = png::Decoder::new(std::io::Cursor::new(&bytes));
+        let reader = dec.read_info().unwrap();
+        let info = reader.info();
+        // 2 columns × 300 px; 2 rows × 200 px + title band.
+        assert_eq!((info.width, info.height), (600, 400 + TITLE_BAND));
+    }
+
+    #[test]
+    fn png_has_dark_text_pixels_in_the_title_band() {
+        // The title is drawn with the embedded font: some pixels of the band are not white.
+        let (t, a, b) = signals();
+        let fig = demo(&t, &a, &b);
+        let bytes = render_png(&fig).unwrap();
+        let mut reader = png::Decoder::new(std::io::Cursor::new(&bytes)).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).unwrap();
+        let band = &buf[..(600 * TITLE_BAND as usize * 3)];
+        let dark = band.chunks(3).filter(|p| p.iter().all(|&c| c < 100)).count();
+        assert!(dark > 20, "no text drawn in the title band ({dark} dark pixels)");
+    }
+
+    #[test]
+    fn svg_is_a_complete_document_with_captions() {
+        let (t, a, b) = signals();
+        let fig = demo(&t, &a, &b);
+        let svg = render_svg(&fig).unwrap();
+        assert!(svg.trim_start().starts_with("<svg"), "{}", &svg[..60]);
+        assert!(svg.trim_end().ends_with("</svg>"));
+        assert!(svg.contains("Demo") && svg.contains("(c)"));
+        assert_eq!(svg.matches("<svg").count(), 1);
+    }
+
+    #[test]
+    fn decimation_keeps_extremes_of_a_chattering_signal() {
+        // ±1 alternating every sample: any naive subsampling by an even stride sees one level.
+        let t: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
+        let y: Vec<f64> = (0..10_000).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let d = decimate_min_max(&t, &y, 100);
+        assert!(d.len() <= 200);
+        assert_eq!(d.iter().filter(|p| p.1 == 1.0).count(), 100);
+        assert_eq!(d.iter().filter(|p| p.1 == -1.0).count(), 100);
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "not in time order");
+    }
+
+    #[test]
+    fn decimation_keeps_a_single_spike_and_drops_non_finite() {
+        let t: Vec<f64> = (0..1000).map(f64::from).collect();
+        let mut y = vec![0.0; 1000];
+        y[537] = 2000.0;
+        y[10] = f64::NAN;
+        let d = decimate_min_max(&t, &y, 10);
+        assert!(d.contains(&(537.0, 2000.0)));
+        assert!(d.iter().all(|p| p.1.is_finite()));
+        let short = decimate_min_max(&t[..15], &y[..15], 10);
+        assert_eq!(short.len(), 14, "short traces pass through, minus the NaN");
+    }
+
+    #[test]
+    fn flat_and_empty_panels_get_a_usable_range() {
+        let t = [0.0, 1.0];
+        let y = [3.0, 3.0];
+        let p = Panel {
+            caption: String::new(),
+            y_label: String::new(),
+            series: vec![Series { label: String::new(), t: &t, y: &y, color: BLACK }],
+        };
+        assert_eq!(y_range(&p), (2.0, 4.0));
+        let empty = Panel { caption: String::new(), y_label: String::new(), series: vec![] };
+        assert_eq!(y_range(&empty), (-1.0, 1.0));
+        assert_eq!(t_range(&empty), (0.0, 1.0));
+    }
+}
