@@ -44,6 +44,10 @@ use crate::{
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+)]
 pub enum Switching<T> {
     /// Constant rate, eqs. 24–26 / 40: `u_sw = q sgn(s)`, i.e. `ṡ = −η sgn(s)` with
     /// `η = (K̂_t/Ĵ) q` rad/s².
@@ -96,6 +100,10 @@ pub enum Switching<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+)]
 pub struct AdaptiveConfig<T> {
     /// Adaptation gain γ of eq. 35, rad·A⁻²·s⁻² (> 0); larger is slower. Paper: 2000.
     pub gamma: T,
@@ -141,6 +149,10 @@ impl<T: Real> AdaptiveConfig<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+)]
 pub struct SlidingModeConfig<T> {
     /// Surface slope C of eq. 38, 1/s (> 0). Paper: 100.
     pub c: T,
