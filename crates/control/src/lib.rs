@@ -44,6 +44,7 @@
 extern crate std;
 
 pub mod cascade;
+pub mod drive;
 pub mod error;
 pub mod pid;
 pub mod model;
@@ -51,8 +52,10 @@ pub mod real;
 pub mod signals;
 pub mod smc;
 pub mod super_twisting;
+pub mod velocity;
 
 pub use cascade::{Cascade, CascadeConfig};
+pub use drive::{CurrentLoop, CurrentLoopConfig, VoltageCommand};
 pub use error::{ConfigError, ConfigErrorKind};
 pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use model::NominalModel;
@@ -60,3 +63,4 @@ pub use real::{clamp_or, sat, sgn, Real};
 pub use signals::{Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference, Telemetry};
 pub use smc::{AdaptiveConfig, SlidingMode, SlidingModeConfig, Switching};
 pub use super_twisting::{SuperTwisting, SuperTwistingConfig};
+pub use velocity::{Encoder, EncoderConfig, SpeedEstimate, VelocityEstimator, VelocityEstimatorConfig};
