@@ -14,6 +14,8 @@ mod error;
 mod output;
 #[allow(dead_code)]
 mod plot;
+#[allow(dead_code)]
+mod report;
 
 use std::process::ExitCode;
 
