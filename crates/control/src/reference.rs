@@ -1,0 +1,456 @@
+//! Position reference generators with analytic derivatives, evaluated at time `t` (s) in
+//! O(1): step, square wave, sine, a trapezoidal-velocity point-to-point move, and a square
+//! wave whose edges are shaped by that planner (SPEC §3, §4).
+//!
+//! * **Step:** `θ_d = amplitude` for `t ≥ time`, else 0; derivatives 0 (the step is a
+//!   Dirac in `θ̇_d`, which is not representable and is not reported).
+//! * **Square:** `θ_d = high` for `frac(t/period) < 1/2`, else `low` (it starts high at
+//!   `t = 0`, so the Fig. 3 wave "0 → 4 rad, period 2 s" is `low = 0, high = 4, period = 2`
+//!   starting from a rotor at 0); derivatives 0.
+//! * **Sine:** `θ_d = offset + A sin(2π f t + φ)`, `θ̇_d = 2π f A cos(·)`,
+//!   `θ̈_d = −(2π f)² A sin(·)` (Fig. 4: `A = 4 rad`, `f = 0.5 Hz`).
+//! * **Trapezoidal move** from `from` to `to` starting at `start`, with limits `v_max`,
+//!   `a_max` (e.g. Biagiotti & Melchiorri, *Trajectory Planning for Automatic Machines and
+//!   Robots*, Springer 2008, §3.2 "trajectory with trapezoidal velocity profile"). With
+//!   `d = |to − from|`: if `d ≥ v_max²/a_max` the profile is trapezoidal with accel time
+//!   `T_a = v_max/a_max`, cruise time `T_c = d/v_max − v_max/a_max` and total
+//!   `T = d/v_max + v_max/a_max`; otherwise it is triangular with peak speed `√(a_max d)`,
+//!   `T_a = √(d/a_max)`, `T_c = 0`, `T = 2√(d/a_max)`. Position is C¹ (continuous with
+//!   continuous speed), acceleration piecewise constant `±a_max` or 0; after `T` the
+//!   reference is exactly `to`.
+//! * **Planned square:** the square wave above, but each edge at `t_n = n·period/2` starts a
+//!   trapezoidal move between the two levels (`low → high` for even `n`). Validated so that
+//!   each move ends before the next edge (`T ≤ period/2`), hence O(1) evaluation: the
+//!   segment index is `floor(2t/period)` and the move is evaluated at `t − t_n`.
+//!   This is the realistic drive's version of the Fig. 3 wave (scenario `fig3-drive`).
+//!
+//! A non-finite `t` returns the reference at `t = 0`.
+
+use crate::error::check;
+use crate::{ConfigError, ConfigErrorKind, Real, Reference};
+
+/// Velocity and acceleration limits of a planned move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct MoveLimits<T> {
+    /// Largest speed |θ̇_d|, rad/s (> 0).
+    pub v_max: T,
+    /// Largest acceleration |θ̈_d|, rad/s² (> 0).
+    pub a_max: T,
+}
+
+/// Which reference, with its parameters. Serde: internally tagged by `kind`
+/// (`hold`, `step`, `square`, `sine`, `move`, `planned_square`), e.g. in TOML
+/// `reference = { kind = "planned_square", low = 0.0, high = 4.0, period = 2.0, v_max = 40.0, a_max = 400.0 }`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
+pub enum ReferenceConfig<T> {
+    /// Constant `theta`, rad.
+    Hold {
+        /// Set-point, rad.
+        theta: T,
+    },
+    /// `amplitude` (rad) from `time` (s) on, 0 before.
+    Step {
+        /// Step height, rad.
+        amplitude: T,
+        /// Step instant, s.
+        time: T,
+    },
+    /// Square wave between `low` and `high` (rad), starting high, `period` (s, > 0).
+    Square {
+        /// Lower level, rad.
+        low: T,
+        /// Upper level, rad.
+        high: T,
+        /// Period, s.
+        period: T,
+    },
+    /// `offset + amplitude·sin(2π·frequency·t + phase)`.
+    Sine {
+        /// Amplitude, rad.
+        amplitude: T,
+        /// Frequency, Hz (≥ 0).
+        frequency: T,
+        /// Phase, rad.
+        phase: T,
+        /// Offset, rad.
+        offset: T,
+    },
+    /// Trapezoidal-velocity move from `from` to `to` (rad) starting at `start` (s).
+    Move {
+        /// Start position, rad.
+        from: T,
+        /// Target position, rad.
+        to: T,
+        /// Start time, s.
+        start: T,
+        /// Speed limit, rad/s (> 0).
+        v_max: T,
+        /// Acceleration limit, rad/s² (> 0).
+        a_max: T,
+    },
+    /// Square wave whose edges are trapezoidal moves (see the [module docs](self)).
+    PlannedSquare {
+        /// Lower level, rad.
+        low: T,
+        /// Upper level, rad.
+        high: T,
+        /// Period, s (> 0).
+        period: T,
+        /// Speed limit, rad/s (> 0).
+        v_max: T,
+        /// Acceleration limit, rad/s² (> 0).
+        a_max: T,
+    },
+}
+
+impl<T: Real> Default for ReferenceConfig<T> {
+    /// The Fig. 3 square wave: 0 → 4 rad, period 2 s (SPEC §3).
+    fn default() -> Self {
+        Self::Square { low: T::zero(), high: T::lit(4.0), period: T::lit(2.0) }
+    }
+}
+
+/// A trapezoidal (or triangular) velocity profile of distance `d ≥ 0`, precomputed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrapezoidalProfile<T> {
+    d: T,
+    a: T,
+    v_peak: T,
+    t_a: T,
+    t_c: T,
+    total: T,
+}
+
+impl<T: Real> TrapezoidalProfile<T> {
+    /// Plans a move of distance `distance ≥ 0` (rad) within `limits`. Errors name
+    /// `distance`, `v_max`, `a_max`.
+    pub fn new(distance: T, limits: MoveLimits<T>) -> Result<Self, ConfigError> {
+        let d = check::non_negative("distance", distance)?;
+        let v = check::positive("v_max", limits.v_max)?;
+        let a = check::positive("a_max", limits.a_max)?;
+        let (v_peak, t_a, t_c) = if d >= v * v / a {
+            (v, v / a, d / v - v / a)
+        } else {
+            let vp = (a * d).sqrt();
+            (vp, vp / a, T::zero())
+        };
+        Ok(Self { d, a, v_peak, t_a, t_c, total: t_a + t_a + t_c })
+    }
+
+    /// Total move time, s.
+    pub fn duration(&self) -> T {
+        self.total
+    }
+
+    /// Peak speed, rad/s (`v_max`, or `√(a_max d)` for a triangular profile).
+    pub fn peak_speed(&self) -> T {
+        self.v_peak
+    }
+
+    /// True if the profile never reaches `v_max` (short move).
+    pub fn is_triangular(&self) -> bool {
+        self.t_c == T::zero()
+    }
+
+    /// Distance covered, speed and acceleration at `tau` s after the start (`(0, 0, 0)`
+    /// before, `(d, 0, 0)` after). Four comparisons, no loop.
+    #[inline]
+    pub fn eval(&self, tau: T) -> (T, T, T) {
+        let half = T::lit(0.5);
+        if tau.is_nan() || tau <= T::zero() {
+            (T::zero(), T::zero(), T::zero())
+        } else if tau < self.t_a {
+            (half * self.a * tau * tau, self.a * tau, self.a)
+        } else if tau < self.t_a + self.t_c {
+            (
+                half * self.a * self.t_a * self.t_a + self.v_peak * (tau - self.t_a),
+                self.v_peak,
+                T::zero(),
+            )
+        } else if tau < self.total {
+            let r = self.total - tau;
+            (self.d - half * self.a * r * r, self.a * r, -self.a)
+        } else {
+            (self.d, T::zero(), T::zero())
+        }
+    }
+}
+
+/// A point-to-point move `from → to` starting at `start` (s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrapezoidalMove<T> {
+    from: T,
+    to: T,
+    dir: T,
+    start: T,
+    profile: TrapezoidalProfile<T>,
+}
+
+impl<T: Real> TrapezoidalMove<T> {
+    /// Plans the move (errors name `from`, `to`, `start`, `v_max`, `a_max`).
+    pub fn new(from: T, to: T, start: T, limits: MoveLimits<T>) -> Result<Self, ConfigError> {
+        let from = check::finite("from", from)?;
+        let to = check::finite("to", to)?;
+        let start = check::finite("start", start)?;
+        let profile = TrapezoidalProfile::new((to - from).abs(), limits)?;
+        Ok(Self { from, to, dir: crate::sgn(to - from), start, profile })
+    }
+
+    /// The velocity profile.
+    pub fn profile(&self) -> &TrapezoidalProfile<T> {
+        &self.profile
+    }
+
+    /// Reference at time `t` (s).
+    #[inline]
+    pub fn at(&self, t: T) -> Reference<T> {
+        let tau = t - self.start;
+        if tau >= self.profile.total {
+            return Reference::hold(self.to);
+        }
+        let (s, v, a) = self.profile.eval(tau);
+        Reference { theta: self.from + self.dir * s, omega: self.dir * v, alpha: self.dir * a }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Gen<T> {
+    Hold(T),
+    Step { amplitude: T, time: T },
+    Square { low: T, high: T, period: T },
+    Sine { amplitude: T, w: T, phase: T, offset: T },
+    Move(TrapezoidalMove<T>),
+    PlannedSquare { low: T, high: T, half: T, profile: TrapezoidalProfile<T> },
+}
+
+/// A validated reference generator built from a [`ReferenceConfig`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceGenerator<T> {
+    cfg: ReferenceConfig<T>,
+    gen: Gen<T>,
+}
+
+impl<T: Real> ReferenceGenerator<T> {
+    /// Validates the configuration; errors name the field (`theta`, `amplitude`, `time`,
+    /// `low`, `high`, `period`, `frequency`, `phase`, `offset`, `from`, `to`, `start`,
+    /// `v_max`, `a_max`).
+    pub fn new(cfg: ReferenceConfig<T>) -> Result<Self, ConfigError> {
+        let gen = match cfg {
+            ReferenceConfig::Hold { theta } => Gen::Hold(check::finite("theta", theta)?),
+            ReferenceConfig::Step { amplitude, time } => Gen::Step {
+                amplitude: check::finite("amplitude", amplitude)?,
+                time: check::finite("time", time)?,
+            },
+            ReferenceConfig::Square { low, high, period } => Gen::Square {
+                low: check::finite("low", low)?,
+                high: check::finite("high", high)?,
+                period: check::positive("period", period)?,
+            },
+            ReferenceConfig::Sine { amplitude, frequency, phase, offset } => Gen::Sine {
+                amplitude: check::finite("amplitude", amplitude)?,
+                w: T::lit(core::f64::consts::TAU) * check::non_negative("frequency", frequency)?,
+                phase: check::finite("phase", phase)?,
+                offset: check::finite("offset", offset)?,
+            },
+            ReferenceConfig::Move { from, to, start, v_max, a_max } => {
+                Gen::Move(TrapezoidalMove::new(from, to, start, MoveLimits { v_max, a_max })?)
+            }
+            ReferenceConfig::PlannedSquare { low, high, period, v_max, a_max } => {
+                let low = check::finite("low", low)?;
+                let high = check::finite("high", high)?;
+                let period = check::positive("period", period)?;
+                let profile =
+                    TrapezoidalProfile::new((high - low).abs(), MoveLimits { v_max, a_max })?;
+                let half = period * T::lit(0.5);
+                if profile.duration() > half {
+                    return Err(ConfigError {
+                        field: "period",
+                        value: period.to_f64_lossy(),
+                        kind: ConfigErrorKind::Inconsistent("each planned move must end within period/2: raise v_max/a_max or the period"),
+                    });
+                }
+                Gen::PlannedSquare { low, high, half, profile }
+            }
+        };
+        Ok(Self { cfg, gen })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ReferenceConfig<T> {
+        &self.cfg
+    }
+
+    /// The reference at time `t` (s); O(1), no loop.
+    #[inline]
+    pub fn at(&self, t: T) -> Reference<T> {
+        let t = if t.is_finite() { t } else { T::zero() };
+        match self.gen {
+            Gen::Hold(theta) => Reference::hold(theta),
+            Gen::Step { amplitude, time } => {
+                Reference::hold(if t >= time { amplitude } else { T::zero() })
+            }
+            Gen::Square { low, high, period } => {
+                let x = t / period;
+                let frac = x - x.floor();
+                Reference::hold(if frac < T::lit(0.5) { high } else { low })
+            }
+            Gen::Sine { amplitude, w, phase, offset } => {
+                let (s, c) = (w * t + phase).sin_cos();
+                Reference {
+                    theta: offset + amplitude * s,
+                    omega: w * amplitude * c,
+                    alpha: -w * w * amplitude * s,
+                }
+            }
+            Gen::Move(m) => m.at(t),
+            Gen::PlannedSquare { low, high, half, profile } => {
+                let n = (t / half).floor();
+                let tau = t - n * half;
+                // even segment: low → high; odd: high → low (n may be negative before t = 0).
+                let even = (n * T::lit(0.5)).floor() * T::lit(2.0) == n;
+                let (from, dir) = if even {
+                    (low, crate::sgn(high - low))
+                } else {
+                    (high, crate::sgn(low - high))
+                };
+                let (s, v, a) = profile.eval(tau);
+                Reference { theta: from + dir * s, omega: dir * v, alpha: dir * a }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gen(c: ReferenceConfig<f64>) -> ReferenceGenerator<f64> {
+        ReferenceGenerator::new(c).unwrap()
+    }
+
+    #[test]
+    fn step_square_sine() {
+        let s = gen(ReferenceConfig::Step { amplitude: 4.0, time: 0.5 });
+        assert_eq!(s.at(0.49).theta, 0.0);
+        assert_eq!(s.at(0.5).theta, 4.0);
+        let q = gen(ReferenceConfig::default());
+        for (t, v) in [(0.0, 4.0), (0.99, 4.0), (1.0, 0.0), (1.99, 0.0), (2.0, 4.0), (3.5, 0.0)] {
+            assert_eq!(q.at(t), Reference::hold(v), "t={t}");
+        }
+        let w =
+            gen(ReferenceConfig::Sine { amplitude: 4.0, frequency: 0.5, phase: 0.0, offset: 1.0 });
+        // t = 0.5 s: sin(π/2) = 1 -> θ = 5, ω = 0, α = −π²·4.
+        let r = w.at(0.5);
+        assert!((r.theta - 5.0).abs() < 1e-12 && r.omega.abs() < 1e-12);
+        assert!((r.alpha + 4.0 * core::f64::consts::PI.powi(2)).abs() < 1e-9);
+        // ω is the derivative of θ (central difference), α of ω.
+        for k in 0..40 {
+            let t = 0.1 * k as f64;
+            let h = 1e-6;
+            assert!(
+                ((w.at(t + h).theta - w.at(t - h).theta) / (2.0 * h) - w.at(t).omega).abs() < 1e-6
+            );
+            assert!(
+                ((w.at(t + h).omega - w.at(t - h).omega) / (2.0 * h) - w.at(t).alpha).abs() < 1e-5
+            );
+        }
+        assert_eq!(q.at(f64::NAN), q.at(0.0));
+    }
+
+    #[test]
+    fn trapezoid_matches_analytic_time_limits_and_target() {
+        // d = 4, v = 10, a = 100: d ≥ v²/a = 1 -> trapezoid, T = d/v + v/a = 0.4 + 0.1 = 0.5 s.
+        let m =
+            TrapezoidalMove::<f64>::new(1.0, 5.0, 0.2, MoveLimits { v_max: 10.0, a_max: 100.0 })
+                .unwrap();
+        assert!((m.profile().duration() - 0.5).abs() < 1e-12);
+        assert!(!m.profile().is_triangular());
+        check_profile(&m, 0.2, 0.7, 10.0, 100.0);
+        assert_eq!(m.at(0.7).theta, 5.0);
+        assert_eq!(m.at(100.0), Reference::hold(5.0));
+        assert_eq!(m.at(0.0), Reference::hold(1.0));
+        // Short move backwards: d = 0.25 < 1 -> triangular, T = 2√(d/a) = 0.1 s, v_peak = 5.
+        let m =
+            TrapezoidalMove::<f64>::new(0.0, -0.25, 0.0, MoveLimits { v_max: 10.0, a_max: 100.0 })
+                .unwrap();
+        assert!(m.profile().is_triangular());
+        assert!((m.profile().duration() - 0.1).abs() < 1e-12);
+        assert!((m.profile().peak_speed() - 5.0).abs() < 1e-12);
+        check_profile(&m, 0.0, 0.1, 10.0, 100.0);
+        assert_eq!(m.at(0.1).theta, -0.25);
+        // Zero-length move stays put.
+        let z = TrapezoidalMove::new(2.0, 2.0, 0.0, MoveLimits { v_max: 1.0, a_max: 1.0 }).unwrap();
+        assert_eq!(z.at(0.5), Reference::hold(2.0));
+    }
+
+    /// Sampled checks: |v| ≤ v_max, |a| ≤ a_max, θ continuous (steps ≤ v_max·dt), ω is the
+    /// derivative of θ, and θ reaches the target at `t_end`.
+    fn check_profile(m: &TrapezoidalMove<f64>, t0: f64, t_end: f64, v: f64, a: f64) {
+        let dt = 1e-5;
+        let n = ((t_end - t0) / dt) as usize + 100;
+        let mut prev = m.at(t0 - dt);
+        for k in 0..n {
+            let t = t0 + k as f64 * dt;
+            let r = m.at(t);
+            assert!(r.omega.abs() <= v * (1.0 + 1e-12) && r.alpha.abs() <= a);
+            assert!((r.theta - prev.theta).abs() <= v * dt * (1.0 + 1e-9), "jump at {t}");
+            assert!(
+                (r.omega - prev.omega).abs() <= a * dt * (1.0 + 1e-9) + 1e-12,
+                "speed jump at {t}"
+            );
+            prev = r;
+        }
+        let mid = t0 + 0.37 * (t_end - t0);
+        let h = 1e-7;
+        assert!(
+            ((m.at(mid + h).theta - m.at(mid - h).theta) / (2.0 * h) - m.at(mid).omega).abs()
+                < 1e-4
+        );
+    }
+
+    #[test]
+    fn planned_square_edges_start_moves_and_levels_are_held() {
+        let g = gen(ReferenceConfig::PlannedSquare {
+            low: 0.0,
+            high: 4.0,
+            period: 2.0,
+            v_max: 10.0,
+            a_max: 100.0,
+        });
+        // Each move takes 0.5 s (see above); levels held in between.
+        assert_eq!(g.at(0.0).theta, 0.0);
+        assert_eq!(g.at(0.6), Reference::hold(4.0));
+        assert_eq!(g.at(1.0).theta, 4.0);
+        assert!(g.at(1.25).omega < 0.0);
+        assert_eq!(g.at(1.9), Reference::hold(0.0));
+        assert!((g.at(2.25).theta - 2.0).abs() < 1e-9); // symmetric profile: half-way at T/2
+        assert_eq!(g.at(3.7), Reference::hold(0.0));
+        // Too slow a planner for the period is rejected.
+        let e = ReferenceGenerator::new(ReferenceConfig::PlannedSquare {
+            low: 0.0,
+            high: 4.0,
+            period: 2.0,
+            v_max: 1.0,
+            a_max: 100.0,
+        });
+        assert_eq!(e.unwrap_err().field, "period");
+        let e = ReferenceGenerator::new(ReferenceConfig::Move {
+            from: 0.0,
+            to: 1.0,
+            start: 0.0,
+            v_max: 0.0,
+            a_max: 1.0,
+        });
+        assert_eq!(e.unwrap_err().field, "v_max");
+        let e = ReferenceGenerator::new(ReferenceConfig::<f64>::Square {
+            low: 0.0,
+            high: f64::NAN,
+            period: 1.0,
+        });
+        assert_eq!(e.unwrap_err().field, "high");
+    }
+}
