@@ -1,0 +1,376 @@
+//! The scenario schema: [`SimConfig`] and its parts, read straight from TOML by the CLI.
+//!
+//! Every struct rejects unknown keys and has defaults for every field (the paper's values
+//! where the paper gives them, SPEC §3 assumptions otherwise), so a scenario file states
+//! only what differs. [`SimConfig::validate`] checks everything once and names the dotted
+//! key path of the first bad value.
+
+use crate::controller::ControllerConfig;
+use crate::error::{check, SimError};
+use crate::events::Event;
+use crate::friction::Friction;
+use crate::metrics::MetricsConfig;
+use crate::motor::MotorParams;
+use pmsm_control::{CurrentLoopConfig, VelocityEstimatorConfig};
+use serde::{Deserialize, Serialize};
+
+/// A complete scenario: plant, drive, sensors, reference, controllers, events, metrics.
+/// See the crate docs for a full TOML example.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Scenario name (free text, for reports).
+    pub name: String,
+    /// What the scenario shows (free text).
+    pub description: String,
+    /// Sample period, integration substeps and run length.
+    pub timing: Timing,
+    /// True motor parameters (default: paper Table 1).
+    pub motor: MotorParams,
+    /// Friction law (default none).
+    pub friction: Friction,
+    /// Initial load torque.
+    pub load: Load,
+    /// Initial mechanical state.
+    pub initial: Initial,
+    /// Ideal current source (paper mode, default) or the dq drive.
+    pub current: CurrentMode,
+    /// Position/speed sensors.
+    pub sensors: Sensors,
+    /// Seeded Gaussian sensor noise (default off).
+    pub noise: Noise,
+    /// The controllers to run, each on its own copy of the scenario.
+    pub controllers: Vec<ControllerConfig>,
+    /// Scheduled plant changes.
+    pub events: Vec<Event>,
+    /// Metric definitions.
+    pub metrics: MetricsConfig,
+    /// Runaway bounds that stop a diverging run.
+    pub limits: RunawayLimits,
+    /// Trace output options.
+    pub output: Output,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            name: String::new(),
+            description: String::new(),
+            timing: Timing::default(),
+            motor: MotorParams::table1(),
+            friction: Friction::None,
+            load: Load::default(),
+            initial: Initial::default(),
+            current: CurrentMode::default(),
+            sensors: Sensors::default(),
+            noise: Noise::default(),
+            controllers: Vec::new(),
+            events: Vec::new(),
+            metrics: MetricsConfig::default(),
+            limits: RunawayLimits::default(),
+            output: Output::default(),
+        }
+    }
+}
+
+/// Sampling and integration. TOML table `[timing]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timing {
+    /// Position-controller sample period T_s, s, in (0, 1]. Default 100 µs **[assumed]**
+    /// (SPEC §3).
+    pub ts: f64,
+    /// RK4 substeps per T_s (≥ 1). Default 10, i.e. a 10 µs step **[assumed]** (SPEC §3).
+    /// In dq mode it must be a multiple of `current.rate_multiple`.
+    pub substeps: u32,
+    /// Run length T, s (> 0); the run has `round(T/T_s)` samples. Default 4 s (SPEC §3).
+    pub duration: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Self { ts: 1e-4, substeps: 10, duration: 4.0 }
+    }
+}
+
+/// Initial load. TOML table `[load]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Load {
+    /// Load torque T_L at t = 0, N·m (finite). Default 0. Changed by events.
+    pub torque: f64,
+}
+
+/// Initial mechanical state (currents start at 0). TOML table `[initial]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Initial {
+    /// θ(0), rad. Default 0.
+    pub theta: f64,
+    /// ω(0), rad/s. Default 0.
+    pub omega: f64,
+}
+
+/// How the q-axis current follows the controller's command. TOML table `[current]`,
+/// `kind = "ideal" | "dq"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum CurrentMode {
+    /// Paper mode (§5, eqs. 8–11): an ideal current source, `i_q = i_q*`, `i_d = 0`,
+    /// `T_e = K_t i_q`; the plant state is (θ, ω).
+    Ideal(IdealCurrent),
+    /// The drive: voltage-driven dq electrical dynamics (eqs. 1–2), the controller core's
+    /// [`pmsm_control::CurrentLoop`] at `rate_multiple` times the position rate, and an
+    /// average-value inverter limited to `V_dc/√3` (no PWM ripple).
+    Dq(DqCurrent),
+}
+
+impl Default for CurrentMode {
+    fn default() -> Self {
+        CurrentMode::Ideal(IdealCurrent::default())
+    }
+}
+
+/// Ideal current source options.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IdealCurrent {
+    /// Drive current limit |i_q*| ≤ `limit`, A (> 0); absent = unlimited (paper).
+    pub limit: Option<f64>,
+}
+
+/// The dq drive.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DqCurrent {
+    /// The current controller (its own nominal motor model, gains, its `v_dc` belief).
+    /// Default: the core's default (Table 1 motor, 1 kHz bandwidth, V_dc = 300 V).
+    pub current_loop: CurrentLoopConfig<f64>,
+    /// Current-loop samples per position sample (≥ 1): the current loop runs at
+    /// `rate_multiple / T_s`. Default 2 (20 kHz at T_s = 100 µs, SPEC §4).
+    pub rate_multiple: u32,
+    /// True DC-link voltage of the inverter, V (> 0): the applied vector is limited to
+    /// `|u| ≤ v_dc/√3` (average-value model: the mean voltage over a PWM period, no ripple).
+    /// Default 300 V **[assumed]**.
+    pub v_dc: f64,
+    /// One-sample computation delay: the voltage computed at current-loop sample j is
+    /// applied over sample j + 1 (as on a real drive that updates the PWM at the next
+    /// period). Default false.
+    pub delay: bool,
+    /// Drive current limit |i_q*| ≤ `limit`, A (> 0); absent = unlimited. SPEC §4 suggests
+    /// 3× rated ≈ 11.1 A.
+    pub limit: Option<f64>,
+}
+
+impl Default for DqCurrent {
+    fn default() -> Self {
+        Self {
+            current_loop: CurrentLoopConfig::default(),
+            rate_multiple: 2,
+            v_dc: 300.0,
+            delay: false,
+            limit: None,
+        }
+    }
+}
+
+/// Position/speed sensing. TOML table `[sensors]`, `kind = "ideal" | "encoder"`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Sensors {
+    /// θ and ω exactly (plus the configured noise).
+    #[default]
+    Ideal,
+    /// Incremental encoder (quantised θ) with a speed estimator from the controller core.
+    Encoder(EncoderSensor),
+}
+
+/// Encoder and speed estimator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderSensor {
+    /// Counts per mechanical revolution after quadrature decoding (≥ 1). Default 4096.
+    /// The simulated counter reads `⌊θ·counts_per_rev/2π⌋` (θ including position noise).
+    pub counts_per_rev: u32,
+    /// Hardware counter width, bits, in [2, 32] (the counter wraps; the core's
+    /// [`pmsm_control::Encoder`] unwraps it). Default 16.
+    pub counter_bits: u8,
+    /// Speed estimator run at the position rate on the encoder angle. Default: PLL at
+    /// 2π·100 rad/s.
+    pub speed: VelocityEstimatorConfig<f64>,
+}
+
+impl Default for EncoderSensor {
+    fn default() -> Self {
+        Self { counts_per_rev: 4096, counter_bits: 16, speed: VelocityEstimatorConfig::default() }
+    }
+}
+
+/// Seeded Gaussian sensor noise (standard deviations; 0 = off). TOML table `[noise]`.
+/// The stream is [`crate::rng::Rng`] seeded by `seed`: the same seed gives the same trace.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Noise {
+    /// Seed of the noise stream. Default 0.
+    pub seed: u64,
+    /// Position noise σ_θ, rad (≥ 0); added before encoder quantisation. Default 0.
+    pub theta: f64,
+    /// Speed noise σ_ω, rad/s (≥ 0); ideal sensors only (an encoder's speed comes from its
+    /// estimator). Default 0.
+    pub omega: f64,
+    /// Current noise σ_i on each of i_d, i_q as the current loop and the controllers see
+    /// them, A (≥ 0). Default 0.
+    pub current: f64,
+}
+
+/// Runaway bounds: a run whose state leaves them (or becomes non-finite) stops with
+/// [`SimError::Diverged`]. TOML table `[limits]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunawayLimits {
+    /// Largest |ω|, rad/s (> 0). Default 1e4 rad/s (≈ 95 500 rpm).
+    pub omega: f64,
+    /// Largest |θ|, rad (> 0). Default 1e6 rad.
+    pub theta: f64,
+    /// Largest |i_d|, |i_q| (dq mode), A (> 0). Default 1e5 A.
+    pub current: f64,
+}
+
+impl Default for RunawayLimits {
+    fn default() -> Self {
+        Self { omega: 1e4, theta: 1e6, current: 1e5 }
+    }
+}
+
+/// Trace options. TOML table `[output]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// Keep every this-many position samples in the trace (≥ 1). Default 1.
+    pub decimation: u32,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self { decimation: 1 }
+    }
+}
+
+impl SimConfig {
+    /// Number of position samples of the run, `round(duration/ts)`.
+    pub fn n_ticks(&self) -> u64 {
+        (self.timing.duration / self.timing.ts).round() as u64
+    }
+
+    /// Checks every value (plant, drive, sensors, reference, each controller, events,
+    /// metrics); the error names the dotted key path of the first bad one.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let t = &self.timing;
+        check::in_range("timing.ts", t.ts, f64::MIN_POSITIVE, 1.0)?;
+        if t.substeps == 0 {
+            return Err(SimError::invalid("timing.substeps", "must be an integer >= 1, got 0"));
+        }
+        check::positive("timing.duration", t.duration)?;
+        if self.n_ticks() == 0 {
+            return Err(SimError::invalid(
+                "timing.duration",
+                format!("must be at least one sample ts = {}", t.ts),
+            ));
+        }
+        if self.n_ticks() > 1_000_000_000 {
+            return Err(SimError::invalid("timing.duration", "more than 1e9 samples"));
+        }
+        self.motor.validate("motor")?;
+        let h = t.ts / t.substeps as f64;
+        self.friction.validate("friction", h, self.motor.j)?;
+        check::finite("load.torque", self.load.torque)?;
+        check::finite("initial.theta", self.initial.theta)?;
+        check::finite("initial.omega", self.initial.omega)?;
+        match &self.current {
+            CurrentMode::Ideal(c) => {
+                if let Some(l) = c.limit {
+                    check::positive("current.limit", l)?;
+                }
+            }
+            CurrentMode::Dq(c) => {
+                if c.rate_multiple == 0 {
+                    return Err(SimError::invalid(
+                        "current.rate_multiple",
+                        "must be an integer >= 1, got 0",
+                    ));
+                }
+                if t.substeps % c.rate_multiple != 0 {
+                    return Err(SimError::invalid(
+                        "timing.substeps",
+                        format!(
+                            "must be a multiple of current.rate_multiple = {}, got {}",
+                            c.rate_multiple, t.substeps
+                        ),
+                    ));
+                }
+                check::positive("current.v_dc", c.v_dc)?;
+                if let Some(l) = c.limit {
+                    check::positive("current.limit", l)?;
+                }
+                pmsm_control::CurrentLoop::new(c.current_loop, t.ts / c.rate_multiple as f64)
+                    .map_err(|e| SimError::from_control("current.current_loop", e))?;
+            }
+        }
+        match &self.sensors {
+            Sensors::Ideal => {}
+            Sensors::Encoder(e) => {
+                pmsm_control::Encoder::new(pmsm_control::EncoderConfig {
+                    counts_per_rev: e.counts_per_rev,
+                    counter_bits: e.counter_bits,
+                })
+                .map_err(|err| SimError::from_control("sensors", err))?;
+                pmsm_control::VelocityEstimator::new(e.speed, t.ts)
+                    .map_err(|err| SimError::from_control("sensors.speed", err))?;
+                if self.noise.omega != 0.0 {
+                    return Err(SimError::invalid(
+                        "noise.omega",
+                        "applies to ideal sensors only (an encoder's speed comes from its estimator); set 0",
+                    ));
+                }
+            }
+        }
+        check::non_negative("noise.theta", self.noise.theta)?;
+        check::non_negative("noise.omega", self.noise.omega)?;
+        check::non_negative("noise.current", self.noise.current)?;
+        let mut names = std::collections::HashSet::new();
+        for (i, c) in self.controllers.iter().enumerate() {
+            let prefix = format!("controllers[{i}]");
+            c.build(t.ts, &prefix)?;
+            if !names.insert(c.name.as_str()) {
+                return Err(SimError::invalid(
+                    format!("{prefix}.name"),
+                    format!("duplicate controller name `{}`", c.name),
+                ));
+            }
+        }
+        let base =
+            crate::plant::PlantParams::new(&self.motor, self.friction.clone(), self.load.torque);
+        let order = crate::events::schedule(&self.events, t.ts, &base)?;
+        // The stiffness bound on the Stribeck regularisation must hold for the smallest J.
+        let mut p = base;
+        for &(_, i) in &order {
+            self.events[i].action.apply(&mut p);
+            if p.j < self.motor.j {
+                self.friction.validate(&format!("events[{i}].action"), h, p.j).map_err(|_| {
+                    SimError::invalid(
+                        format!("events[{i}].action"),
+                        "lowers J below the value for which friction.eps keeps RK4 stable",
+                    )
+                })?;
+            }
+        }
+        self.metrics.validate("metrics", t.ts)?;
+        check::positive("limits.omega", self.limits.omega)?;
+        check::positive("limits.theta", self.limits.theta)?;
+        check::positive("limits.current", self.limits.current)?;
+        if self.output.decimation == 0 {
+            return Err(SimError::invalid("output.decimation", "must be an integer >= 1, got 0"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,645 @@
+//! Performance metrics of a run (SPEC §5), computed in one streaming pass over the rows, so
+//! the same code serves a full trace ([`Metrics::from_trace`]) and flat-memory sweeps
+//! ([`MetricsSink`]).
+//!
+//! # Conventions
+//!
+//! * Sampling: every metric uses the position-rate rows k = 0 … n − 1 (t_k = k·T_s) of the
+//!   *true* plant state; integrals are rectangle sums `Σ f(t_k)·T_s` over `[0, T)`, with
+//!   `T = n·T_s` the run length.
+//! * Error: `e = θ_d − θ` (rad), the controller core's sign convention.
+//! * Command: `u = i_q*`, the controller output (A), before the drive's current limit.
+//! * **Reference steps** are detected from the reference itself: row k is a step when
+//!   `|θ_d,k − θ_d,k−1 − θ̇_d,k−1·T_s| > step_threshold` (a jump its own derivative does not
+//!   explain, so sines and planner moves are not steps); row 0 is a step when
+//!   `|θ_d,0 − θ_0| > step_threshold`, from θ_0. A step goes from `from` (the previous
+//!   reference, or θ_0) to `to = θ_d,k`.
+//! * **Windows:** a step's window runs from its row to the row before the next step or event
+//!   (or the end); an event's window from its row to the row before the next event or step.
+//! * **Quiet rows** (for the "steady" chattering figures): rows at least `quiet_after`
+//!   seconds after the last step, event or the start of the run.
+
+use crate::error::{check, SimError};
+use crate::sink::{Row, RunInfo, Sink};
+use crate::trace::Trace;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the metric definitions. TOML table `[metrics]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Settling band as a fraction of the step size, in (0, 1). Default 0.02 (2 %).
+    pub band: f64,
+    /// Smallest unexplained reference jump counted as a step, rad (> 0). Default 1e-3 rad.
+    pub step_threshold: f64,
+    /// Error band for "recovered" after an event, rad (> 0). Default 0.01 rad.
+    pub recovery_band: f64,
+    /// Cut-off of the high-pass filter for the high-frequency RMS of u, Hz (> 0, below the
+    /// Nyquist frequency 1/(2T_s)). Default 100 Hz.
+    pub hp_cutoff: f64,
+    /// A row is quiet this long after the last step or event, s (≥ 0). Default 0.3 s.
+    pub quiet_after: f64,
+    /// Window at the end of the run for the final error and the Ê drift rate, s (> 0).
+    /// Default 0.2 s.
+    pub final_window: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            band: 0.02,
+            step_threshold: 1e-3,
+            recovery_band: 0.01,
+            hp_cutoff: 100.0,
+            quiet_after: 0.3,
+            final_window: 0.2,
+        }
+    }
+}
+
+impl MetricsConfig {
+    /// Validates the fields under `prefix` (normally `"metrics"`) for sample period `ts`.
+    pub fn validate(&self, prefix: &str, ts: f64) -> Result<(), SimError> {
+        let p = |f: &str| format!("{prefix}.{f}");
+        check::in_range(&p("band"), self.band, f64::MIN_POSITIVE, 0.999)?;
+        check::positive(&p("step_threshold"), self.step_threshold)?;
+        check::positive(&p("recovery_band"), self.recovery_band)?;
+        check::positive(&p("hp_cutoff"), self.hp_cutoff)?;
+        if self.hp_cutoff >= 0.5 / ts {
+            return Err(SimError::invalid(
+                p("hp_cutoff"),
+                format!(
+                    "must be below the Nyquist frequency {} Hz, got {}",
+                    0.5 / ts,
+                    self.hp_cutoff
+                ),
+            ));
+        }
+        check::non_negative(&p("quiet_after"), self.quiet_after)?;
+        check::positive(&p("final_window"), self.final_window)?;
+        Ok(())
+    }
+}
+
+/// Response to one reference step (window: see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepMetrics {
+    /// Time of the step, s.
+    pub time: f64,
+    /// Value before the step, rad.
+    pub from: f64,
+    /// Target, rad.
+    pub to: f64,
+    /// Rise time 10–90 %: time between the first rows where the progress
+    /// `(θ − from)/(to − from)` reaches 0.1 and 0.9, s; `None` if 90 % is not reached.
+    pub rise_time: Option<f64>,
+    /// Overshoot: `max(0, max progress − 1)·100`, % of the step.
+    pub overshoot: f64,
+    /// 2 % settling time: from the step to the end of the last row outside
+    /// `|θ − to| ≤ band·|to − from|`, s; `None` if the window's last row is outside.
+    pub settling_time: Option<f64>,
+    /// Steady-state error: `e` at the window's last row, rad.
+    pub steady_state_error: f64,
+}
+
+/// Response to one scheduled event (window: see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EventMetrics {
+    /// Time of the row where the event took effect, s.
+    pub time: f64,
+    /// Peak deviation: `max |e|` over the window, rad.
+    pub peak_deviation: f64,
+    /// Recovery time: from the event to the end of the last row with
+    /// `|e| > recovery_band`, s (0 if none); `None` if the window's last row is outside.
+    pub recovery_time: Option<f64>,
+}
+
+/// The metrics of one run (SPEC §5). Units: rad, s, A, J.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Run length T = n·T_s covered by the rows, s.
+    pub duration: f64,
+    /// IAE = ∫|e| dt over [0, T), rad·s.
+    pub iae: f64,
+    /// ISE = ∫e² dt over [0, T), rad²·s.
+    pub ise: f64,
+    /// ITAE = ∫t|e| dt over [0, T), rad·s².
+    pub itae: f64,
+    /// max |e| over the run, rad.
+    pub max_abs_error: f64,
+    /// Mean |e| over the last `final_window` seconds, rad.
+    pub final_error: f64,
+    /// One entry per detected reference step.
+    pub steps: Vec<StepMetrics>,
+    /// One entry per row where an event took effect.
+    pub events: Vec<EventMetrics>,
+    /// Peak command max |u|, A.
+    pub peak_command: f64,
+    /// RMS command √(∫u² dt / T), A.
+    pub rms_command: f64,
+    /// Copper loss ∫1.5·R·(i_d² + i_q²) dt with the true R and currents, J.
+    pub copper_loss: f64,
+    /// Chattering, total variation per second over the whole run: Σ_{k≥1}|u_k − u_{k−1}| / T,
+    /// A/s (includes the jumps at reference steps).
+    pub tv_per_s: f64,
+    /// The same sum over quiet rows only, divided by their duration, A/s; `None` if no row is
+    /// quiet.
+    pub tv_per_s_steady: Option<f64>,
+    /// RMS of the high-passed command over the whole run, A. Filter: first-order RC
+    /// high-pass, `y_k = a(y_{k−1} + u_k − u_{k−1})`, `a = τ/(τ + T_s)`,
+    /// `τ = 1/(2π f_c)`, `y_0 = 0` (backward-Euler discretisation of `τs/(τs + 1)`).
+    pub hf_rms: f64,
+    /// The same RMS over quiet rows only, A; `None` if no row is quiet.
+    pub hf_rms_steady: Option<f64>,
+    /// Duration of the quiet rows, s.
+    pub steady_time: f64,
+    /// Ê at the last row, A (`None` without adaptation).
+    pub e_hat_end: Option<f64>,
+    /// max Ê over the run, A.
+    pub e_hat_max: Option<f64>,
+    /// Ê drift rate over the final window: (Ê_end − Ê at the window's first row) / its
+    /// duration, A/s.
+    pub e_hat_drift: Option<f64>,
+    /// Fraction of rows whose output was clipped by the controller's limit.
+    pub saturated_fraction: f64,
+    /// Number of rows with a controller fault bit set.
+    pub fault_rows: u64,
+}
+
+#[derive(Clone, Debug)]
+struct StepAcc {
+    t0: f64,
+    from: f64,
+    to: f64,
+    t10: Option<f64>,
+    t90: Option<f64>,
+    max_progress: f64,
+    last_outside_end: Option<f64>,
+    last_inside: bool,
+    last_e: f64,
+}
+
+#[derive(Clone, Debug)]
+struct EventAcc {
+    t0: f64,
+    peak: f64,
+    last_outside_end: Option<f64>,
+    last_inside: bool,
+}
+
+/// Streaming metrics: a [`Sink`] that keeps only running sums (flat memory apart from one
+/// entry per step and per event). Call [`MetricsSink::finish`] after the run.
+#[derive(Clone, Debug)]
+pub struct MetricsSink {
+    cfg: MetricsConfig,
+    ts: f64,
+    final_start: u64,
+    hp_a: f64,
+    rows: u64,
+    iae: f64,
+    ise: f64,
+    itae: f64,
+    max_abs_e: f64,
+    final_sum: f64,
+    final_rows: u64,
+    steps: Vec<StepMetrics>,
+    events: Vec<EventMetrics>,
+    step: Option<StepAcc>,
+    event: Option<EventAcc>,
+    peak_u: f64,
+    sum_u2: f64,
+    copper: f64,
+    tv: f64,
+    tv_steady: f64,
+    hp_y: f64,
+    hp_sum2: f64,
+    hp_sum2_steady: f64,
+    steady_rows: u64,
+    last_disturb: u64,
+    prev: Option<(f64, f64, f64)>, // (u, theta_ref, omega_ref) of the previous row
+    e_hat_end: Option<f64>,
+    e_hat_max: Option<f64>,
+    e_hat_final_start: Option<(f64, f64)>, // (t, Ê)
+    last_t: f64,
+    saturated: u64,
+    fault_rows: u64,
+}
+
+impl MetricsSink {
+    /// A fresh accumulator with the given definitions.
+    pub fn new(cfg: MetricsConfig) -> Self {
+        Self {
+            cfg,
+            ts: f64::NAN,
+            final_start: 0,
+            hp_a: 0.0,
+            rows: 0,
+            iae: 0.0,
+            ise: 0.0,
+            itae: 0.0,
+            max_abs_e: 0.0,
+            final_sum: 0.0,
+            final_rows: 0,
+            steps: Vec::new(),
+            events: Vec::new(),
+            step: None,
+            event: None,
+            peak_u: 0.0,
+            sum_u2: 0.0,
+            copper: 0.0,
+            tv: 0.0,
+            tv_steady: 0.0,
+            hp_y: 0.0,
+            hp_sum2: 0.0,
+            hp_sum2_steady: 0.0,
+            steady_rows: 0,
+            last_disturb: 0,
+            prev: None,
+            e_hat_end: None,
+            e_hat_max: None,
+            e_hat_final_start: None,
+            last_t: 0.0,
+            saturated: 0,
+            fault_rows: 0,
+        }
+    }
+
+    fn close_step(&mut self) {
+        if let Some(s) = self.step.take() {
+            let rise_time = match (s.t10, s.t90) {
+                (Some(a), Some(b)) => Some(b - a),
+                _ => None,
+            };
+            let settling_time = if s.last_inside {
+                Some(s.last_outside_end.map_or(0.0, |t| t - s.t0))
+            } else {
+                None
+            };
+            self.steps.push(StepMetrics {
+                time: s.t0,
+                from: s.from,
+                to: s.to,
+                rise_time,
+                overshoot: 100.0 * (s.max_progress - 1.0).max(0.0),
+                settling_time,
+                steady_state_error: s.last_e,
+            });
+        }
+    }
+
+    fn close_event(&mut self) {
+        if let Some(ev) = self.event.take() {
+            let recovery_time = if ev.last_inside {
+                Some(ev.last_outside_end.map_or(0.0, |t| t - ev.t0))
+            } else {
+                None
+            };
+            self.events.push(EventMetrics { time: ev.t0, peak_deviation: ev.peak, recovery_time });
+        }
+    }
+
+    /// The metrics of the rows seen so far (closes the open step and event windows).
+    pub fn finish(mut self) -> Metrics {
+        self.close_step();
+        self.close_event();
+        let n = self.rows.max(1) as f64;
+        let duration = self.rows as f64 * self.ts;
+        let steady_time = self.steady_rows as f64 * self.ts;
+        let e_hat_drift = match (self.e_hat_final_start, self.e_hat_end) {
+            (Some((t0, e0)), Some(e1)) if self.last_t > t0 => Some((e1 - e0) / (self.last_t - t0)),
+            _ => None,
+        };
+        Metrics {
+            duration,
+            iae: self.iae,
+            ise: self.ise,
+            itae: self.itae,
+            max_abs_error: self.max_abs_e,
+            final_error: if self.final_rows > 0 {
+                self.final_sum / self.final_rows as f64
+            } else {
+                f64::NAN
+            },
+            steps: self.steps,
+            events: self.events,
+            peak_command: self.peak_u,
+            rms_command: (self.sum_u2 / n).sqrt(),
+            copper_loss: self.copper,
+            tv_per_s: if duration > 0.0 { self.tv / duration } else { 0.0 },
+            tv_per_s_steady: (self.steady_rows > 0).then(|| self.tv_steady / steady_time),
+            hf_rms: (self.hp_sum2 / n).sqrt(),
+            hf_rms_steady: (self.steady_rows > 0)
+                .then(|| (self.hp_sum2_steady / self.steady_rows as f64).sqrt()),
+            steady_time,
+            e_hat_end: self.e_hat_end,
+            e_hat_max: self.e_hat_max,
+            e_hat_drift,
+            saturated_fraction: self.saturated as f64 / n,
+            fault_rows: self.fault_rows,
+        }
+    }
+}
+
+impl Sink for MetricsSink {
+    fn begin(&mut self, info: &RunInfo) {
+        let cfg = self.cfg.clone();
+        *self = MetricsSink::new(cfg);
+        self.ts = info.ts;
+        let w = (self.cfg.final_window / info.ts).round() as u64;
+        self.final_start = info.n_ticks.saturating_sub(w.max(1));
+        let tau = 1.0 / (std::f64::consts::TAU * self.cfg.hp_cutoff);
+        self.hp_a = tau / (tau + info.ts);
+    }
+
+    fn record(&mut self, r: &Row) {
+        let ts = self.ts;
+        let e = r.theta_ref - r.theta;
+        let ae = e.abs();
+        let u = r.iq_ref;
+        self.rows += 1;
+        self.last_t = r.t;
+
+        // Integrals of the error.
+        self.iae += ae * ts;
+        self.ise += e * e * ts;
+        self.itae += r.t * ae * ts;
+        if ae > self.max_abs_e || ae.is_nan() {
+            self.max_abs_e = ae;
+        }
+        if r.k >= self.final_start {
+            self.final_sum += ae;
+            self.final_rows += 1;
+        }
+
+        // Steps and events open/close windows.
+        let is_step = match self.prev {
+            None => (r.theta_ref - r.theta).abs() > self.cfg.step_threshold,
+            Some((_, th, om)) => (r.theta_ref - th - om * ts).abs() > self.cfg.step_threshold,
+        };
+        if is_step || r.event {
+            self.close_step();
+            self.close_event();
+            self.last_disturb = r.k;
+        }
+        if is_step {
+            let from = self.prev.map_or(r.theta, |(_, th, _)| th);
+            self.step = Some(StepAcc {
+                t0: r.t,
+                from,
+                to: r.theta_ref,
+                t10: None,
+                t90: None,
+                max_progress: f64::NEG_INFINITY,
+                last_outside_end: None,
+                last_inside: false,
+                last_e: e,
+            });
+        }
+        if r.event {
+            self.event =
+                Some(EventAcc { t0: r.t, peak: 0.0, last_outside_end: None, last_inside: false });
+        }
+        if let Some(s) = self.step.as_mut() {
+            let span = s.to - s.from;
+            let p = (r.theta - s.from) / span;
+            if s.t10.is_none() && p >= 0.1 {
+                s.t10 = Some(r.t);
+            }
+            if s.t90.is_none() && p >= 0.9 {
+                s.t90 = Some(r.t);
+            }
+            if p > s.max_progress {
+                s.max_progress = p;
+            }
+            s.last_inside = (r.theta - s.to).abs() <= self.cfg.band * span.abs();
+            if !s.last_inside {
+                s.last_outside_end = Some(r.t + ts);
+            }
+            s.last_e = e;
+        }
+        if let Some(ev) = self.event.as_mut() {
+            if ae > ev.peak {
+                ev.peak = ae;
+            }
+            ev.last_inside = ae <= self.cfg.recovery_band;
+            if !ev.last_inside {
+                ev.last_outside_end = Some(r.t + ts);
+            }
+        }
+
+        // Effort and chattering.
+        let quiet = (r.k - self.last_disturb) as f64 * ts >= self.cfg.quiet_after;
+        if u.abs() > self.peak_u {
+            self.peak_u = u.abs();
+        }
+        self.sum_u2 += u * u;
+        self.copper += r.p_copper * ts;
+        if let Some((u_prev, _, _)) = self.prev {
+            let du = u - u_prev;
+            self.tv += du.abs();
+            self.hp_y = self.hp_a * (self.hp_y + du);
+            if quiet {
+                self.tv_steady += du.abs();
+            }
+        }
+        self.hp_sum2 += self.hp_y * self.hp_y;
+        if quiet {
+            self.hp_sum2_steady += self.hp_y * self.hp_y;
+            self.steady_rows += 1;
+        }
+
+        // Adaptation.
+        if r.e_hat.is_finite() {
+            self.e_hat_end = Some(r.e_hat);
+            self.e_hat_max = Some(self.e_hat_max.map_or(r.e_hat, |m: f64| m.max(r.e_hat)));
+            if self.e_hat_final_start.is_none() && r.k >= self.final_start {
+                self.e_hat_final_start = Some((r.t, r.e_hat));
+            }
+        }
+        if r.saturated {
+            self.saturated += 1;
+        }
+        if r.fault != 0 {
+            self.fault_rows += 1;
+        }
+        self.prev = Some((u, r.theta_ref, r.omega_ref));
+    }
+}
+
+impl Metrics {
+    /// Metrics of a recorded trace. Equal to the streaming metrics of the same run when the
+    /// trace kept every row (`decimation = 1`); a decimated trace is treated as a run sampled
+    /// at `decimation·T_s` (events on dropped rows are lost).
+    pub fn from_trace(trace: &Trace, cfg: &MetricsConfig) -> Metrics {
+        let mut sink = MetricsSink::new(cfg.clone());
+        let ts = trace.ts * trace.decimation.max(1) as f64;
+        sink.begin(&RunInfo { ts, n_ticks: trace.len() as u64 });
+        for (i, mut row) in trace.rows().enumerate() {
+            row.k = i as u64;
+            sink.record(&row);
+        }
+        sink.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feeds `n` rows at `ts` built by `f(k, t) -> Row`.
+    fn run(cfg: MetricsConfig, ts: f64, n: u64, f: impl Fn(u64, f64) -> Row) -> Metrics {
+        let mut m = MetricsSink::new(cfg);
+        m.begin(&RunInfo { ts, n_ticks: n });
+        for k in 0..n {
+            let t = k as f64 * ts;
+            let mut r = f(k, t);
+            r.k = k;
+            r.t = t;
+            m.record(&r);
+        }
+        m.finish()
+    }
+
+    fn row() -> Row {
+        Row { s: f64::NAN, e_hat: f64::NAN, ud: f64::NAN, uq: f64::NAN, ..Row::default() }
+    }
+
+    #[test]
+    fn error_integrals_of_a_constant_error() {
+        // e = 0.1 rad for 1 s at 1 ms: IAE = 0.1, ISE = 0.01,
+        // ITAE = 0.1·Σ k·ts·ts = 0.1·ts²·n(n−1)/2 = 0.1·0.4995.
+        let m = run(MetricsConfig::default(), 1e-3, 1000, |_, _| Row { theta_ref: 0.1, ..row() });
+        assert!((m.iae - 0.1).abs() < 1e-12);
+        assert!((m.ise - 0.01).abs() < 1e-12);
+        assert!((m.itae - 0.04995).abs() < 1e-12);
+        assert!((m.final_error - 0.1).abs() < 1e-12);
+        assert_eq!(m.duration, 1.0);
+        // A step from θ_0 = 0 to 0.1 at t = 0 is detected, never approached.
+        assert_eq!(m.steps.len(), 1);
+        assert_eq!(m.steps[0].rise_time, None);
+        assert_eq!(m.steps[0].settling_time, None);
+    }
+
+    #[test]
+    fn first_order_step_response_by_hand() {
+        // θ = 1 − e^{−t/τ}, τ = 0.1 s: rise 10–90 % = τ ln 9 = 0.2197 s,
+        // 2 % settling = τ ln 50 = 0.3912 s, no overshoot, ss error e^{−T/τ} at the end.
+        let tau = 0.1;
+        let ts = 1e-4;
+        let m = run(MetricsConfig::default(), ts, 20_000, |_, t| Row {
+            theta_ref: 1.0,
+            theta: 1.0 - (-t / tau).exp(),
+            ..row()
+        });
+        let s = &m.steps[0];
+        assert_eq!((s.from, s.to), (0.0, 1.0));
+        assert!((s.rise_time.unwrap() - tau * 9f64.ln()).abs() < 2.0 * ts, "{s:?}");
+        assert!((s.settling_time.unwrap() - tau * 50f64.ln()).abs() < 2.0 * ts, "{s:?}");
+        assert_eq!(s.overshoot, 0.0);
+        assert!(s.steady_state_error.abs() < 1e-8);
+    }
+
+    #[test]
+    fn second_order_overshoot_by_hand() {
+        // Underdamped unit step, ζ = 0.5, ω_n = 20 rad/s: overshoot
+        // 100·exp(−πζ/√(1−ζ²)) = 16.303 %.
+        let (z, wn) = (0.5f64, 20.0f64);
+        let wd = wn * (1.0 - z * z).sqrt();
+        let phi = (z / (1.0 - z * z).sqrt()).atan();
+        let m = run(MetricsConfig::default(), 1e-4, 20_000, |_, t| Row {
+            theta_ref: 2.0,
+            theta: 2.0
+                * (1.0
+                    - (-z * wn * t).exp() * (wd * t).cos()
+                    - (-z * wn * t).exp() * phi.tan() * (wd * t).sin()),
+            ..row()
+        });
+        let expect = 100.0 * (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
+        assert!(
+            (m.steps[0].overshoot - expect).abs() < 0.01,
+            "{} vs {expect}",
+            m.steps[0].overshoot
+        );
+    }
+
+    #[test]
+    fn steps_events_and_windows() {
+        // Square reference 0 → 1 at t = 0, 1 → 0 at t = 0.5; θ follows exactly one row late.
+        // Event at t = 0.25 with a 0.05 rad error bump over rows of [0.25, 0.3).
+        let ts = 1e-3;
+        let refv = |k: u64| if k < 500 { 1.0 } else { 0.0 };
+        let m = run(MetricsConfig::default(), ts, 1000, |k, _| {
+            let theta = if k == 0 { 0.0 } else { refv(k - 1) };
+            let bump = if (250..300).contains(&k) { 0.05 } else { 0.0 };
+            Row { theta_ref: refv(k), theta: theta - bump, event: k == 250, ..row() }
+        });
+        assert_eq!(m.steps.len(), 2);
+        assert_eq!(m.steps[1].time, 0.5);
+        assert_eq!((m.steps[1].from, m.steps[1].to), (1.0, 0.0));
+        // The step's window closes at the event: settled one row after the step.
+        assert!((m.steps[0].settling_time.unwrap() - ts).abs() < 1e-12);
+        assert_eq!(m.events.len(), 1);
+        let ev = &m.events[0];
+        assert_eq!(ev.time, 0.25);
+        assert!((ev.peak_deviation - 0.05).abs() < 1e-12);
+        // Outside the 0.01 band over [0.25, 0.3): recovered 0.05 s after the event.
+        assert!((ev.recovery_time.unwrap() - 0.05).abs() < 1e-9, "{ev:?}");
+    }
+
+    #[test]
+    fn sine_reference_is_not_a_step() {
+        let w = std::f64::consts::TAU * 0.5;
+        let m = run(MetricsConfig::default(), 1e-4, 40_000, |_, t| Row {
+            theta_ref: 4.0 * (w * t).sin(),
+            omega_ref: 4.0 * w * (w * t).cos(),
+            theta: 4.0 * (w * t).sin(),
+            ..row()
+        });
+        assert!(m.steps.is_empty());
+        assert_eq!(m.iae, 0.0);
+    }
+
+    #[test]
+    fn chattering_total_variation_and_high_pass_rms() {
+        // u alternating ±1 each row: Σ|Δu| = 2(n − 1) over T = n·ts.
+        let ts = 1e-4;
+        let n = 10_000u64;
+        let m = run(MetricsConfig::default(), ts, n, |k, _| Row {
+            iq_ref: if k % 2 == 0 { 1.0 } else { -1.0 },
+            ..row()
+        });
+        assert!((m.tv_per_s - 2.0 * (n - 1) as f64 / (n as f64 * ts)).abs() < 1e-6);
+        assert_eq!(m.peak_command, 1.0);
+        assert!((m.rms_command - 1.0).abs() < 1e-12);
+        // At Nyquist (5 kHz ≫ 100 Hz) the high-pass passes u almost whole: the steady-state
+        // alternating output has amplitude 2a/(1 + a) ≈ 0.969 for a = τ/(τ + ts).
+        let tau = 1.0 / (std::f64::consts::TAU * 100.0);
+        let a = tau / (tau + ts);
+        let amp = 2.0 * a / (1.0 + a);
+        assert!((m.hf_rms_steady.unwrap() - amp).abs() < 1e-3, "{:?} vs {amp}", m.hf_rms_steady);
+        // Quiet from 0.3 s (no steps: the start counts as the last disturbance).
+        assert!((m.steady_time - 0.7).abs() < 1e-9);
+
+        // A slow 1 Hz sine (≪ 100 Hz): high-passed RMS ≈ (f/f_c)·A/√2 = 0.00707.
+        let m = run(MetricsConfig::default(), ts, 20_000, |_, t| Row {
+            iq_ref: (std::f64::consts::TAU * t).sin(),
+            ..row()
+        });
+        let expect = 0.01 / 2f64.sqrt();
+        assert!((m.hf_rms_steady.unwrap() - expect).abs() < 0.1 * expect, "{:?}", m.hf_rms_steady);
+        // Total variation of a 1 Hz unit sine is 4 per period.
+        assert!((m.tv_per_s - 4.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn adaptation_end_max_and_drift() {
+        // Ê = 2 t A: drift 2 A/s, end ≈ 2·(T − ts), max = end.
+        let ts = 1e-3;
+        let m = run(MetricsConfig::default(), ts, 1000, |_, t| Row { e_hat: 2.0 * t, ..row() });
+        assert!((m.e_hat_drift.unwrap() - 2.0).abs() < 1e-9);
+        assert!((m.e_hat_end.unwrap() - 2.0 * 0.999).abs() < 1e-12);
+        assert_eq!(m.e_hat_max, m.e_hat_end);
+        let m = run(MetricsConfig::default(), ts, 10, |_, _| row());
+        assert_eq!(m.e_hat_end, None);
+    }
+}

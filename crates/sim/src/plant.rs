@@ -1,0 +1,235 @@
+//! The PMSM plant: the true parameters, the state equations (paper eqs. 1–9) and the
+//! fixed-step RK4 integrator.
+//!
+//! Rotor (dq) frame, surface or salient PMSM, all quantities in SI units, θ and ω
+//! mechanical:
+//!
+//! ```text
+//! L_q di_q/dt = u_q − R i_q − ω_e (L_d i_d + λ_af)      eqs. 1, 3, 4     ω_e = P ω   (eq. 5)
+//! L_d di_d/dt = u_d − R i_d + ω_e L_q i_q               eqs. 2, 3
+//! T_e = (3P/2) [λ_af i_q + (L_d − L_q) i_d i_q]          eq. 6
+//! J dω/dt = T_e − B ω − T_L − T_f(ω)                     eq. 7 (+ friction, eq. 12 / SPEC §1)
+//! dθ/dt = ω                                              eq. 9
+//! ```
+//!
+//! In the **ideal** current mode (the paper's §5 simulation, eqs. 8, 10, 11) the currents
+//! are not states: `i_d = 0`, `i_q = i_q*` and `T_e = K_t i_q` with `K_t = (3P/2) λ_af`.
+//!
+//! The inverter is an *average-value* model: the applied (u_d, u_q) is the voltage vector
+//! the PWM produces on average over a switching period; there is no PWM ripple, dead time
+//! or switching loss.
+
+use crate::friction::Friction;
+use crate::motor::MotorParams;
+use pmsm_control::Dq;
+
+/// The plant's true parameters at the current instant (events change them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantParams {
+    /// Stator resistance R, Ω.
+    pub r: f64,
+    /// d-axis inductance L_d, H.
+    pub ld: f64,
+    /// q-axis inductance L_q, H.
+    pub lq: f64,
+    /// Magnet flux linkage λ_af, Wb.
+    pub lambda_af: f64,
+    /// Pole pairs P (as a float for the arithmetic).
+    pub pole_pairs: f64,
+    /// Inertia J, kg·m².
+    pub j: f64,
+    /// Viscous damping B, N·m·s/rad.
+    pub b: f64,
+    /// Load torque T_L, N·m (opposes positive ω for T_L > 0).
+    pub load_torque: f64,
+    /// Friction law T_f(ω).
+    pub friction: Friction,
+}
+
+impl PlantParams {
+    /// True plant parameters from the motor table, a friction law and an initial load.
+    pub fn new(motor: &MotorParams, friction: Friction, load_torque: f64) -> Self {
+        Self {
+            r: motor.r,
+            ld: motor.ld,
+            lq: motor.lq,
+            lambda_af: motor.lambda_af,
+            pole_pairs: motor.pole_pairs as f64,
+            j: motor.j,
+            b: motor.b,
+            load_torque,
+            friction,
+        }
+    }
+
+    /// K_t = (3P/2) λ_af, N·m/A (eq. 8).
+    #[inline(always)]
+    pub fn kt(&self) -> f64 {
+        1.5 * self.pole_pairs * self.lambda_af
+    }
+
+    /// Electromagnetic torque T_e, N·m (eq. 6).
+    #[inline(always)]
+    pub fn torque(&self, id: f64, iq: f64) -> f64 {
+        1.5 * self.pole_pairs * (self.lambda_af * iq + (self.ld - self.lq) * id * iq)
+    }
+
+    /// Net torque without friction, `T_e − B ω − T_L`, N·m.
+    #[inline(always)]
+    pub fn applied_torque(&self, te: f64, omega: f64) -> f64 {
+        te - self.b * omega - self.load_torque
+    }
+
+    /// dω/dt, rad/s² (eq. 7 with friction): `(T_a − T_f(ω, T_a)) / J`.
+    #[inline(always)]
+    pub fn accel(&self, te: f64, omega: f64) -> f64 {
+        let ta = self.applied_torque(te, omega);
+        (ta - self.friction.torque(omega, ta)) / self.j
+    }
+
+    /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction):
+    /// state `[θ, ω]`, input i_q (A), `T_e = K_t i_q`.
+    #[inline(always)]
+    pub fn ideal_rhs(&self, x: &[f64; 2], iq: f64) -> [f64; 2] {
+        [x[1], self.accel(self.kt() * iq, x[1])]
+    }
+
+    /// Right-hand side of the full state equations (eqs. 1–9 + friction):
+    /// state `[θ, ω, i_d, i_q]`, input (u_d, u_q) in V.
+    #[inline(always)]
+    pub fn dq_rhs(&self, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
+        let [_, omega, id, iq] = *x;
+        let we = self.pole_pairs * omega;
+        let did = (u.d - self.r * id + we * self.lq * iq) / self.ld;
+        let diq = (u.q - self.r * iq - we * (self.ld * id + self.lambda_af)) / self.lq;
+        [omega, self.accel(self.torque(id, iq), omega), did, diq]
+    }
+
+    /// Applies the stick–slip holding rule after a substep (see [`Friction::stuck`]):
+    /// sets `*omega = 0` when the rotor sticks. `te` is the torque at the end of the step.
+    #[inline(always)]
+    fn hold(&self, omega_old: f64, omega: &mut f64, te: f64, h: f64) {
+        if self.friction.is_stick_slip()
+            && self.friction.stuck(omega_old, *omega, self.applied_torque(te, 0.0), h, self.j)
+        {
+            *omega = 0.0;
+        }
+    }
+
+    /// `n` RK4 substeps of length `h` of the ideal-mode plant with i_q held.
+    #[inline]
+    pub fn step_ideal(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
+        for _ in 0..n {
+            let w0 = x[1];
+            *x = rk4(x, h, |y| self.ideal_rhs(y, iq));
+            self.hold(w0, &mut x[1], self.kt() * iq, h);
+        }
+    }
+
+    /// `n` RK4 substeps of length `h` of the dq plant with (u_d, u_q) held.
+    #[inline]
+    pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
+        for _ in 0..n {
+            let w0 = x[1];
+            *x = rk4(x, h, |y| self.dq_rhs(y, u));
+            let te = self.torque(x[2], x[3]);
+            self.hold(w0, &mut x[1], te, h);
+        }
+    }
+}
+
+/// One step of the classical fourth-order Runge–Kutta method (Kutta 1901; E. Hairer,
+/// S. Nørsett, G. Wanner, *Solving ODEs I*, 2nd ed., §II.1, Table 1.2) for the autonomous
+/// system `ẋ = f(x)` (inputs are held constant over the step — zero-order hold):
+///
+/// `k₁ = f(x)`, `k₂ = f(x + h/2 k₁)`, `k₃ = f(x + h/2 k₂)`, `k₄ = f(x + h k₃)`,
+/// `x⁺ = x + h/6 (k₁ + 2k₂ + 2k₃ + k₄)`. Local error O(h⁵), global error O(h⁴).
+#[inline(always)]
+pub fn rk4<const N: usize>(x: &[f64; N], h: f64, f: impl Fn(&[f64; N]) -> [f64; N]) -> [f64; N] {
+    let axpy = |a: &[f64; N], s: f64, k: &[f64; N]| -> [f64; N] {
+        std::array::from_fn(|i| a[i] + s * k[i])
+    };
+    let k1 = f(x);
+    let k2 = f(&axpy(x, 0.5 * h, &k1));
+    let k3 = f(&axpy(x, 0.5 * h, &k2));
+    let k4 = f(&axpy(x, h, &k3));
+    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// The state of the dq plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DqState {
+    /// Rotor position θ, mechanical rad.
+    pub theta: f64,
+    /// Rotor speed ω, mechanical rad/s.
+    pub omega: f64,
+    /// d-axis current i_d, A.
+    pub id: f64,
+    /// q-axis current i_q, A.
+    pub iq: f64,
+}
+
+/// The voltage-driven dq plant on its own, for open-loop use (peer comparisons, tests):
+/// `apply(u, dt)` holds (u_d, u_q) for `dt` seconds.
+///
+/// ```
+/// use pmsm_sim::{DqPlant, MotorParams, Friction};
+/// use pmsm_control::Dq;
+/// let mut p = DqPlant::new(&MotorParams::table1(), Friction::None, 0.0, 1e-5);
+/// p.apply(Dq { d: 0.0, q: 10.0 }, 1e-3);
+/// assert!(p.state().iq > 0.0);
+/// ```
+#[derive(Clone, Debug)]
+pub struct DqPlant {
+    params: PlantParams,
+    x: [f64; 4],
+    h_max: f64,
+    t: f64,
+}
+
+impl DqPlant {
+    /// A plant at rest (θ = ω = i = 0) with RK4 substeps of at most `h_max` seconds.
+    pub fn new(motor: &MotorParams, friction: Friction, load_torque: f64, h_max: f64) -> Self {
+        Self { params: PlantParams::new(motor, friction, load_torque), x: [0.0; 4], h_max, t: 0.0 }
+    }
+
+    /// Holds (u_d, u_q) in V for `dt` seconds: `ceil(dt/h_max)` equal RK4 substeps.
+    pub fn apply(&mut self, u: Dq<f64>, dt: f64) {
+        if !(dt > 0.0) {
+            return;
+        }
+        let n = (dt / self.h_max - 1e-9).ceil().max(1.0) as u32;
+        self.params.step_dq(&mut self.x, u, dt / n as f64, n);
+        self.t += dt;
+    }
+
+    /// Current state.
+    pub fn state(&self) -> DqState {
+        DqState { theta: self.x[0], omega: self.x[1], id: self.x[2], iq: self.x[3] }
+    }
+
+    /// Sets the state.
+    pub fn set_state(&mut self, s: DqState) {
+        self.x = [s.theta, s.omega, s.id, s.iq];
+    }
+
+    /// Time integrated so far, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The true parameters (mutable: change the load or a parameter between `apply` calls).
+    pub fn params_mut(&mut self) -> &mut PlantParams {
+        &mut self.params
+    }
+
+    /// The true parameters.
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// Electromagnetic torque at the current state, N·m (eq. 6).
+    pub fn torque(&self) -> f64 {
+        self.params.torque(self.x[2], self.x[3])
+    }
+}

@@ -1,0 +1,68 @@
+//! What the controllers and the current loop see: ideal or encoder position, measured or
+//! estimated speed, and seeded Gaussian noise.
+
+use crate::config::{Noise, Sensors};
+use crate::error::SimError;
+use crate::rng::Rng;
+use pmsm_control::{Dq, Encoder, EncoderConfig, VelocityEstimator};
+
+/// Runtime state of the sensors of one run.
+#[derive(Clone, Debug)]
+pub(crate) struct SensorState {
+    rng: Rng,
+    noise: Noise,
+    encoder: Option<(Encoder, VelocityEstimator<f64>, f64)>,
+}
+
+impl SensorState {
+    pub(crate) fn new(sensors: &Sensors, noise: &Noise, ts: f64) -> Result<Self, SimError> {
+        let encoder = match sensors {
+            Sensors::Ideal => None,
+            Sensors::Encoder(e) => {
+                let enc = Encoder::new(EncoderConfig {
+                    counts_per_rev: e.counts_per_rev,
+                    counter_bits: e.counter_bits,
+                })
+                .map_err(|err| SimError::from_control("sensors", err))?;
+                let est = VelocityEstimator::new(e.speed, ts)
+                    .map_err(|err| SimError::from_control("sensors.speed", err))?;
+                Some((enc, est, e.counts_per_rev as f64 / std::f64::consts::TAU))
+            }
+        };
+        Ok(Self { rng: Rng::new(noise.seed), noise: noise.clone(), encoder })
+    }
+
+    #[inline(always)]
+    fn gauss(&mut self, sigma: f64) -> f64 {
+        if sigma > 0.0 {
+            sigma * self.rng.normal()
+        } else {
+            0.0
+        }
+    }
+
+    /// Position and speed as the controller sees them at a position sample, from the true
+    /// θ (rad) and ω (rad/s). Encoder: the counter reads `⌊(θ + n_θ)·cpr/2π⌋` (wrapping in
+    /// the counter width), the core's `Encoder` unwraps it and its estimator gives ω.
+    #[inline]
+    pub(crate) fn position(&mut self, theta: f64, omega: f64) -> (f64, f64) {
+        let th = theta + self.gauss(self.noise.theta);
+        match &mut self.encoder {
+            None => (th, omega + self.gauss(self.noise.omega)),
+            Some((enc, est, counts_per_rad)) => {
+                let count = (th * *counts_per_rad).floor() as i64;
+                // Two's-complement truncation is how a hardware up/down counter wraps.
+                let raw = count as u32;
+                let theta_m: f64 = enc.update(raw);
+                let w = est.update(theta_m).omega;
+                (theta_m, w)
+            }
+        }
+    }
+
+    /// Currents as the current loop and the controllers see them, A.
+    #[inline]
+    pub(crate) fn currents(&mut self, id: f64, iq: f64) -> Dq<f64> {
+        Dq { d: id + self.gauss(self.noise.current), q: iq + self.gauss(self.noise.current) }
+    }
+}
