@@ -88,7 +88,22 @@ fn family<T: Real>(c: &mut Criterion, ty: &str) {
     );
 }
 
+/// Harness overhead: the same ring load and `black_box`es, no controller.
+fn overhead<T: Real>(c: &mut Criterion, ty: &str) {
+    let data = inputs::<T>();
+    let mut i = 0usize;
+    c.bench_function(&format!("overhead/{ty}"), |b| {
+        b.iter(|| {
+            i = (i + 1) & (N - 1);
+            let (r, m) = data.get(i).copied().unwrap_or_default();
+            black_box((black_box(&r).theta, black_box(&m).theta))
+        })
+    });
+}
+
 fn benches(c: &mut Criterion) {
+    overhead::<f32>(c, "f32");
+    overhead::<f64>(c, "f64");
     family::<f32>(c, "f32");
     family::<f64>(c, "f64");
 }
