@@ -11,7 +11,7 @@ use crate::events::Event;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
-use pmsm_control::{CurrentLoopConfig, VelocityEstimatorConfig};
+use pmsm_control::{CurrentLoopConfig, ReferenceConfig, VelocityEstimatorConfig};
 use serde::{Deserialize, Serialize};
 
 /// A complete scenario: plant, drive, sensors, reference, controllers, events, metrics.
@@ -39,6 +39,9 @@ pub struct SimConfig {
     pub sensors: Sensors,
     /// Seeded Gaussian sensor noise (default off).
     pub noise: Noise,
+    /// Position reference θ_d(t) with analytic derivatives (the controller core's
+    /// generators). Default: the Fig. 3 square wave 0 → 4 rad, period 2 s.
+    pub reference: ReferenceConfig<f64>,
     /// The controllers to run, each on its own copy of the scenario.
     pub controllers: Vec<ControllerConfig>,
     /// Scheduled plant changes.
@@ -64,6 +67,7 @@ impl Default for SimConfig {
             current: CurrentMode::default(),
             sensors: Sensors::default(),
             noise: Noise::default(),
+            reference: ReferenceConfig::default(),
             controllers: Vec::new(),
             events: Vec::new(),
             metrics: MetricsConfig::default(),
@@ -337,6 +341,8 @@ impl SimConfig {
         check::non_negative("noise.theta", self.noise.theta)?;
         check::non_negative("noise.omega", self.noise.omega)?;
         check::non_negative("noise.current", self.noise.current)?;
+        pmsm_control::ReferenceGenerator::new(self.reference)
+            .map_err(|e| SimError::from_control("reference", e))?;
         let mut names = std::collections::HashSet::new();
         for (i, c) in self.controllers.iter().enumerate() {
             let prefix = format!("controllers[{i}]");

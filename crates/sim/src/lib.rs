@@ -42,6 +42,6 @@ pub use friction::{Friction, StickSlip, Stribeck};
 pub use metrics::{EventMetrics, Metrics, MetricsConfig, MetricsSink, StepMetrics};
 pub use motor::MotorParams;
 pub use plant::{rk4, DqPlant, DqState, PlantParams};
-pub use run::{ReferenceSource, RunEnd, Simulation};
+pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};
 pub use trace::Trace;

@@ -24,12 +24,22 @@ use crate::plant::{DqState, PlantParams};
 use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use crate::trace::Trace;
-use pmsm_control::{clamp_or, CurrentLoop, Dq, Measurement, PositionController, Reference};
+use pmsm_control::{
+    clamp_or, CurrentLoop, Dq, Measurement, PositionController, Reference, ReferenceGenerator,
+};
 
 /// A source of the position reference at time t (s).
 pub trait ReferenceSource {
     /// θ_d, θ̇_d, θ̈_d at `t`.
     fn at(&mut self, t: f64) -> Reference<f64>;
+}
+
+/// The controller core's generators (the scenario's `reference`).
+impl ReferenceSource for ReferenceGenerator<f64> {
+    #[inline(always)]
+    fn at(&mut self, t: f64) -> Reference<f64> {
+        ReferenceGenerator::at(self, t)
+    }
 }
 
 impl<F: FnMut(f64) -> Reference<f64>> ReferenceSource for F {
@@ -78,6 +88,36 @@ impl Simulation {
             SimError::invalid("controllers", format!("no controller with index {i}"))
         })?;
         c.build(self.cfg.timing.ts, &format!("controllers[{i}]"))
+    }
+
+    /// The scenario's reference generator.
+    pub fn reference(&self) -> Result<ReferenceGenerator<f64>, SimError> {
+        ReferenceGenerator::new(self.cfg.reference)
+            .map_err(|e| SimError::from_control("reference", e))
+    }
+
+    /// Runs `controller` against the scenario (its own `reference`), handing every row to
+    /// `sink`.
+    pub fn run<C, S>(&self, controller: &mut C, sink: &mut S) -> Result<RunEnd, SimError>
+    where
+        C: PositionController<f64> + ?Sized,
+        S: Sink + ?Sized,
+    {
+        let mut r = self.reference()?;
+        self.run_with_reference(&mut r, controller, sink)
+    }
+
+    /// Runs controller `i` of the scenario: its trace (decimated per `output.decimation`)
+    /// and its metrics (streaming, over every sample).
+    pub fn run_trace(&self, i: usize) -> Result<(Trace, Metrics), SimError> {
+        let mut r = self.reference()?;
+        self.run_trace_with(&mut r, i)
+    }
+
+    /// Runs controller `i` of the scenario keeping only the metrics (flat memory).
+    pub fn run_metrics(&self, i: usize) -> Result<Metrics, SimError> {
+        let mut r = self.reference()?;
+        self.run_metrics_with(&mut r, i)
     }
 
     /// Runs `controller` against the scenario with the reference `reference`, handing every
@@ -224,7 +264,7 @@ impl Simulation {
         }
     }
 
-    /// Runs controller `i` and returns its full trace (decimated per `output.decimation`)
+    /// Like [`Simulation::run_trace`] with another reference: runs controller `i` and returns its full trace (decimated per `output.decimation`)
     /// and its metrics (from the streaming sink, i.e. over every sample).
     pub fn run_trace_with<R: ReferenceSource + ?Sized>(
         &self,
@@ -238,7 +278,7 @@ impl Simulation {
         Ok((sink.0, sink.1.finish()))
     }
 
-    /// Runs controller `i` keeping only the metrics (flat memory).
+    /// Like [`Simulation::run_metrics`] with another reference.
     pub fn run_metrics_with<R: ReferenceSource + ?Sized>(
         &self,
         reference: &mut R,
@@ -294,4 +334,15 @@ fn diverged(
         format!("|i| = {:.3e} A > limits.current = {:.3e}", id.abs().max(iq.abs()), lim.current)
     };
     Err(SimError::Diverged { time: t, message })
+}
+
+/// Validates `cfg` and runs `controller` on it into `sink` (one-shot form of
+/// [`Simulation::new`] + [`Simulation::run`]; for many runs of one scenario build the
+/// `Simulation` once).
+pub fn run<C, S>(cfg: &SimConfig, controller: &mut C, sink: &mut S) -> Result<RunEnd, SimError>
+where
+    C: PositionController<f64> + ?Sized,
+    S: Sink + ?Sized,
+{
+    Simulation::new(cfg.clone())?.run(controller, sink)
 }

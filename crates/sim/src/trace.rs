@@ -91,6 +91,20 @@ impl Trace {
         ]
     }
 
+    /// True if both traces hold bit-identical values (NaN equal to NaN of the same bits),
+    /// which `==` cannot say for columns that hold NaN where a quantity does not apply.
+    pub fn identical(&self, other: &Trace) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        self.decimation == other.decimation
+            && self.ts.to_bits() == other.ts.to_bits()
+            && self.columns().iter().zip(other.columns().iter()).all(|(a, b)| same(a.1, b.1))
+            && self.saturated == other.saturated
+            && self.fault == other.fault
+            && self.event == other.event
+    }
+
     /// Row `i` of the trace, reassembled.
     pub fn row(&self, i: usize) -> Option<Row> {
         if i >= self.len() {
