@@ -121,7 +121,7 @@ pub fn bandwidth_gains<T: Real>(r: T, l: T, omega_c: T) -> PiGains<T> {
 }
 
 /// Configuration of [`CurrentLoop`]. `Default` is the paper's Table 1 motor (P = 2, see
-/// SPEC §1) with gains by the bandwidth rule at `ω_c = 2π·1000 rad/s` and an **[assumed]**
+/// SPEC §1) with gains by the bandwidth rule at `ω_c = 2π·1000 rad/s` and an **\[assumed\]**
 /// `V_dc = 300 V` (the paper gives no drive data).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

@@ -32,12 +32,36 @@
 //! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate
 //! and adaptive two-phase VSC.
 //! <!-- end of sliding-mode section -->
+//!
+//! ## Paper equations / external sources → code: baselines and drive blocks
+//!
+//! | source | what | where |
+//! |---|---|---|
+//! | §5, Fig. 6 | PID `i_q* = K_P e + K_I ∫e + K_D ė` (200, 10, 10); backward-Euler filtered derivative, derivative on measurement, conditional-integration anti-windup (Åström & Hägglund 2006, §3.5) | [`pid::Pid`], [`pid::PidConfig`], [`pid::DerivativeOn`] |
+//! | §5, Fig. 3 | P-position / PI-speed cascade `ω* = K_pθ e`, `i_q* = K_pω(ω*−ω) + K_iω∫(ω*−ω)` (10; 5, 50) | [`cascade::Cascade`], [`cascade::CascadeConfig`] |
+//! | — | PI block shared by the cascade, PID and current loop | [`pid::Pi`], [`pid::PiGains`] |
+//! | Krause et al. 2002, §3.3 | amplitude-invariant Clarke / Park and inverses | [`drive::clarke`], [`drive::inverse_clarke`], [`drive::park`], [`drive::inverse_park`] |
+//! | eqs. 1–5 | d/q current PI with decoupling `u_d −= ω_e L_q i_q`, `u_q += ω_e(L_d i_d + λ_af)` | [`drive::CurrentLoop`], [`drive::CurrentLoopConfig`] |
+//! | Harnefors & Nee 1998 (IMC) | bandwidth rule `K_p = ω_c L`, `K_i = ω_c R` | [`drive::bandwidth_gains`], [`drive::CurrentLoopConfig::with_bandwidth`] |
+//! | Holmes & Lipo 2003, §6.4 | voltage vector limit `\|u\| ≤ V_dc/√3`, d-axis priority | [`drive::CurrentLoop::update`] |
+//! | — | encoder counter with wrap (`wrapping_sub` + sign extension) | [`velocity::Encoder`] |
+//! | Lorenz & Van Patten 1991 | 2nd-order tracking PLL `k_p = 2ω_o`, `k_i = ω_o²`; filtered difference | [`velocity::VelocityEstimator`], [`velocity::VelocityEstimatorConfig`] |
+//! | §5, Figs. 3–5; Biagiotti & Melchiorri 2008, §3.2 | step, square, sine, trapezoidal move, planner-shaped square | [`reference::ReferenceGenerator`], [`reference::ReferenceConfig`], [`reference::TrapezoidalMove`] |
+//! | ODrive error bits (spirit) | following error, overspeed, stale-measurement watchdog, latched | [`supervisor::Supervisor`] |
 #![no_std]
 #![forbid(unsafe_code)]
 // The update paths must not panic: these lints are denied in library code (tests may unwrap).
 #![cfg_attr(
     not(test),
-    deny(clippy::panic, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::unreachable, clippy::todo, clippy::unimplemented)
+    deny(
+        clippy::panic,
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::indexing_slicing,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
 )]
 
 #[cfg(test)]
@@ -46,8 +70,8 @@ extern crate std;
 pub mod cascade;
 pub mod drive;
 pub mod error;
-pub mod pid;
 pub mod model;
+pub mod pid;
 pub mod real;
 pub mod reference;
 pub mod signals;
@@ -59,12 +83,19 @@ pub mod velocity;
 pub use cascade::{Cascade, CascadeConfig};
 pub use drive::{CurrentLoop, CurrentLoopConfig, VoltageCommand};
 pub use error::{ConfigError, ConfigErrorKind};
-pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use model::NominalModel;
+pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use real::{clamp_or, sat, sgn, Real};
-pub use reference::{MoveLimits, ReferenceConfig, ReferenceGenerator, TrapezoidalMove, TrapezoidalProfile};
-pub use signals::{Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference, Telemetry};
+pub use reference::{
+    MoveLimits, ReferenceConfig, ReferenceGenerator, TrapezoidalMove, TrapezoidalProfile,
+};
+pub use signals::{
+    Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference,
+    Telemetry,
+};
 pub use smc::{AdaptiveConfig, SlidingMode, SlidingModeConfig, Switching};
 pub use super_twisting::{SuperTwisting, SuperTwistingConfig};
 pub use supervisor::{Supervisor, SupervisorConfig};
-pub use velocity::{Encoder, EncoderConfig, SpeedEstimate, VelocityEstimator, VelocityEstimatorConfig};
+pub use velocity::{
+    Encoder, EncoderConfig, SpeedEstimate, VelocityEstimator, VelocityEstimatorConfig,
+};
