@@ -37,13 +37,21 @@ pub struct ConfigError {
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.kind {
-            ConfigErrorKind::NonFinite => write!(f, "`{}` must be finite, got {}", self.field, self.value),
-            ConfigErrorKind::NotPositive => write!(f, "`{}` must be > 0, got {}", self.field, self.value),
-            ConfigErrorKind::Negative => write!(f, "`{}` must be >= 0, got {}", self.field, self.value),
+            ConfigErrorKind::NonFinite => {
+                write!(f, "`{}` must be finite, got {}", self.field, self.value)
+            }
+            ConfigErrorKind::NotPositive => {
+                write!(f, "`{}` must be > 0, got {}", self.field, self.value)
+            }
+            ConfigErrorKind::Negative => {
+                write!(f, "`{}` must be >= 0, got {}", self.field, self.value)
+            }
             ConfigErrorKind::OutOfRange { min, max } => {
                 write!(f, "`{}` must be in [{}, {}], got {}", self.field, min, max, self.value)
             }
-            ConfigErrorKind::Inconsistent(why) => write!(f, "`{}` = {}: {}", self.field, self.value, why),
+            ConfigErrorKind::Inconsistent(why) => {
+                write!(f, "`{}` = {}: {}", self.field, self.value, why)
+            }
         }
     }
 }
@@ -90,7 +98,12 @@ pub(crate) mod check {
     }
 
     /// `v` finite and in `[min, max]`.
-    pub fn in_range<T: Real>(field: &'static str, v: T, min: f64, max: f64) -> Result<T, ConfigError> {
+    pub fn in_range<T: Real>(
+        field: &'static str,
+        v: T,
+        min: f64,
+        max: f64,
+    ) -> Result<T, ConfigError> {
         let v = finite(field, v)?;
         let x = v.to_f64_lossy();
         if x >= min && x <= max {

@@ -60,10 +60,10 @@ pub fn sat<T: Real>(x: T) -> T {
         T::one()
     } else if x < -T::one() {
         -T::one()
-    } else if x == x {
-        x
-    } else {
+    } else if x.is_nan() {
         T::zero()
+    } else {
+        x
     }
 }
 
@@ -77,10 +77,10 @@ pub fn clamp_or<T: Real>(x: T, lo: T, hi: T, nan_value: T) -> T {
         hi
     } else if x < lo {
         lo
-    } else if x == x {
-        x
-    } else {
+    } else if x.is_nan() {
         nan_value
+    } else {
+        x
     }
 }
 
@@ -111,7 +111,9 @@ mod tests {
     #[test]
     fn clamp_or_maps_nan_to_the_chosen_value_not_a_bound() {
         assert_eq!(clamp_or(f32::NAN, -5.0, 5.0, 0.0), 0.0);
-        assert_eq!(f32::NAN.min(5.0).max(-5.0), 5.0); // why clamp_or exists
+        #[allow(clippy::manual_clamp)]
+        let trap = f32::NAN.min(5.0).max(-5.0);
+        assert_eq!(trap, 5.0); // why clamp_or exists
         assert_eq!(clamp_or(f64::INFINITY, -5.0, 5.0, 0.0), 5.0);
         assert_eq!(clamp_or(-7.0_f64, -5.0, 5.0, 0.0), -5.0);
         assert_eq!(clamp_or(2.0_f64, -5.0, 5.0, 0.0), 2.0);

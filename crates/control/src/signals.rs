@@ -267,9 +267,15 @@ mod tests {
         let ok = Measurement::new(1.0, 2.0);
         assert!(b.check(&r, &ok).is_none());
         assert!(b.check(&r, &Measurement::new(f32::NAN, 0.0)).contains(Fault::NON_FINITE_INPUT));
-        assert!(b.check(&r, &Measurement::new(0.0, f32::INFINITY)).contains(Fault::NON_FINITE_INPUT));
+        assert!(b
+            .check(&r, &Measurement::new(0.0, f32::INFINITY))
+            .contains(Fault::NON_FINITE_INPUT));
         assert!(b.check(&r, &Measurement::new(1e30, 0.0)).contains(Fault::ABSURD_INPUT));
-        let m = Measurement { theta: 0.0, omega: 0.0, currents: Some(Dq { d: 0.0, q: f32::NEG_INFINITY }) };
+        let m = Measurement {
+            theta: 0.0,
+            omega: 0.0,
+            currents: Some(Dq { d: 0.0, q: f32::NEG_INFINITY }),
+        };
         assert!(b.check(&r, &m).contains(Fault::NON_FINITE_INPUT));
     }
 
