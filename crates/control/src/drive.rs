@@ -61,6 +61,11 @@ use crate::error::check;
 use crate::pid::{check_bounds, Pi, PiGains};
 use crate::{ConfigError, ConfigErrorKind, Dq, Fault, InputBounds, Real};
 
+/// `1/√3` (written out: `f64::sqrt` is not available in `no_std`).
+const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+/// `√3/2`.
+const SQRT_3_2: f64 = 0.866_025_403_784_438_6;
+
 /// Stationary-frame two-axis quantity (α, β): A or V.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AlphaBeta<T> {
@@ -88,7 +93,7 @@ pub fn clarke<T: Real>(x: Abc<T>) -> AlphaBeta<T> {
     let half = T::lit(0.5);
     AlphaBeta {
         alpha: two_thirds * (x.a - half * x.b - half * x.c),
-        beta: (x.b - x.c) * T::lit(1.0 / 3f64.sqrt()),
+        beta: (x.b - x.c) * T::lit(FRAC_1_SQRT_3),
     }
 }
 
@@ -96,7 +101,7 @@ pub fn clarke<T: Real>(x: Abc<T>) -> AlphaBeta<T> {
 #[inline]
 pub fn inverse_clarke<T: Real>(x: AlphaBeta<T>) -> Abc<T> {
     let half = T::lit(0.5);
-    let r3_2 = T::lit(3f64.sqrt() / 2.0);
+    let r3_2 = T::lit(SQRT_3_2);
     Abc { a: x.alpha, b: -half * x.alpha + r3_2 * x.beta, c: -half * x.alpha - r3_2 * x.beta }
 }
 
