@@ -188,6 +188,23 @@ impl<T: Real> InputBounds<T> {
     /// Straight-line code: a fixed number of comparisons whatever the values.
     #[inline]
     pub fn check(&self, r: &Reference<T>, m: &Measurement<T>) -> Fault {
+        // Fast path: `|x| <= bound` is false for NaN, ±∞ and absurd values alike, so one
+        // branch-free conjunction (`&`, not `&&`) decides the healthy case; the slow path
+        // below only classifies the fault.
+        let (cd, cq) = match m.currents {
+            Some(c) => (c.d, c.q),
+            None => (T::zero(), T::zero()),
+        };
+        let healthy = (r.theta.abs() <= self.angle)
+            & (r.omega.abs() <= self.speed)
+            & (r.alpha.abs() <= self.accel)
+            & (m.theta.abs() <= self.angle)
+            & (m.omega.abs() <= self.speed)
+            & (cd.abs() <= self.current)
+            & (cq.abs() <= self.current);
+        if healthy {
+            return Fault::NONE;
+        }
         let mut f = Fault::NONE;
         let mut one = |x: T, bound: T| {
             if !x.is_finite() {
@@ -201,10 +218,8 @@ impl<T: Real> InputBounds<T> {
         one(r.alpha, self.accel);
         one(m.theta, self.angle);
         one(m.omega, self.speed);
-        if let Some(c) = m.currents {
-            one(c.d, self.current);
-            one(c.q, self.current);
-        }
+        one(cd, self.current);
+        one(cq, self.current);
         f
     }
 }
