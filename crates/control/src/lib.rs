@@ -27,7 +27,7 @@
 //! | eq. 29 | power rate `ṡ = −k\|s\|^α sgn(s)` | [`smc::Switching::PowerRate`] |
 //! | eqs. 23, 41 | constant plus proportional; two-phase `u = u_eq + Q₂ sgn(s) + K₂ s` | [`smc::SlidingModeConfig::k`], [`smc::SlidingModeConfig::paper_two_phase`] |
 //! | eqs. 35–37, 42 | adaptive two-phase `u = u_eq + Ê sgn(s) + K₃ s`, `dÊ/dt = (1/γ)\|s·CB\|` | [`smc::Switching::Adaptive`], [`smc::AdaptiveConfig`], [`smc::SlidingModeConfig::paper_adaptive`] |
-//! | ref. [9] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`super_twisting::SuperTwisting`] |
+//! | ref. \[9\] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`super_twisting::SuperTwisting`] |
 //!
 //! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate
 //! and adaptive two-phase VSC.

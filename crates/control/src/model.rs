@@ -29,7 +29,7 @@ use crate::{ConfigError, ConfigErrorKind, Measurement, Real, Reference};
 /// | `j`  | Ĵ    | kg·m²      | 1.32e-3 |
 /// | `b`  | B̂    | N·m·s/rad  | 0.093e-3 |
 /// | `kt` | K̂_t  | N·m/A      | 0.6732 |
-/// | `tl` | T̂_L  | N·m        | 0 **[assumed]**: the load is the unknown disturbance |
+/// | `tl` | T̂_L  | N·m        | 0 **\[assumed\]**: the load is the unknown disturbance |
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]

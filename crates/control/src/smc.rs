@@ -46,7 +46,10 @@ use crate::{
 #[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
 #[cfg_attr(
     feature = "serde",
-    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+    serde(bound(
+        serialize = "T: serde::Serialize",
+        deserialize = "T: crate::Real + serde::Deserialize<'de>"
+    ))
 )]
 pub enum Switching<T> {
     /// Constant rate, eqs. 24–26 / 40: `u_sw = q sgn(s)`, i.e. `ṡ = −η sgn(s)` with
@@ -102,12 +105,15 @@ pub enum Switching<T> {
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 #[cfg_attr(
     feature = "serde",
-    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+    serde(bound(
+        serialize = "T: serde::Serialize",
+        deserialize = "T: crate::Real + serde::Deserialize<'de>"
+    ))
 )]
 pub struct AdaptiveConfig<T> {
     /// Adaptation gain γ of eq. 35, rad·A⁻²·s⁻² (> 0); larger is slower. Paper: 2000.
     pub gamma: T,
-    /// Initial gain Ê(0), A (≥ 0; default 0 **[assumed]**, the paper does not say). Also the
+    /// Initial gain Ê(0), A (≥ 0; default 0 **\[assumed\]**, the paper does not say). Also the
     /// value the leakage pulls towards, and what [`PositionController::reset`] restores.
     #[cfg_attr(feature = "serde", serde(default))]
     pub e_hat0: T,
@@ -151,7 +157,10 @@ impl<T: Real> AdaptiveConfig<T> {
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 #[cfg_attr(
     feature = "serde",
-    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+    serde(bound(
+        serialize = "T: serde::Serialize",
+        deserialize = "T: crate::Real + serde::Deserialize<'de>"
+    ))
 )]
 pub struct SlidingModeConfig<T> {
     /// Surface slope C of eq. 38, 1/s (> 0). Paper: 100.

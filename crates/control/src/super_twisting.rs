@@ -1,5 +1,5 @@
 //! Super-twisting sliding-mode position controller (second-order sliding mode; the paper's
-//! ref. [9] line of work), as the modern comparison for the paper's controllers.
+//! ref. \[9\] line of work), as the modern comparison for the paper's controllers.
 //!
 //! Source: A. Levant, "Higher-order sliding modes, differentiation and output-feedback
 //! control", Int. J. Control 76(9–10), 2003, 924–941 (the super-twisting algorithm, first in
@@ -52,7 +52,10 @@ use crate::{
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 #[cfg_attr(
     feature = "serde",
-    serde(bound(serialize = "T: serde::Serialize", deserialize = "T: crate::Real + serde::Deserialize<'de>"))
+    serde(bound(
+        serialize = "T: serde::Serialize",
+        deserialize = "T: crate::Real + serde::Deserialize<'de>"
+    ))
 )]
 pub struct SuperTwistingConfig<T> {
     /// Surface slope C of eq. 38, 1/s (> 0).
@@ -85,7 +88,7 @@ impl<T: Real> SuperTwistingConfig<T> {
     }
 
     /// The comparison preset used beside the paper's controllers: C = 100, Table 1 model,
-    /// Levant gains for `L_d = 1000 A/s` **[assumed]** (a 3 A load step, the paper's 2 N·m,
+    /// Levant gains for `L_d = 1000 A/s` **\[assumed\]** (a 3 A load step, the paper's 2 N·m,
     /// is absorbed by `v` in about 3 A / 1100 A/s ≈ 3 ms), i.e. k₁ = 1.5 √(1000/510)
     /// ≈ 2.10 A·(s/rad)^½ and k₂ = 1100 A/s. Unlimited output.
     pub fn paper_comparison() -> Self {
