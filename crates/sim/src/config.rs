@@ -81,10 +81,10 @@ impl Default for SimConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timing {
-    /// Position-controller sample period T_s, s, in (0, 1]. Default 100 µs **[assumed]**
+    /// Position-controller sample period T_s, s, in (0, 1]. Default 100 µs **\[assumed\]**
     /// (SPEC §3).
     pub ts: f64,
-    /// RK4 substeps per T_s (≥ 1). Default 10, i.e. a 10 µs step **[assumed]** (SPEC §3).
+    /// RK4 substeps per T_s (≥ 1). Default 10, i.e. a 10 µs step **\[assumed\]** (SPEC §3).
     /// In dq mode it must be a multiple of `current.rate_multiple`.
     pub substeps: u32,
     /// Run length T, s (> 0); the run has `round(T/T_s)` samples. Default 4 s (SPEC §3).
@@ -155,7 +155,7 @@ pub struct DqCurrent {
     pub rate_multiple: u32,
     /// True DC-link voltage of the inverter, V (> 0): the applied vector is limited to
     /// `|u| ≤ v_dc/√3` (average-value model: the mean voltage over a PWM period, no ripple).
-    /// Default 300 V **[assumed]**.
+    /// Default 300 V **\[assumed\]**.
     pub v_dc: f64,
     /// One-sample computation delay: the voltage computed at current-loop sample j is
     /// applied over sample j + 1 (as on a real drive that updates the PWM at the next

@@ -36,7 +36,7 @@ pub enum ControllerLaw {
     /// Sliding-mode family: CVSC (eq. 40), two-phase (eq. 41), adaptive two-phase (eq. 42),
     /// boundary layer, power rate.
     SlidingMode(SlidingModeConfig<f64>),
-    /// Super-twisting second-order SMC (paper ref. [9]).
+    /// Super-twisting second-order SMC (paper ref. \[9\]).
     SuperTwisting(SuperTwistingConfig<f64>),
 }
 

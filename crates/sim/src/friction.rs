@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Friction {
     /// No friction beyond the motor's viscous `b` (default; the paper's Figs. use B only —
-    /// whether they included eq. 12 is not stated, SPEC §1 [assumed]).
+    /// whether they included eq. 12 is not stated, SPEC §1 \[assumed\]).
     #[default]
     None,
     /// Stribeck law with `sgn(ω)` regularised as `tanh(ω/ε)`.

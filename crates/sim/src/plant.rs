@@ -83,8 +83,29 @@ impl PlantParams {
     /// dω/dt, rad/s² (eq. 7 with friction): `(T_a − T_f(ω, T_a)) / J`.
     #[inline(always)]
     pub fn accel(&self, te: f64, omega: f64) -> f64 {
+        self.accel_with(&self.coeffs(), te, omega)
+    }
+
+    /// The reciprocals the right-hand sides use, computed once per integration call (the
+    /// parameters are constant between samples) so each RK4 stage multiplies, not divides.
+    #[inline(always)]
+    fn coeffs(&self) -> Coeffs {
+        Coeffs { inv_j: 1.0 / self.j, inv_ld: 1.0 / self.ld, inv_lq: 1.0 / self.lq }
+    }
+
+    #[inline(always)]
+    fn accel_with(&self, c: &Coeffs, te: f64, omega: f64) -> f64 {
         let ta = self.applied_torque(te, omega);
-        (ta - self.friction.torque(omega, ta)) / self.j
+        (ta - self.friction.torque(omega, ta)) * c.inv_j
+    }
+
+    #[inline(always)]
+    fn dq_rhs_with(&self, c: &Coeffs, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
+        let [_, omega, id, iq] = *x;
+        let we = self.pole_pairs * omega;
+        let did = (u.d - self.r * id + we * self.lq * iq) * c.inv_ld;
+        let diq = (u.q - self.r * iq - we * (self.ld * id + self.lambda_af)) * c.inv_lq;
+        [omega, self.accel_with(c, self.torque(id, iq), omega), did, diq]
     }
 
     /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction):
@@ -98,11 +119,7 @@ impl PlantParams {
     /// state `[θ, ω, i_d, i_q]`, input (u_d, u_q) in V.
     #[inline(always)]
     pub fn dq_rhs(&self, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
-        let [_, omega, id, iq] = *x;
-        let we = self.pole_pairs * omega;
-        let did = (u.d - self.r * id + we * self.lq * iq) / self.ld;
-        let diq = (u.q - self.r * iq - we * (self.ld * id + self.lambda_af)) / self.lq;
-        [omega, self.accel(self.torque(id, iq), omega), did, diq]
+        self.dq_rhs_with(&self.coeffs(), x, u)
     }
 
     /// Applies the stick–slip holding rule after a substep (see [`Friction::stuck`]):
@@ -119,23 +136,34 @@ impl PlantParams {
     /// `n` RK4 substeps of length `h` of the ideal-mode plant with i_q held.
     #[inline]
     pub fn step_ideal(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
+        let c = self.coeffs();
+        let te = self.kt() * iq;
         for _ in 0..n {
             let w0 = x[1];
-            *x = rk4(x, h, |y| self.ideal_rhs(y, iq));
-            self.hold(w0, &mut x[1], self.kt() * iq, h);
+            *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
+            self.hold(w0, &mut x[1], te, h);
         }
     }
 
     /// `n` RK4 substeps of length `h` of the dq plant with (u_d, u_q) held.
     #[inline]
     pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
+        let c = self.coeffs();
         for _ in 0..n {
             let w0 = x[1];
-            *x = rk4(x, h, |y| self.dq_rhs(y, u));
+            *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
             let te = self.torque(x[2], x[3]);
             self.hold(w0, &mut x[1], te, h);
         }
     }
+}
+
+/// Reciprocals of the parameters, for the right-hand sides.
+#[derive(Clone, Copy, Debug)]
+struct Coeffs {
+    inv_j: f64,
+    inv_ld: f64,
+    inv_lq: f64,
 }
 
 /// One step of the classical fourth-order Runge–Kutta method (Kutta 1901; E. Hairer,

@@ -1,0 +1,109 @@
+//! The scenario schema: a full TOML file parses, validates, runs and round-trips; unknown
+//! keys are rejected at every level; validation errors name the dotted key path.
+
+use pmsm_sim::{SimConfig, SimError, Simulation};
+
+const FULL: &str = include_str!("../examples/full_scenario.toml");
+
+fn parse(src: &str) -> SimConfig {
+    toml::from_str(src).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn the_full_example_parses_validates_and_runs() {
+    let mut cfg = parse(FULL);
+    assert_eq!(cfg.controllers.len(), 4);
+    assert_eq!(cfg.events.len(), 2);
+    cfg.validate().unwrap();
+    cfg.timing.duration = 0.05;
+    let sim = Simulation::new(cfg).unwrap();
+    for i in 0..4 {
+        let (trace, m) = sim.run_trace(i).unwrap();
+        assert_eq!(trace.len(), 50, "decimation 10 of 500 samples");
+        assert!(m.iae.is_finite());
+    }
+}
+
+#[test]
+fn configs_round_trip_through_toml() {
+    for cfg in [parse(FULL), SimConfig::default()] {
+        let text = toml::to_string(&cfg).unwrap();
+        let back: SimConfig = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back, cfg, "{text}");
+    }
+    // An empty file is the default scenario (paper Table 1, Fig. 3 square, 4 s).
+    assert_eq!(parse(""), SimConfig::default());
+}
+
+#[test]
+fn unknown_keys_are_rejected_everywhere() {
+    let cases = [
+        ("bogus = 1\n", "top level"),
+        ("[motor]\nbogus = 1\n", "motor"),
+        ("[timing]\nts_us = 100\n", "timing"),
+        ("[friction]\nkind = \"stribeck\"\nfcc = 1.0\n", "friction"),
+        ("[current]\nkind = \"dq\"\nvdc = 300.0\n", "current"),
+        ("[sensors]\nkind = \"encoder\"\ncpr = 10\n", "sensors"),
+        ("[[controllers]]\nkind = \"pid\"\nkpp = 1.0\n", "controllers"),
+        ("[[controllers]]\nkind = \"sliding_mode\"\nc = 1.0\nswitching = { kind = \"sign\", qq = 1.0 }\n", "switching"),
+        ("[[events]]\ntime = 1.0\naction = { kind = \"set\", param = \"j\", value = 1.0, extra = 2 }\n", "events"),
+        ("[[events]]\ntime = 1.0\naction = { kind = \"set\", param = \"mass\", value = 1.0 }\n", "param"),
+        ("[metrics]\nbandd = 0.1\n", "metrics"),
+    ];
+    for (src, what) in cases {
+        assert!(toml::from_str::<SimConfig>(src).is_err(), "{what}: `{src}` was accepted");
+    }
+}
+
+fn path_of(src: &str) -> String {
+    let cfg = parse(src);
+    match cfg.validate() {
+        Err(SimError::Invalid { path, .. }) => path,
+        other => panic!("expected an invalid-config error for `{src}`, got {other:?}"),
+    }
+}
+
+#[test]
+fn validation_errors_name_the_key_path() {
+    assert_eq!(path_of("[motor]\nj = 0.0\n"), "motor.j");
+    assert_eq!(path_of("[motor]\nr = -1.0\n"), "motor.r");
+    assert_eq!(path_of("[timing]\nts = 0.0\n"), "timing.ts");
+    assert_eq!(path_of("[timing]\nsubsteps = 0\n"), "timing.substeps");
+    assert_eq!(path_of("[current]\nkind = \"dq\"\nrate_multiple = 3\n"), "timing.substeps");
+    assert_eq!(path_of("[current]\nkind = \"dq\"\nv_dc = 0.0\n"), "current.v_dc");
+    assert_eq!(
+        path_of("[current]\nkind = \"dq\"\n[current.current_loop]\nr = 0.0\n"),
+        "current.current_loop.r"
+    );
+    assert_eq!(path_of("[friction]\nkind = \"stribeck\"\neps = 1e-5\n"), "friction.eps");
+    assert_eq!(
+        path_of("[sensors]\nkind = \"encoder\"\ncounts_per_rev = 0\n"),
+        "sensors.counts_per_rev"
+    );
+    assert_eq!(
+        path_of("[sensors]\nkind = \"encoder\"\nspeed = { kind = \"pll\", bandwidth = 1e5 }\n"),
+        "sensors.speed.bandwidth"
+    );
+    assert_eq!(path_of("[noise]\ntheta = -1.0\n"), "noise.theta");
+    assert_eq!(
+        path_of("[reference]\nkind = \"square\"\nlow = 0.0\nhigh = 1.0\nperiod = 0.0\n"),
+        "reference.period"
+    );
+    assert_eq!(
+        path_of("[[controllers]]\nkind = \"pid\"\n[[controllers]]\nkind = \"sliding_mode\"\nc = 100.0\nswitching = { kind = \"sign\", q = -1.0 }\n"),
+        "controllers[1].switching.q"
+    );
+    assert_eq!(
+        path_of("[[controllers]]\nkind = \"pid\"\n[[controllers]]\nkind = \"pid\"\n"),
+        "controllers[1].name"
+    );
+    let events = "[[events]]\ntime = 1.0\naction = { kind = \"set\", param = \"load_torque\", value = 1.0 }\n\
+                  [[events]]\ntime = -1.0\naction = { kind = \"set\", param = \"load_torque\", value = 1.0 }\n";
+    assert_eq!(path_of(events), "events[1].time");
+    let events =
+        "[[events]]\ntime = 1.0\naction = { kind = \"scale\", param = \"j\", factor = -1.0 }\n";
+    assert_eq!(path_of(events), "events[0].action.factor");
+    assert_eq!(path_of("[metrics]\nhp_cutoff = 6000.0\n"), "metrics.hp_cutoff");
+    assert_eq!(path_of("[output]\ndecimation = 0\n"), "output.decimation");
+    assert_eq!(path_of("[limits]\nomega = nan\n"), "limits.omega");
+}
