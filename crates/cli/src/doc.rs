@@ -236,16 +236,6 @@ impl Document {
         })
     }
 
-    /// The data (after overrides).
-    pub fn table(&self) -> &Table {
-        &self.table
-    }
-
-    /// Removes and returns a top-level key (for the CLI-level part of a scenario).
-    pub fn take(&mut self, key: &str) -> Option<Value> {
-        self.table.remove(key)
-    }
-
     /// Applies one `--set KEY.PATH=VALUE`. Intermediate tables are created as needed; an
     /// array element must already exist. Errors name the argument and the path.
     pub fn apply_set(&mut self, arg: &str) -> Result<(), CliError> {
@@ -321,21 +311,140 @@ impl Document {
             }
             let inner = e.into_inner();
             let message = inner.message().trim_end().to_string();
-            // "unknown field `x`, expected ...": point at `x` itself.
-            if let Some(name) =
-                message.strip_prefix("unknown field `").and_then(|r| r.split('`').next())
-            {
-                if path.last() != Some(&Seg::Key(name.to_string())) {
-                    path.push(Seg::Key(name.to_string()));
-                }
-            }
+            let path = self.refine_path(path, &message);
             self.error_at(&path, &message)
         })
+    }
+
+    /// Completes a path that serde could only follow down to an internally tagged enum
+    /// (serde buffers such a table, so the path of an error inside it stops at the table):
+    /// finds, below `path`, the one key or value the message is about.
+    ///
+    /// * ``unknown field `x` ``: the key `x` (also when serde did report the full path);
+    /// * `invalid type: string "ten", expected f64` and `invalid value: ...`: the one leaf
+    ///   value below `path` that serde would describe as `string "ten"`;
+    /// * ``unknown variant `x` ``: the one string value `x` below `path`.
+    ///
+    /// If there is no unique match the path is returned unchanged.
+    fn refine_path(&self, path: Vec<Seg>, message: &str) -> Vec<Seg> {
+        let mut leaves = Vec::new();
+        if path.is_empty() {
+            for (k, v) in &self.table {
+                collect_leaves(&mut vec![Seg::Key(k.clone())], v, &mut leaves);
+            }
+        } else if let Some(start) = self.value_at(&path) {
+            collect_leaves(&mut path.clone(), start, &mut leaves);
+        }
+        let unique =
+            |found: Vec<Vec<Seg>>| if found.len() == 1 { found.into_iter().next() } else { None };
+        if let Some(name) = backticked(message, "unknown field `") {
+            let key = Seg::Key(name.to_string());
+            if path.last() == Some(&key) {
+                return path;
+            }
+            let found: Vec<Vec<Seg>> = self
+                .spans
+                .keys()
+                .filter(|k| k.len() > path.len() && k.starts_with(&path) && k.last() == Some(&key))
+                .cloned()
+                .collect();
+            if let Some(p) = unique(found) {
+                return p;
+            }
+            let mut p = path;
+            p.push(key);
+            return p;
+        }
+        if let Some(name) = backticked(message, "unknown variant `") {
+            let found = leaves
+                .iter()
+                .filter(|(_, v)| v.as_str() == Some(name))
+                .map(|(p, _)| p.clone())
+                .collect();
+            return unique(found).unwrap_or(path);
+        }
+        let described = ["invalid type: ", "invalid value: "]
+            .iter()
+            .find_map(|pre| message.strip_prefix(pre))
+            .and_then(|rest| rest.split(", expected").next());
+        if let Some(d) = described {
+            let found =
+                leaves.iter().filter(|(_, v)| describe(v) == d).map(|(p, _)| p.clone()).collect();
+            return unique(found).unwrap_or(path);
+        }
+        path
+    }
+
+    /// The value at a non-empty `path` (after overrides).
+    fn value_at(&self, path: &[Seg]) -> Option<&Value> {
+        let (Seg::Key(k), rest) = path.split_first()? else { return None };
+        let mut v = self.table.get(k)?;
+        for seg in rest {
+            v = match (seg, v) {
+                (Seg::Key(k), Value::Table(t)) => t.get(k)?,
+                (Seg::Index(i), Value::Array(a)) => a.get(*i)?,
+                _ => return None,
+            };
+        }
+        Some(v)
     }
 
     /// Deserialises the whole document into `T`.
     pub fn deserialize_all<T: DeserializeOwned>(&self) -> Result<T, CliError> {
         self.deserialize(&[], Value::Table(self.table.clone()))
+    }
+}
+
+/// The text between `prefix` and the next backtick, if `message` starts with `prefix`.
+fn backticked<'m>(message: &'m str, prefix: &str) -> Option<&'m str> {
+    message.strip_prefix(prefix).and_then(|r| r.split('`').next())
+}
+
+/// Every non-table, non-array value below `v`, with its path.
+fn collect_leaves<'v>(prefix: &mut Vec<Seg>, v: &'v Value, out: &mut Vec<(Vec<Seg>, &'v Value)>) {
+    match v {
+        Value::Table(t) => {
+            for (k, child) in t {
+                prefix.push(Seg::Key(k.clone()));
+                collect_leaves(prefix, child, out);
+                prefix.pop();
+            }
+        }
+        Value::Array(a) => {
+            for (i, child) in a.iter().enumerate() {
+                prefix.push(Seg::Index(i));
+                collect_leaves(prefix, child, out);
+                prefix.pop();
+            }
+        }
+        leaf => out.push((prefix.clone(), leaf)),
+    }
+}
+
+/// How serde's `Unexpected` describes a TOML leaf value in "invalid type" messages.
+fn describe(v: &Value) -> String {
+    match v {
+        Value::String(s) => format!("string {s:?}"),
+        Value::Integer(i) => format!("integer `{i}`"),
+        Value::Float(f) => format!("floating point `{}`", FloatDisplay(*f)),
+        Value::Boolean(b) => format!("boolean `{b}`"),
+        Value::Datetime(d) => format!("string {:?}", d.to_string()),
+        Value::Array(_) => "sequence".into(),
+        Value::Table(_) => "map".into(),
+    }
+}
+
+/// serde's rendering of a float in `Unexpected::Float` (always with a decimal point).
+struct FloatDisplay(f64);
+
+impl std::fmt::Display for FloatDisplay {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e16 {
+            write!(f, "{x:.1}")
+        } else {
+            write!(f, "{x}")
+        }
     }
 }
 
@@ -395,8 +504,8 @@ mod tests {
     fn reads_the_file() {
         let doc = Document::parse("t.toml", TEXT).unwrap();
         let d: Doc = doc.deserialize_all().unwrap();
-        assert_eq!(d.motor.j, 1.32e-3);
-        assert_eq!(d.controllers[1].name, "b");
+        assert_eq!((d.motor.j, d.motor.b), (1.32e-3, 0.1));
+        assert_eq!((d.controllers[1].name.as_str(), d.controllers[1].c), ("b", 50.0));
     }
 
     #[test]

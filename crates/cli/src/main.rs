@@ -3,23 +3,22 @@
 //! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure.
 
 mod cli;
-// The output plumbing is used by the commands, wired in once the simulator lands.
-#[allow(dead_code)]
+mod commands;
 mod csv;
-#[allow(dead_code)]
 mod doc;
-#[allow(dead_code)]
 mod error;
-#[allow(dead_code)]
 mod output;
-#[allow(dead_code)]
+mod paper;
 mod plot;
-#[allow(dead_code)]
 mod report;
+mod runs;
+mod scenario;
 
 use std::process::ExitCode;
 
 use clap::Parser;
+
+use crate::cli::{Cli, Command};
 
 fn main() -> ExitCode {
     run(std::env::args_os())
@@ -32,7 +31,7 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let cli = match cli::Cli::try_parse_from(args) {
+    let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
             // --help and --version are "errors" printed on stdout with status 0; usage
@@ -41,6 +40,17 @@ where
             return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
         }
     };
-    let _ = cli;
-    ExitCode::SUCCESS
+    let result = match &cli.command {
+        Command::Paper(a) => paper::paper(a),
+        Command::Run(a) => commands::run(a),
+        Command::Validate(a) => commands::validate(a),
+        Command::Scenario { action } => commands::scenario(action),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            e.exit_code()
+        }
+    }
 }

@@ -28,10 +28,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".pmsm-tmp-")
-        .tempfile_in(dir)
-        .map_err(|e| fail("creating a temporary file", &e))?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".pmsm-tmp-");
+    // tempfile creates 0600 files; outputs are ordinary files (0644 before the umask).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(|e| fail("creating a temporary file", &e))?;
     tmp.write_all(bytes).map_err(|e| fail("writing", &e))?;
     tmp.as_file().sync_all().map_err(|e| fail("syncing", &e))?;
     tmp.persist(path).map_err(|e| fail("renaming into place", &e.error))?;

@@ -174,7 +174,14 @@ where
 {
     root.fill(&WHITE).map_err(draw_err)?;
     let (title_area, grid) = root.split_vertically(TITLE_BAND);
-    title_area.titled(&fig.title, (FAMILY, 22).into_font().color(&BLACK)).map_err(draw_err)?;
+    // ~0.55 em per character at 20 px: shorten a title that would not fit the width.
+    let max_chars = (fig.size().0 as usize * 10 / 110).max(8);
+    let title: String = if fig.title.chars().count() > max_chars {
+        fig.title.chars().take(max_chars - 1).chain(std::iter::once('…')).collect()
+    } else {
+        fig.title.clone()
+    };
+    title_area.titled(&title, (FAMILY, 20).into_font().color(&BLACK)).map_err(draw_err)?;
     let cells = grid.split_evenly((fig.rows(), fig.cols.max(1)));
     let plot_width = fig.panel_size.0.saturating_sub(90).max(10) as usize;
     for (panel, area) in fig.panels.iter().zip(cells) {

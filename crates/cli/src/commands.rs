@@ -1,0 +1,235 @@
+//! The commands: `run`, `validate`, `scenario list|show` (and `paper`, in [`crate::paper`]).
+
+use std::io::Write as _;
+use std::path::Path;
+
+use serde_json::{Map, Value};
+
+use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
+use crate::error::{CliError, Result};
+use crate::output::{create_dir, write_atomic};
+use crate::report::{Block, Report, Section, Table};
+use crate::runs::{simulate, write_scenario, ScenarioRun};
+use crate::scenario::{builtin, load_file, slug, BUILTINS};
+
+/// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
+pub fn print(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes());
+    let _ = out.flush();
+}
+
+/// A number in a table: 4 significant digits, scientific notation outside [1e-3, 1e5).
+pub fn num(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{x:.digits$}")
+}
+
+/// An optional number, `–` when absent.
+pub fn opt(x: Option<f64>) -> String {
+    x.map_or_else(|| "–".into(), num)
+}
+
+/// Mean of the present values and how many were present.
+pub fn mean_present(values: impl Iterator<Item = Option<f64>>) -> (Option<f64>, usize, usize) {
+    let (mut sum, mut n, mut total) = (0.0, 0, 0);
+    for v in values {
+        total += 1;
+        if let Some(v) = v {
+            sum += v;
+            n += 1;
+        }
+    }
+    ((n > 0).then(|| sum / n as f64), n, total)
+}
+
+/// The metrics table of several scenario runs (units in the headers).
+pub fn metrics_table(runs: &[&ScenarioRun]) -> Table {
+    let mut t = Table::new([
+        "scenario",
+        "controller",
+        "IAE (rad·s)",
+        "max |e| (rad)",
+        "final |e| (rad)",
+        "rise 10–90 % (ms, mean)",
+        "overshoot (%, max)",
+        "settling 2 % (ms, mean)",
+        "peak |u| (A)",
+        "RMS u (A)",
+        "TV(u)/s steady (A/s)",
+        "HF RMS u steady (A)",
+        "Ê end (A)",
+    ]);
+    for s in runs {
+        for r in &s.runs {
+            let m = &r.metrics;
+            let ms = |v: Option<f64>| v.map(|x| x * 1e3);
+            let with_count = |(mean, n, total): (Option<f64>, usize, usize)| {
+                let v = opt(ms(mean));
+                if n < total {
+                    format!("{v} ({n}/{total} steps)")
+                } else {
+                    v
+                }
+            };
+            let rise = with_count(mean_present(m.steps.iter().map(|s| s.rise_time)));
+            let settle = with_count(mean_present(m.steps.iter().map(|s| s.settling_time)));
+            let overshoot = m
+                .steps
+                .iter()
+                .map(|s| s.overshoot)
+                .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+            t.push([
+                s.id.clone(),
+                r.name.clone(),
+                num(m.iae),
+                num(m.max_abs_error),
+                num(m.final_error),
+                rise,
+                opt(overshoot),
+                settle,
+                num(m.peak_command),
+                num(m.rms_command),
+                opt(m.tv_per_s_steady),
+                opt(m.hf_rms_steady),
+                opt(m.e_hat_end),
+            ]);
+        }
+    }
+    t
+}
+
+/// `metrics.json`: `{ scenario id: { controller name: metrics } }`.
+pub fn metrics_json(runs: &[&ScenarioRun]) -> Result<Value> {
+    let mut root = Map::new();
+    for s in runs {
+        let mut per = Map::new();
+        for r in &s.runs {
+            let v = serde_json::to_value(&r.metrics)
+                .map_err(|e| CliError::run(format!("cannot serialise the metrics: {e}")))?;
+            per.insert(r.name.clone(), v);
+        }
+        root.insert(s.id.clone(), Value::Object(per));
+    }
+    Ok(Value::Object(root))
+}
+
+/// Pretty JSON text with a final newline.
+pub fn json_text(v: &Value) -> Result<String> {
+    serde_json::to_string_pretty(v)
+        .map(|mut s| {
+            s.push('\n');
+            s
+        })
+        .map_err(|e| CliError::run(format!("cannot serialise JSON: {e}")))
+}
+
+/// `pmsm run`.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let loaded = load_file(&args.scenario, &args.set.set)?;
+    let cfg = loaded.config();
+    let id = slug(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
+    let head = cfg.description.split(';').next().unwrap_or("").trim();
+    let title = if head.is_empty() { cfg.name.clone() } else { head.to_string() };
+    let run = simulate(&loaded, &id, &title)?;
+    // Nothing is written before the whole run succeeded.
+    write_run_outputs(&args.out, &args.scenario, &run)
+}
+
+fn write_run_outputs(out: &Path, scenario: &Path, run: &ScenarioRun) -> Result<()> {
+    create_dir(out)?;
+    let written = write_scenario(out, run, true)?;
+    write_atomic(&out.join("metrics.json"), json_text(&metrics_json(&[run])?)?.as_bytes())?;
+    let mut files = written.files.clone();
+    files.push("metrics.json".into());
+    files.push("summary.md".into());
+    let report = Report {
+        title: format!("pmsm run {}", scenario.display()),
+        sections: vec![
+            Section {
+                heading: "Scenario".into(),
+                blocks: vec![Block::Text(format!("{}: {}", run.id, run.title))],
+            },
+            Section {
+                heading: "Metrics".into(),
+                blocks: vec![Block::Table(metrics_table(&[run]))],
+            },
+            Section {
+                heading: "Files".into(),
+                blocks: vec![Block::List(
+                    files.iter().map(|f| format!("{}/{f}", out.display())).collect(),
+                )],
+            },
+        ],
+    };
+    write_atomic(&out.join("summary.md"), report.to_markdown(true).as_bytes())?;
+    print(&report.to_markdown(false));
+    Ok(())
+}
+
+/// `pmsm validate`.
+pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let loaded = load_file(&args.scenario, &args.set.set)?;
+    let cfg = loaded.config();
+    let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
+    print(&format!(
+        "ok: {} — `{}`: {} controller(s) ({}), {} s at T_s = {} s, {} event(s)\n",
+        args.scenario.display(),
+        cfg.name,
+        names.len(),
+        names.join(", "),
+        cfg.timing.duration,
+        cfg.timing.ts,
+        cfg.events.len()
+    ));
+    Ok(())
+}
+
+/// `pmsm scenario list|show`.
+pub fn scenario(action: &ScenarioAction) -> Result<()> {
+    match action {
+        ScenarioAction::List => {
+            let mut text = String::new();
+            for b in &BUILTINS {
+                let loaded = crate::scenario::load_builtin(b, &[])?;
+                text.push_str(&format!("{:<11} {}\n", b.name, loaded.config().description));
+            }
+            print(&text);
+        }
+        ScenarioAction::Show { name } => print(builtin(name)?.text),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_have_four_significant_digits() {
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(1234.5678), "1235");
+        assert_eq!(num(1.23456), "1.235");
+        assert_eq!(num(0.012345), "0.01235");
+        assert_eq!(num(2000.4), "2000");
+        assert_eq!(num(1.5e-5), "1.500e-5");
+        assert_eq!(num(-2.5e6), "-2.500e6");
+        assert_eq!(opt(None), "–");
+    }
+
+    #[test]
+    fn mean_counts_missing_values() {
+        assert_eq!(mean_present([Some(1.0), None, Some(3.0)].into_iter()), (Some(2.0), 2, 3));
+        assert_eq!(mean_present([None].into_iter()), (None, 0, 1));
+    }
+}
