@@ -123,6 +123,26 @@ fn bench(c: &mut Criterion) {
         })
     });
 
+    // The same run with the exact zero-order-hold integrator (one step per sample), the
+    // sweep/tuning configuration for frictionless paper-mode scenarios.
+    let mut exact = fig3();
+    exact.timing.integrator = pmsm_sim::Integrator::Exact;
+    let sim = Simulation::new(exact).unwrap();
+    g.bench_function("paper_fig3_adaptive_exact_null_sink", |b| {
+        b.iter(|| {
+            let mut ctl = sim.controller(0).unwrap();
+            black_box(sim.run(&mut ctl, &mut NullSink).unwrap())
+        })
+    });
+    g.bench_function("paper_fig3_adaptive_exact_metrics_sink", |b| {
+        b.iter(|| {
+            let mut ctl = sim.controller(0).unwrap();
+            let mut m = MetricsSink::new(sim.config().metrics.clone());
+            sim.run(&mut ctl, &mut m).unwrap();
+            black_box(m.finish())
+        })
+    });
+
     let sim = Simulation::new(drive()).unwrap();
     g.bench_function("dq_drive_adaptive_null_sink", |b| {
         b.iter(|| {

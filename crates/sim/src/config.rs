@@ -89,12 +89,29 @@ pub struct Timing {
     pub substeps: u32,
     /// Run length T, s (> 0); the run has `round(T/T_s)` samples. Default 4 s (SPEC §3).
     pub duration: f64,
+    /// How the plant is integrated over each sample. Default `rk4` (SPEC §3).
+    pub integrator: Integrator,
 }
 
 impl Default for Timing {
     fn default() -> Self {
-        Self { ts: 1e-4, substeps: 10, duration: 4.0 }
+        Self { ts: 1e-4, substeps: 10, duration: 4.0, integrator: Integrator::Rk4 }
     }
+}
+
+/// Plant integration method. TOML `timing.integrator = "rk4" | "exact"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Fixed-step classical RK4, `substeps` steps per sample (any mode, any friction).
+    #[default]
+    Rk4,
+    /// The exact solution of the linear mechanics over one held sample
+    /// (`J ω̇ = K_t i_q − B ω − T_L` with i_q, T_L, J, B constant between samples), see
+    /// [`crate::plant::PlantParams::step_ideal_exact`]. Only for the ideal current mode
+    /// without friction, where it is exact up to rounding and one step per sample: the fast
+    /// choice for sweeps and tuning. `substeps` is ignored.
+    Exact,
 }
 
 /// Initial load. TOML table `[load]`.
@@ -285,6 +302,16 @@ impl SimConfig {
             return Err(SimError::invalid("timing.duration", "more than 1e9 samples"));
         }
         self.motor.validate("motor")?;
+        if t.integrator == Integrator::Exact
+            && !(matches!(self.current, CurrentMode::Ideal(_))
+                && matches!(self.friction, Friction::None))
+        {
+            return Err(SimError::invalid(
+                "timing.integrator",
+                "\"exact\" needs current.kind = \"ideal\" and friction.kind = \"none\" \
+                 (the mechanics must be linear); use \"rk4\"",
+            ));
+        }
         let h = t.ts / t.substeps as f64;
         self.friction.validate("friction", h, self.motor.j)?;
         check::finite("load.torque", self.load.torque)?;

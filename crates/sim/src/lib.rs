@@ -76,7 +76,7 @@ pub mod sink;
 pub mod trace;
 
 pub use config::{
-    CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Load, Noise, Output,
+    CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Integrator, Load, Noise, Output,
     RunawayLimits, Sensors, SimConfig, Timing,
 };
 pub use controller::{AnyController, ControllerConfig, ControllerLaw};

@@ -145,6 +145,41 @@ impl PlantParams {
         }
     }
 
+    /// One step of length `h` of the ideal-mode plant *without friction*, solved exactly.
+    ///
+    /// With i_q held, `ω̇ = a − β ω`, `a = (K_t i_q − T_L)/J`, `β = B/J` (eqs. 9, 11) is linear
+    /// with constant coefficients, so (standard first-order solution, e.g. Ogata, *Modern
+    /// Control Engineering*, §2):
+    ///
+    /// ```text
+    /// φ(h) = (1 − e^{−βh})/β      (→ h as β → 0)
+    /// ω(h) = ω₀ e^{−βh} + a φ(h)
+    /// θ(h) = θ₀ + ω₀ φ(h) + a (h − φ(h))/β      (→ θ₀ + ω₀h + a h²/2 as β → 0)
+    /// ```
+    ///
+    /// `1 − e^{−x}` is computed with `exp_m1` and `(h − φ)/β` with a series for small `βh`,
+    /// so B = 0 is exact too. Friction is ignored: the caller (validated config) ensures
+    /// there is none.
+    #[inline]
+    pub fn step_ideal_exact(&self, x: &mut [f64; 2], iq: f64, h: f64) {
+        let inv_j = 1.0 / self.j;
+        let a = (self.kt() * iq - self.load_torque) * inv_j;
+        let beta = self.b * inv_j;
+        let z = beta * h;
+        // φ = h·g1(z), (h − φ)/β = h²·g2(z), g1 = (1 − e^{−z})/z, g2 = (z − 1 + e^{−z})/z².
+        let (g1, g2) = if z < 1e-4 {
+            // Taylor series to O(z³): error below 1e-17 relative for z < 1e-4.
+            (1.0 - z / 2.0 + z * z / 6.0, 0.5 - z / 6.0 + z * z / 24.0)
+        } else {
+            let em1 = -(-z).exp_m1(); // 1 − e^{−z}
+            (em1 / z, (z - em1) / (z * z))
+        };
+        let phi = h * g1;
+        let [theta0, omega0] = *x;
+        x[1] = omega0 * (1.0 - z * g1) + a * phi;
+        x[0] = theta0 + omega0 * phi + a * h * h * g2;
+    }
+
     /// `n` RK4 substeps of length `h` of the dq plant with (u_d, u_q) held.
     #[inline]
     pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {

@@ -147,6 +147,7 @@ impl Simulation {
         match &cfg.current {
             CurrentMode::Ideal(ideal) => {
                 let imax = ideal.limit.unwrap_or(f64::INFINITY);
+                let exact = cfg.timing.integrator == crate::config::Integrator::Exact;
                 let mut x = [cfg.initial.theta, cfg.initial.omega];
                 for k in 0..n {
                     let t = k as f64 * ts;
@@ -185,7 +186,11 @@ impl Simulation {
                         fault: cmd.fault.0,
                         event,
                     });
-                    p.step_ideal(&mut x, iq, h, nsub);
+                    if exact {
+                        p.step_ideal_exact(&mut x, iq, ts);
+                    } else {
+                        p.step_ideal(&mut x, iq, h, nsub);
+                    }
                     diverged(lim, (k + 1) as f64 * ts, x[0], x[1], 0.0, 0.0)?;
                 }
                 Ok(RunEnd {
