@@ -54,6 +54,8 @@ B = 0.093e-3  # N m s/rad
 TS = 1e-4  # s, sample time (voltage held over each sample)
 HORIZON = 0.4  # s (two periods of the sequence)
 OMEGA_FIXED = 50.0  # rad/s (mechanical) for the constant-speed case
+OUR_STEPS = (1e-4, 5e-5, 2.5e-5, 1e-4 / 6, 1.25e-5)  # s, RK4 substep: 1, 2, 4, 6, 8 per sample
+GEM_REPEATS = 3  # GEM timing: best of this many runs
 U_SUP = 100.0  # V, GEM DC-link voltage: phase voltage range +-U_SUP/2 covers |u_dq| <= 25 V
 
 
@@ -160,13 +162,22 @@ def gem_system(case, solver):
 GEM_SOLVERS = {
     # GEM's env default (gem.make for the PMSM envs): scipy.integrate.ode dopri5, scipy defaults
     "scipy.ode dopri5 (GEM default)": lambda: ps.ScipyOdeSolver(),
-    "scipy.ode dopri5 rtol=1e-9": lambda: ps.ScipyOdeSolver(rtol=1e-9, atol=1e-12),
+    "scipy.ode dopri5 rtol=1e-3": lambda: ps.ScipyOdeSolver(rtol=1e-3, atol=1e-6),
     "euler (1 step/sample)": lambda: ps.EulerSolver(nsteps=1),
     "euler (10 steps/sample)": lambda: ps.EulerSolver(nsteps=10),
 }
 
 
 def run_gem(case, u, solver_factory):
+    """Best wall time of GEM_REPEATS runs (the runs are deterministic and identical)."""
+    best = math.inf
+    for _ in range(GEM_REPEATS):
+        out, wall = run_gem_once(case, u, solver_factory)
+        best = min(best, wall)
+    return out, best
+
+
+def run_gem_once(case, u, solver_factory):
     sysm = gem_system(case, solver_factory())
     sysm.reset()
     ode = sysm._ode_solver  # state [omega, i_sd, i_sq, epsilon]; GEM has no public getter
@@ -208,7 +219,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--openloop", required=True, help="path to target/release/examples/openloop")
     ap.add_argument("--out", default="out/gem")
-    ap.add_argument("--tol-current", type=float, default=1e-3, help="A; GEM default vs ours")
+    ap.add_argument("--tol-current", type=float, default=1e-5, help="A; GEM default vs ours, i_d and i_q")
+    ap.add_argument("--tol-omega", type=float, default=1e-4, help="rad/s; GEM default vs ours")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
 
@@ -246,13 +258,13 @@ def main():
             mx, rms = diff(ref, ex)
             c["reference_vs_exact_max"] = mx.tolist()
         runs = {}
-        for h in (1e-4, 2.5e-5):
+        for h in OUR_STEPS:
             name = f"ours RK4 h={h:g}"
             x, best, nruns = run_ours(args.openloop, case, input_csv, h, os.path.join(args.out, f"ours_{case}_{h:g}.csv"))
             runs[name] = (x, best, f"best of {nruns} runs")
         for name, factory in GEM_SOLVERS.items():
             x, wall = run_gem(case, u, factory)
-            runs[name] = (x, wall, "1 run")
+            runs[name] = (x, wall, f"best of {GEM_REPEATS} runs")
         for name, (x, wall, note) in runs.items():
             mx, rms = diff(x, ref)
             c["runs"][name] = {
@@ -267,22 +279,38 @@ def main():
         mx, rms = diff(gdef, ours)
         c["gem_default_vs_ours_max"] = mx.tolist()
         c["gem_default_vs_ours_rms"] = rms.tolist()
-        cur = max(mx[2], mx[3])
-        c["current_agreement_ok"] = bool(cur <= args.tol_current)
-        ok &= c["current_agreement_ok"]
+        c["agreement_ok"] = bool(max(mx[2], mx[3]) <= args.tol_current and mx[1] <= args.tol_omega)
+        ok &= c["agreement_ok"]
         results["cases"][case] = c
         traces[case] = (ref, ours, gdef, runs["euler (1 step/sample)"][0])
 
     results["tol_current_A"] = args.tol_current
+    results["tol_omega_rad_s"] = args.tol_omega
+    # The example's built-in sequence must be the one written to u.csv (same arithmetic in
+    # both languages): the free-rotor run from each must be bit-identical.
+    builtin_csv = os.path.join(args.out, "ours_free_builtin.csv")
+    subprocess.run(
+        [args.openloop, "--duration", repr(HORIZON), "--ts", repr(TS), "--output", builtin_csv, "--min-wall", "0"],
+        check=True,
+        capture_output=True,
+    )
+    same = np.array_equal(np.loadtxt(builtin_csv, delimiter=",", skiprows=1)[:, 1:5], traces["free"][1])
+    results["builtin_sequence_matches_csv"] = bool(same)
+    if not same:
+        print("FAIL: openloop's built-in sequence differs from compare.py's voltage_sequence")
+        ok = False
     results["sim_seconds"] = sim_seconds
     with open(os.path.join(args.out, "results.json"), "w") as f:
         json.dump(results, f, indent=1)
     print_table(results)
     plot(traces, u, os.path.join(args.out, "overlay.png"))
     if not ok:
-        print(f"FAIL: GEM (default solver) and ours differ by more than {args.tol_current} A in i_d or i_q")
+        print(f"FAIL: GEM (default solver) and ours differ by more than {args.tol_current} A or {args.tol_omega} rad/s")
         return 1
-    print(f"OK: GEM (default solver) and ours agree within {args.tol_current} A in i_d and i_q")
+    print(
+        f"OK: GEM (default solver) and ours (h=1e-4) agree within {args.tol_current} A in i_d, i_q and "
+        f"{args.tol_omega} rad/s in omega; built-in sequence = CSV sequence"
+    )
     return 0
 
 
@@ -298,22 +326,49 @@ def print_table(results):
             e = c["reference_vs_exact_max"]
             print(f"; vs exact ZOH (expm): max |di_d| {e[2]:.1e} A, |di_q| {e[3]:.1e} A", end="")
         print()
-        print("| simulator | max|e i_d| A | max|e i_q| A | max|e omega| rad/s | RMS e i_q A | sim-s per wall-s | timing |")
-        print("|---|---|---|---|---|---|---|")
+        print(
+            "| simulator | max|e i_d| A | max|e i_q| A | max|e omega| rad/s | max|e theta| rad | RMS e i_q A "
+            "| sim-s per wall-s | timing |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
         for name, r in c["runs"].items():
             m, s = r["max_err_vs_ref"], r["rms_err_vs_ref"]
             print(
-                f"| {name} | {m[2]:.2e} | {m[3]:.2e} | {m[1]:.2e} | {s[3]:.2e} | {r['sim_s_per_wall_s']:.3g} | {r['timing']} |"
+                f"| {name} | {m[2]:.2e} | {m[3]:.2e} | {m[1]:.2e} | {m[0]:.2e} | {s[3]:.2e} | {r['sim_s_per_wall_s']:.3g} | {r['timing']} |"
             )
         m, s = c["gem_default_vs_ours_max"], c["gem_default_vs_ours_rms"]
         print(
             f"GEM default vs ours (h=1e-4): max |d i_d| {m[2]:.2e} A, |d i_q| {m[3]:.2e} A, |d omega| {m[1]:.2e} rad/s; "
             f"RMS {s[2]:.2e}, {s[3]:.2e}, {s[1]:.2e}"
         )
-        o = c["runs"]["ours RK4 h=0.0001"]["sim_s_per_wall_s"]
-        for name, r in c["runs"].items():
-            if not name.startswith("ours"):
-                print(f"  speed ratio ours(h=1e-4) / GEM {name}: {o / r['sim_s_per_wall_s']:.0f}x")
+        for line in speed_summary(c["runs"]):
+            print(line)
+
+
+def current_err(r):
+    return max(r["max_err_vs_ref"][2], r["max_err_vs_ref"][3])
+
+
+def speed_summary(runs):
+    """Speed ratios: for each GEM configuration, the fastest of our step sizes whose max
+    current error vs the reference is equal or better (the issue's goal is >= 500x)."""
+    ours = {k: r for k, r in runs.items() if k.startswith("ours")}
+    lines = []
+    for name, g in runs.items():
+        if name.startswith("ours"):
+            continue
+        ok = [(k, r) for k, r in ours.items() if current_err(r) <= current_err(g)]
+        if not ok:
+            lines.append(f"  vs GEM {name}: none of our step sizes is as accurate")
+            continue
+        k, r = max(ok, key=lambda kr: kr[1]["sim_s_per_wall_s"])
+        ratio = r["sim_s_per_wall_s"] / g["sim_s_per_wall_s"]
+        lines.append(
+            f"  vs GEM {name} (max current error {current_err(g):.1e} A): {k} "
+            f"(error {current_err(r):.1e} A) is {ratio:.0f}x faster"
+            + (" [goal 500x met]" if ratio >= 500 else " [goal 500x NOT met]")
+        )
+    return lines
 
 
 def plot(traces, u, path):
@@ -326,7 +381,7 @@ def plot(traces, u, path):
         print("matplotlib not installed: no plot")
         return
     t = TS * np.arange(len(u) + 1)
-    fig, axes = plt.subplots(4, 2, figsize=(12, 10), sharex=True)
+    fig, axes = plt.subplots(5, 2, figsize=(12, 12), sharex=True)
     for col, (case, (ref, ours, gdef, geul)) in enumerate(traces.items()):
         axes[0, col].step(t[:-1], u[:, 0], where="post", label="u_d")
         axes[0, col].step(t[:-1], u[:, 1], where="post", label="u_q")
@@ -341,6 +396,12 @@ def plot(traces, u, path):
             ax.plot(t, geul[:, idx], "C3:", lw=1, label="GEM euler")
             ax.set_ylabel(lab)
         axes[1, col].legend(loc="upper right", fontsize=7)
+        ax = axes[4, col]
+        for x, style, lab in ((ours, "C0-", "pmsm-sim RK4 h=1e-4"), (gdef, "C1--", "GEM dopri5"), (geul, "C3:", "GEM euler")):
+            err = np.maximum(np.abs(x[:, 2:4] - ref[:, 2:4]).max(axis=1), 1e-16)
+            ax.semilogy(t, err, style, lw=1, label=lab)
+        ax.set_ylabel("max(|e i_d|,|e i_q|) (A)")
+        ax.legend(loc="lower right", fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     fig.tight_layout()
