@@ -1,0 +1,5 @@
+//! pmsm-tune (in progress).
+pub mod de;
+pub mod doc;
+pub mod error;
+pub mod located;
