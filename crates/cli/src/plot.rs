@@ -254,7 +254,7 @@ pub fn render_png(fig: &Figure<'_>) -> Result<Vec<u8>> {
         let mut enc = png::Encoder::new(&mut png_bytes, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Fast);
+        enc.set_compression(png::Compression::Balanced);
         let png_err = |e: png::EncodingError| CliError::run(format!("encoding a PNG failed: {e}"));
         let mut writer = enc.write_header().map_err(png_err)?;
         writer.write_image_data(&rgb).map_err(png_err)?;
