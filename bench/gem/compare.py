@@ -195,6 +195,45 @@ def run_gem_once(case, u, solver_factory):
     return out, wall
 
 
+def run_gem_env(case, u):
+    """GEM as a user runs it: gem.make("Cont-CC-PMSM-v0") with its default dopri5 solver,
+    reference generator, reward and constraint, stepped with env.step. The env's action is
+    abc; the dq voltage is turned into abc at the start-of-sample angle, which is exactly
+    what SynchronousMotorSystem does for control_space="dq". Best of GEM_REPEATS runs."""
+    motor = ps.PermanentMagnetSynchronousMotor(
+        motor_parameter=dict(r_s=R, l_d=LD, l_q=LQ, psi_p=PSI, p=P, j_rotor=J / 2),
+        limit_values=dict(i=100.0, u=U_SUP, omega=1000.0),
+        nominal_values=dict(i=100.0, u=U_SUP, omega=1000.0),
+    )
+    if case == "const_speed":
+        load = ps.ConstantSpeedLoad(omega_fixed=OMEGA_FIXED)
+    else:
+        load = ps.PolynomialStaticLoad(load_parameter=dict(a=0.0, b=B, c=0.0, j_load=J / 2), limits=dict(omega=1000.0))
+    env = gem.make(
+        "Cont-CC-PMSM-v0", motor=motor, load=load, supply=ps.IdealVoltageSupply(u_nominal=U_SUP),
+        ode_solver=ps.ScipyOdeSolver(), tau=TS,
+    )
+    psys = env.unwrapped.physical_system
+    actions = u / (0.5 * U_SUP)
+    best = math.inf
+    for _ in range(GEM_REPEATS):
+        env.reset(seed=0)
+        ode = psys._ode_solver
+        out = np.empty((len(u) + 1, 4))
+        y = np.asarray(ode.y)
+        out[0] = (y[3] / P, y[0], y[1], y[2])
+        t0 = time.perf_counter()
+        for k in range(len(u)):
+            _, _, terminated, _, _ = env.step(psys.dq_to_abc_space(actions[k], ode.y[3]))
+            if terminated:
+                raise RuntimeError(f"GEM env terminated at sample {k} (a limit was hit)")
+            y = ode.y
+            out[k + 1] = (y[3] / P, y[0], y[1], y[2])
+        best = min(best, time.perf_counter() - t0)
+    env.close()
+    return out, best
+
+
 # ---------------------------------------------------------------------------------------
 # Ours
 
@@ -265,6 +304,8 @@ def main():
         for name, factory in GEM_SOLVERS.items():
             x, wall = run_gem(case, u, factory)
             runs[name] = (x, wall, f"best of {GEM_REPEATS} runs")
+        x, wall = run_gem_env(case, u)
+        runs["env.step, dopri5 (gem.make default)"] = (x, wall, f"best of {GEM_REPEATS} runs")
         for name, (x, wall, note) in runs.items():
             mx, rms = diff(x, ref)
             c["runs"][name] = {
