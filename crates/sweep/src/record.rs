@@ -1,0 +1,370 @@
+//! One row of `runs.csv`: the outcome of one (run, grid point, controller), and its CSV
+//! form. Floats are written with `ryu` (shortest representation that parses back to the
+//! same `f64`), so a merge that parses shard files recomputes exactly the same summary.
+
+use pmsm_sim::Metrics;
+
+/// The per-run metrics in `runs.csv`, in column order (definitions: `pmsm_sim::metrics`).
+/// Per-step and per-event metrics are reduced to their worst case over the run:
+///
+/// | column | definition | unit |
+/// |---|---|---|
+/// | `iae`, `ise`, `itae` | ∫\|e\| dt, ∫e² dt, ∫t\|e\| dt over the run | rad·s, rad²·s, rad·s² |
+/// | `max_abs_error` | max \|e\| | rad |
+/// | `final_error` | mean \|e\| over the final window | rad |
+/// | `settling_time` | max over steps of the 2 % settling time; empty if a step never settles or there is no step | s |
+/// | `rise_time` | max over steps of the 10–90 % rise time; empty if a step never reaches 90 % | s |
+/// | `overshoot` | max over steps | % |
+/// | `peak_deviation` | max over events of the peak \|e\| after the event; empty without events | rad |
+/// | `recovery_time` | max over events of the recovery time; empty if one never recovers | s |
+/// | `peak_command` | max \|i_q*\| | A |
+/// | `rms_command` | RMS of i_q* | A |
+/// | `copper_loss` | ∫1.5 R (i_d² + i_q²) dt | J |
+/// | `tv_per_s`, `tv_per_s_steady` | chattering: total variation of i_q* per second (whole run / quiet rows) | A/s |
+/// | `hf_rms`, `hf_rms_steady` | RMS of the high-passed i_q* (whole run / quiet rows) | A |
+/// | `e_hat_end`, `e_hat_max`, `e_hat_drift` | adaptive gain Ê at the end, its maximum, drift rate | A, A, A/s |
+/// | `saturated_fraction` | fraction of samples with the output clipped | – |
+pub const METRICS: [&str; 21] = [
+    "iae",
+    "ise",
+    "itae",
+    "max_abs_error",
+    "final_error",
+    "settling_time",
+    "rise_time",
+    "overshoot",
+    "peak_deviation",
+    "recovery_time",
+    "peak_command",
+    "rms_command",
+    "copper_loss",
+    "tv_per_s",
+    "tv_per_s_steady",
+    "hf_rms",
+    "hf_rms_steady",
+    "e_hat_end",
+    "e_hat_max",
+    "e_hat_drift",
+    "saturated_fraction",
+];
+
+/// Number of metric columns.
+pub const NM: usize = METRICS.len();
+
+/// Index of metric `name` in [`METRICS`].
+pub fn metric_index(name: &str) -> Option<usize> {
+    METRICS.iter().position(|m| *m == name)
+}
+
+/// Max of an iterator of options: `None` if empty or if any element is `None`.
+fn worst(it: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let mut out: Option<f64> = None;
+    for x in it {
+        let x = x?;
+        out = Some(out.map_or(x, |o| o.max(x)));
+    }
+    out
+}
+
+/// The metric columns of one run.
+pub fn metric_values(m: &Metrics) -> [Option<f64>; NM] {
+    let max_or_none = |it: &mut dyn Iterator<Item = f64>| {
+        it.fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.max(x))))
+    };
+    [
+        Some(m.iae),
+        Some(m.ise),
+        Some(m.itae),
+        Some(m.max_abs_error),
+        Some(m.final_error),
+        worst(m.steps.iter().map(|s| s.settling_time)),
+        worst(m.steps.iter().map(|s| s.rise_time)),
+        Some(m.steps.iter().map(|s| s.overshoot).fold(0.0, f64::max)),
+        max_or_none(&mut m.events.iter().map(|e| e.peak_deviation)),
+        worst(m.events.iter().map(|e| e.recovery_time)),
+        Some(m.peak_command),
+        Some(m.rms_command),
+        Some(m.copper_loss),
+        Some(m.tv_per_s),
+        m.tv_per_s_steady,
+        Some(m.hf_rms),
+        m.hf_rms_steady,
+        m.e_hat_end,
+        m.e_hat_max,
+        m.e_hat_drift,
+        Some(m.saturated_fraction),
+    ]
+    .map(|v| v.filter(|x| x.is_finite()))
+}
+
+/// How a simulation ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Ran to the end.
+    Ok,
+    /// Stopped by the simulator's divergence check at `time` (s).
+    Diverged {
+        /// Simulated time of detection, s.
+        time: f64,
+        /// The simulator's message.
+        message: String,
+    },
+    /// The sampled plant was rejected by the simulator's validation (e.g. a parameter that
+    /// must stay positive); recorded, not dropped.
+    Invalid {
+        /// The simulator's message, naming the key path.
+        message: String,
+    },
+}
+
+impl Status {
+    /// `ok`, `diverged` or `invalid`.
+    pub fn word(&self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Diverged { .. } => "diverged",
+            Status::Invalid { .. } => "invalid",
+        }
+    }
+}
+
+/// One row of `runs.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    /// Run index i (its random parameters depend only on the seed and i).
+    pub run: u64,
+    /// Grid point index.
+    pub grid: usize,
+    /// Controller index (in the sweep's controller list).
+    pub controller: usize,
+    /// The sampled plant value of each uncertain parameter (its first path), in spec order.
+    pub params: Vec<f64>,
+    /// How the run ended.
+    pub status: Status,
+    /// Meets the pass/fail spec (never for a diverged or invalid run).
+    pub pass: bool,
+    /// Metric columns ([`METRICS`]); all `None` unless the run ended `Ok`.
+    pub metrics: [Option<f64>; NM],
+}
+
+/// Appends a float in shortest round-trip form (`None` → empty field).
+pub fn push_f64(out: &mut String, v: Option<f64>) {
+    if let Some(x) = v {
+        let mut b = ryu::Buffer::new();
+        out.push_str(b.format(x));
+    }
+}
+
+/// Appends a CSV field, quoted (RFC 4180) if it contains a comma, quote or newline.
+pub fn push_text(out: &mut String, s: &str) {
+    if s.contains([',', '"', '\n', '\r']) {
+        out.push('"');
+        out.push_str(&s.replace('"', "\"\""));
+        out.push('"');
+    } else {
+        out.push_str(s);
+    }
+}
+
+/// The header line (without newline).
+pub fn header(grid_paths: &[String], param_names: &[String]) -> String {
+    let mut h = String::from("run,grid");
+    for g in grid_paths {
+        h.push(',');
+        push_text(&mut h, g);
+    }
+    h.push_str(",controller");
+    for p in param_names {
+        h.push(',');
+        push_text(&mut h, p);
+    }
+    h.push_str(",status,diverged,divergence_time,pass");
+    for m in METRICS {
+        h.push(',');
+        h.push_str(m);
+    }
+    h.push_str(",message");
+    h
+}
+
+impl Record {
+    /// The CSV line (without newline). `grid_labels` are the grid values of this row's grid
+    /// point, `controller` its controller's name.
+    pub fn to_line(&self, grid_labels: &[String], controller: &str) -> String {
+        let mut s = String::with_capacity(400);
+        s.push_str(&self.run.to_string());
+        s.push(',');
+        s.push_str(&self.grid.to_string());
+        for g in grid_labels {
+            s.push(',');
+            push_text(&mut s, g);
+        }
+        s.push(',');
+        push_text(&mut s, controller);
+        for &p in &self.params {
+            s.push(',');
+            push_f64(&mut s, Some(p));
+        }
+        s.push(',');
+        s.push_str(self.status.word());
+        s.push_str(if matches!(self.status, Status::Diverged { .. }) {
+            ",true,"
+        } else {
+            ",false,"
+        });
+        if let Status::Diverged { time, .. } = self.status {
+            push_f64(&mut s, Some(time));
+        }
+        s.push_str(if self.pass { ",true" } else { ",false" });
+        for m in self.metrics {
+            s.push(',');
+            push_f64(&mut s, m);
+        }
+        s.push(',');
+        match &self.status {
+            Status::Ok => {}
+            Status::Diverged { message, .. } | Status::Invalid { message } => {
+                push_text(&mut s, message)
+            }
+        }
+        s
+    }
+
+    /// Parses a line written by [`Record::to_line`] for a sweep with `n_grid` grid paths,
+    /// `n_params` parameters and the controller names `controllers`.
+    pub fn parse(
+        line: &str,
+        n_grid: usize,
+        n_params: usize,
+        controllers: &[String],
+    ) -> Result<Record, String> {
+        let f = split_csv(line)?;
+        let want = 2 + n_grid + 1 + n_params + 4 + NM + 1;
+        if f.len() != want {
+            return Err(format!("expected {want} fields, found {}", f.len()));
+        }
+        let num = |i: usize| -> Result<Option<f64>, String> {
+            let s = f.get(i).map(String::as_str).unwrap_or("");
+            if s.is_empty() {
+                Ok(None)
+            } else {
+                s.parse::<f64>()
+                    .map(Some)
+                    .map_err(|_| format!("field {} `{s}` is not a number", i + 1))
+            }
+        };
+        let text = |i: usize| f.get(i).cloned().unwrap_or_default();
+        let int = |i: usize| -> Result<u64, String> {
+            text(i)
+                .parse::<u64>()
+                .map_err(|_| format!("field {} `{}` is not an integer", i + 1, text(i)))
+        };
+        let run = int(0)?;
+        let grid = int(1)? as usize;
+        let mut at = 2 + n_grid;
+        let name = text(at);
+        let controller = controllers
+            .iter()
+            .position(|c| *c == name)
+            .ok_or_else(|| format!("unknown controller `{name}`"))?;
+        at += 1;
+        let mut params = Vec::with_capacity(n_params);
+        for _ in 0..n_params {
+            params.push(num(at)?.ok_or("empty parameter value")?);
+            at += 1;
+        }
+        let word = text(at);
+        let time = num(at + 2)?;
+        let pass = text(at + 3) == "true";
+        at += 4;
+        let mut metrics = [None; NM];
+        for m in metrics.iter_mut() {
+            *m = num(at)?;
+            at += 1;
+        }
+        let message = text(at);
+        let status = match word.as_str() {
+            "ok" => Status::Ok,
+            "diverged" => Status::Diverged { time: time.unwrap_or(f64::NAN), message },
+            "invalid" => Status::Invalid { message },
+            other => return Err(format!("unknown status `{other}`")),
+        };
+        Ok(Record { run, grid, controller, params, status, pass, metrics })
+    }
+}
+
+/// Splits one CSV line into fields (RFC 4180 quoting).
+pub fn split_csv(line: &str) -> Result<Vec<String>, String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut chars = line.chars().peekable();
+    let mut quoted = false;
+    let mut field_start = true;
+    while let Some(c) = chars.next() {
+        if quoted {
+            if c == '"' {
+                if chars.peek() == Some(&'"') {
+                    cur.push('"');
+                    chars.next();
+                } else {
+                    quoted = false;
+                }
+            } else {
+                cur.push(c);
+            }
+        } else if c == '"' && field_start {
+            quoted = true;
+            field_start = false;
+        } else if c == ',' {
+            out.push(std::mem::take(&mut cur));
+            field_start = true;
+        } else {
+            cur.push(c);
+            field_start = false;
+        }
+    }
+    if quoted {
+        return Err("unterminated quoted field".into());
+    }
+    out.push(cur);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_round_trips() {
+        let names = vec!["A".to_string(), "b,c".to_string()];
+        let mut metrics = [None; NM];
+        metrics[0] = Some(0.1 + 0.2);
+        metrics[5] = Some(1e-300);
+        for status in [
+            Status::Ok,
+            Status::Diverged {
+                time: 0.0123,
+                message: "non-finite state (theta = NaN, \"x\")".into(),
+            },
+            Status::Invalid { message: "invalid `motor.j`: must be > 0".into() },
+        ] {
+            let r = Record {
+                run: 42,
+                grid: 1,
+                controller: 1,
+                params: vec![1.32e-3 * 1.1, -0.0],
+                status,
+                pass: true,
+                metrics,
+            };
+            let line = r.to_line(&["5.0".into(), "\"q\"".into()], "b,c");
+            let back = Record::parse(&line, 2, 2, &names).unwrap();
+            assert_eq!(back, r, "{line}");
+        }
+        assert_eq!(split_csv("a,\"b,\"\"c\",,d").unwrap(), vec!["a", "b,\"c", "", "d"]);
+        assert_eq!(
+            header(&["g".into()], &["motor.j".into()]).split(',').count(),
+            2 + 1 + 1 + 1 + 4 + NM + 1
+        );
+    }
+}

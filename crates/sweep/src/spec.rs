@@ -1,0 +1,792 @@
+//! The sweep spec: TOML text → a validated [`Plan`], with every error naming the key path,
+//! the file, the line and the column.
+//!
+//! Location works like the `pmsm` binary's scenario documents (which are not a library this
+//! crate can call): the text is parsed once into data and once into toml's spanned
+//! `DeTable`, whose key spans are indexed by path; deserialisation goes through
+//! `serde_path_to_error` so type errors carry their path; later validation errors name a
+//! path that is looked up in the same index (longest located prefix).
+
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+
+use pmsm_sim::{SimConfig, SimError, Simulation};
+use serde::Deserialize;
+use toml::de::{DeTable, DeValue};
+use toml::{Table, Value};
+
+use crate::error::SweepError;
+use crate::path::{format_path, get, parse_path, set, Seg};
+use crate::record::{metric_index, METRICS};
+use crate::sample::Dist;
+
+/// A TOML text with the span of every key, for located errors.
+#[derive(Clone, Debug)]
+pub(crate) struct Located {
+    pub name: String,
+    text: String,
+    spans: HashMap<Vec<Seg>, Range<usize>>,
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize, String) {
+    let offset = offset.min(text.len());
+    let before = text.get(..offset).unwrap_or("");
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let column = text.get(start..offset).map_or(0, |s| s.chars().count()) + 1;
+    let end = text.get(start..).and_then(|s| s.find('\n')).map_or(text.len(), |i| start + i);
+    (line, column, text.get(start..end).unwrap_or("").to_string())
+}
+
+fn index_table(prefix: &mut Vec<Seg>, t: &DeTable<'_>, out: &mut HashMap<Vec<Seg>, Range<usize>>) {
+    for (k, v) in t {
+        prefix.push(Seg::Key(k.get_ref().to_string()));
+        out.entry(prefix.clone()).or_insert_with(|| k.span());
+        index_value(prefix, v.get_ref(), out);
+        prefix.pop();
+    }
+}
+
+fn index_value(prefix: &mut Vec<Seg>, v: &DeValue<'_>, out: &mut HashMap<Vec<Seg>, Range<usize>>) {
+    match v {
+        DeValue::Table(t) => index_table(prefix, t, out),
+        DeValue::Array(a) => {
+            for (i, item) in a.iter().enumerate() {
+                prefix.push(Seg::Index(i));
+                out.entry(prefix.clone()).or_insert_with(|| item.span());
+                index_value(prefix, item.get_ref(), out);
+                prefix.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+impl Located {
+    /// Parses `text` into a table; a syntax error is located.
+    pub fn parse(name: &str, text: &str) -> Result<(Located, Table), SweepError> {
+        let table: Table = toml::from_str(text).map_err(|e| {
+            let (line, column) = match e.span() {
+                Some(s) => {
+                    let (l, c, _) = line_col(text, s.start);
+                    (Some(l), Some(c))
+                }
+                None => (None, None),
+            };
+            SweepError::Spec {
+                source: name.to_string(),
+                path: String::new(),
+                line,
+                column,
+                message: format!("not valid TOML: {}", e.message().trim_end()),
+            }
+        })?;
+        let mut spans = HashMap::new();
+        if let Ok(de) = DeTable::parse(text) {
+            index_table(&mut Vec::new(), de.get_ref(), &mut spans);
+        }
+        Ok((Located { name: name.to_string(), text: text.to_string(), spans }, table))
+    }
+
+    /// An error about `path`, located at the longest prefix of it found in the text.
+    pub fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
+        let mut message = message.into();
+        let mut line = None;
+        let mut column = None;
+        for n in (1..=path.len()).rev() {
+            if let Some(span) = path.get(..n).and_then(|p| self.spans.get(p)) {
+                let (l, c, src) = line_col(&self.text, span.start);
+                let num = l.to_string();
+                let pad = " ".repeat(num.len());
+                message = format!(
+                    "{message}\n{pad} |\n{num} | {src}\n{pad} | {}^",
+                    " ".repeat(c.saturating_sub(1))
+                );
+                line = Some(l);
+                column = Some(c);
+                break;
+            }
+        }
+        SweepError::Spec {
+            source: self.name.clone(),
+            path: format_path(path),
+            line,
+            column,
+            message,
+        }
+    }
+
+    /// Deserialises `table` into `T`; errors carry the key path and location.
+    pub fn deserialize<T: serde::de::DeserializeOwned>(
+        &self,
+        table: Table,
+    ) -> Result<T, SweepError> {
+        serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
+            let mut path = Vec::new();
+            for seg in e.path().iter() {
+                match seg {
+                    serde_path_to_error::Segment::Seq { index } => path.push(Seg::Index(*index)),
+                    serde_path_to_error::Segment::Map { key } => path.push(Seg::Key(key.clone())),
+                    serde_path_to_error::Segment::Enum { variant } => {
+                        path.push(Seg::Key(variant.clone()))
+                    }
+                    serde_path_to_error::Segment::Unknown => {}
+                }
+            }
+            let message = e.into_inner().message().trim_end().to_string();
+            if let Some(rest) = message.strip_prefix("unknown field `") {
+                if let Some(name) = rest.split('`').next() {
+                    if path.last() != Some(&Seg::Key(name.to_string())) {
+                        path.push(Seg::Key(name.to_string()));
+                    }
+                }
+            }
+            self.err(&path, message)
+        })
+    }
+}
+
+/// `relative`: plant value = nominal·(1 + x); `absolute`: plant value = x.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// value = nominal·(1 + x), x dimensionless (−0.5 … 0.5 is ±50 %).
+    Relative,
+    /// value = x, in the parameter's unit.
+    Absolute,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum DistKind {
+    Uniform,
+    Normal,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawVary {
+    path: Option<String>,
+    paths: Option<Vec<String>>,
+    name: Option<String>,
+    mode: Mode,
+    dist: DistKind,
+    low: f64,
+    high: f64,
+    mean: Option<f64>,
+    sd: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGrid {
+    path: String,
+    values: Vec<Value>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlots {
+    scatter_x: Option<String>,
+    scatter_y: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    description: String,
+    base: String,
+    runs: u64,
+    seed: u64,
+    #[serde(default)]
+    controllers: Vec<String>,
+    #[serde(default)]
+    set: Table,
+    #[serde(default)]
+    vary: Vec<RawVary>,
+    #[serde(default)]
+    grid: Vec<RawGrid>,
+    #[serde(default)]
+    pass: Table,
+    #[serde(default)]
+    plots: RawPlots,
+}
+
+/// One uncertain plant parameter.
+#[derive(Clone, Debug)]
+pub struct Vary {
+    /// Column name in `runs.csv` (default: the first path).
+    pub name: String,
+    /// Paths written with the same draw (e.g. `motor.ld` and `motor.lq`).
+    pub paths: Vec<Vec<Seg>>,
+    /// Nominal value at each path (from the base scenario with its defaults).
+    pub nominal: Vec<f64>,
+    /// Relative or absolute.
+    pub mode: Mode,
+    /// Distribution of the draw x.
+    pub dist: Dist,
+}
+
+impl Vary {
+    /// The plant value at path `p` for draw `x`.
+    pub fn value(&self, p: usize, x: f64) -> f64 {
+        let nominal = self.nominal.get(p).copied().unwrap_or(f64::NAN);
+        match self.mode {
+            Mode::Relative => nominal * (1.0 + x),
+            Mode::Absolute => x,
+        }
+    }
+}
+
+/// A validated sweep, ready to run.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Sweep name (free text).
+    pub name: String,
+    /// Description (free text).
+    pub description: String,
+    /// Number of Monte Carlo runs N (run indices 0 … N − 1).
+    pub runs: u64,
+    /// Seed of the draws.
+    pub seed: u64,
+    /// Uncertain plant parameters, in spec order.
+    pub vary: Vec<Vary>,
+    /// Grid paths (Cartesian product, last fastest).
+    pub grid_paths: Vec<String>,
+    /// Per grid point: the value labels (TOML text) of each grid path.
+    pub grid_labels: Vec<Vec<String>>,
+    /// Controller names, in scenario order (after the `controllers` subset).
+    pub controllers: Vec<String>,
+    /// Per grid point × controller (index `g·C + c`): the full scenario document (with
+    /// defaults) holding only that controller.
+    pub(crate) docs: Vec<Table>,
+    /// Pass/fail spec: (metric index, upper bound), in metric order.
+    pub pass: Vec<(usize, f64)>,
+    /// Scatter plot: (parameter index, metric index), if there is a parameter.
+    pub scatter: Option<(usize, usize)>,
+    /// Hash of everything that determines the results (spec text, base text, runs, seed).
+    pub fingerprint: u64,
+}
+
+impl Plan {
+    /// Number of grid points.
+    pub fn n_grid(&self) -> usize {
+        self.grid_labels.len()
+    }
+
+    /// Summary groups: grid point × controller.
+    pub fn n_groups(&self) -> usize {
+        self.n_grid() * self.controllers.len()
+    }
+}
+
+/// FNV-1a, 64 bit (Fowler, Noll, Vo): a stable fingerprint of the inputs of a sweep.
+pub(crate) fn fnv1a(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        h ^= 0xff;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Top-level sections of a scenario whose values belong to the plant (may be varied).
+const PLANT: [&str; 4] = ["motor", "friction", "load", "initial"];
+
+fn is_plant_path(p: &[Seg]) -> bool {
+    match p {
+        [Seg::Key(k), ..] if PLANT.contains(&k.as_str()) => true,
+        [Seg::Key(e), Seg::Index(_), Seg::Key(a), Seg::Key(f)] => {
+            e == "events" && a == "action" && (f == "value" || f == "factor")
+        }
+        _ => false,
+    }
+}
+
+fn is_grid_path(p: &[Seg]) -> bool {
+    match p {
+        [Seg::Key(k), ..] if k == "controllers" || k == "reference" => true,
+        [Seg::Key(c), Seg::Key(l), ..] => c == "current" && l == "current_loop",
+        _ => false,
+    }
+}
+
+fn key(s: &str) -> Seg {
+    Seg::Key(s.to_string())
+}
+
+/// Flattens the `[set]` table into (path, value): nested tables are descended, each leaf is
+/// one override; a key may itself be a quoted path (`"timing.duration" = 1.0`).
+fn flatten_set(
+    prefix: &mut Vec<Seg>,
+    spec_path: &mut Vec<Seg>,
+    t: &Table,
+    out: &mut Vec<(Vec<Seg>, Vec<Seg>, Value)>,
+    loc: &Located,
+) -> Result<(), SweepError> {
+    for (k, v) in t {
+        spec_path.push(Seg::Key(k.clone()));
+        let segs = parse_path(k).ok_or_else(|| {
+            loc.err(spec_path, format!("`{k}` is not a key path (expected e.g. `timing.duration`)"))
+        })?;
+        let n = segs.len();
+        prefix.extend(segs);
+        match v {
+            Value::Table(inner) => flatten_set(prefix, spec_path, inner, out, loc)?,
+            leaf => out.push((prefix.clone(), spec_path.clone(), leaf.clone())),
+        }
+        prefix.truncate(prefix.len() - n);
+        spec_path.pop();
+    }
+    Ok(())
+}
+
+/// Reads and validates a sweep spec.
+///
+/// * `spec_name` names the spec in messages; `spec_path` (if the spec is a file) is where a
+///   `base` given as a path is resolved from;
+/// * `resolve_base` maps a built-in scenario name (`base` without `/` and not ending in
+///   `.toml`) to its TOML text, or returns a message (e.g. listing the names);
+/// * `runs`, `seed` override the spec's values (command-line options).
+pub fn load(
+    spec_source: &str,
+    spec_name: &str,
+    spec_path: Option<&Path>,
+    resolve_base: &dyn Fn(&str) -> Result<String, String>,
+    runs: Option<u64>,
+    seed: Option<u64>,
+) -> Result<Plan, SweepError> {
+    if spec_source.trim().is_empty() {
+        return Err(SweepError::Spec {
+            source: spec_name.to_string(),
+            path: String::new(),
+            line: None,
+            column: None,
+            message: "the sweep spec is empty; expected at least `base`, `runs` and `seed` (see `fig3-robust`)".into(),
+        });
+    }
+    let (loc, table) = Located::parse(spec_name, spec_source)?;
+    let raw: RawSpec = loc.deserialize(table)?;
+    let runs = runs.unwrap_or(raw.runs);
+    let seed = seed.unwrap_or(raw.seed);
+    if runs == 0 {
+        return Err(loc.err(&[key("runs")], "must be an integer >= 1, got 0"));
+    }
+
+    // Base scenario.
+    let base_key = [key("base")];
+    let (base_name, base_text) = if raw.base.ends_with(".toml") || raw.base.contains(['/', '\\']) {
+        let p = Path::new(&raw.base);
+        let full = match spec_path.and_then(Path::parent) {
+            Some(dir) if p.is_relative() => dir.join(p),
+            _ => p.to_path_buf(),
+        };
+        let text = std::fs::read_to_string(&full).map_err(|e| {
+            loc.err(&base_key, format!("cannot read base scenario `{}`: {e}", full.display()))
+        })?;
+        (full.display().to_string(), text)
+    } else {
+        let text = resolve_base(&raw.base).map_err(|m| loc.err(&base_key, m))?;
+        (format!("built-in scenario `{}`", raw.base), text)
+    };
+    let (base_loc, mut base) = Located::parse(&base_name, &base_text)?;
+    let mut sets = Vec::new();
+    flatten_set(&mut Vec::new(), &mut vec![key("set")], &raw.set, &mut sets, &loc)?;
+    for (p, sp, v) in &sets {
+        set(&mut base, p, v.clone()).map_err(|m| loc.err(sp, m))?;
+    }
+    // A base error is located in the base file, or at the `[set]` key that wrote it.
+    let locate_base = |path: &[Seg], message: String| -> SweepError {
+        match sets.iter().rev().find(|(p, _, _)| path.starts_with(p) || p.starts_with(path)) {
+            Some((_, sp, _)) => {
+                loc.err(sp, format!("in the base scenario: `{}`: {message}", format_path(path)))
+            }
+            None => base_loc.err(path, message),
+        }
+    };
+    let de = |t: Table| -> Result<SimConfig, SweepError> {
+        match base_loc.deserialize::<SimConfig>(t) {
+            Ok(c) => Ok(c),
+            Err(SweepError::Spec { path, message, .. }) => {
+                let first = message.lines().next().unwrap_or("").to_string();
+                Err(locate_base(&parse_path(&path).unwrap_or_default(), first))
+            }
+            Err(e) => Err(e),
+        }
+    };
+    let sim_err = |e: SimError| -> SweepError {
+        match e {
+            SimError::Invalid { path, message } => {
+                locate_base(&parse_path(&path).unwrap_or_default(), message)
+            }
+            d => base_loc.err(&[], d.to_string()),
+        }
+    };
+    let cfg = de(base)?;
+    Simulation::new(cfg.clone()).map_err(sim_err)?;
+    if cfg.controllers.is_empty() {
+        return Err(base_loc.err(&[], "the base scenario has no [[controllers]]"));
+    }
+    // The controllers to run, as indices into the base scenario's list (grid paths such as
+    // `controllers[3].k` use the base scenario's indices, whatever the subset).
+    let mut selected: Vec<usize> = Vec::new();
+    if raw.controllers.is_empty() {
+        selected.extend(0..cfg.controllers.len());
+    }
+    for (i, name) in raw.controllers.iter().enumerate() {
+        let at = [key("controllers"), Seg::Index(i)];
+        let c = cfg.controllers.iter().position(|c| c.name == *name).ok_or_else(|| {
+            let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
+            loc.err(
+                &at,
+                format!(
+                    "no controller `{name}` in the base scenario; it has: {}",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if selected.contains(&c) {
+            return Err(loc.err(&at, format!("`{name}` is listed twice")));
+        }
+        selected.push(c);
+    }
+    let controllers: Vec<String> =
+        selected.iter().filter_map(|&c| cfg.controllers.get(c).map(|c| c.name.clone())).collect();
+    // The nominal document: every field explicit, so relative variations have a nominal
+    // value even where the base file relies on a default.
+    let nominal = Table::try_from(&cfg)
+        .map_err(|e| base_loc.err(&[], format!("cannot re-serialise the scenario: {e}")))?;
+
+    // Uncertain parameters.
+    let mut vary: Vec<Vary> = Vec::new();
+    for (k, v) in raw.vary.iter().enumerate() {
+        let at = |f: &str| vec![key("vary"), Seg::Index(k), key(f)];
+        let texts: Vec<(String, Vec<Seg>)> = match (&v.path, &v.paths) {
+            (Some(p), None) => vec![(p.clone(), at("path"))],
+            (None, Some(ps)) if !ps.is_empty() => ps
+                .iter()
+                .enumerate()
+                .map(|(j, p)| {
+                    (p.clone(), vec![key("vary"), Seg::Index(k), key("paths"), Seg::Index(j)])
+                })
+                .collect(),
+            _ => {
+                return Err(loc.err(
+                    &[key("vary"), Seg::Index(k)],
+                    "give exactly one of `path` (a key path) or `paths` (a non-empty list)",
+                ))
+            }
+        };
+        let mut paths = Vec::new();
+        let mut nominals = Vec::new();
+        for (text, sp) in &texts {
+            let p = parse_path(text).ok_or_else(|| {
+                loc.err(sp, format!("`{text}` is not a key path (expected e.g. `motor.j`)"))
+            })?;
+            if !is_plant_path(&p) {
+                return Err(loc.err(sp, format!(
+                    "`{text}` is not a plant parameter: the controllers keep their nominal models, only the plant varies \
+                     (motor.*, friction.*, load.*, initial.*, events[i].action.value|factor); sweep controller gains with [[grid]]"
+                )));
+            }
+            let nominal_v = match get(&nominal, &p) {
+                Some(Value::Float(x)) => *x,
+                Some(other) => {
+                    return Err(loc.err(
+                        sp,
+                        format!(
+                            "`{text}` is a {} in the scenario, not a real number",
+                            other.type_str()
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(loc.err(
+                        sp,
+                        format!("`{text}` is not a value of the base scenario (with its defaults)"),
+                    ))
+                }
+            };
+            if v.mode == Mode::Relative && nominal_v == 0.0 {
+                return Err(loc.err(&at("mode"), format!("`{text}` is 0 in the base scenario, so a relative variation is always 0; use mode = \"absolute\"")));
+            }
+            if vary.iter().any(|o| o.paths.contains(&p)) || paths.contains(&p) {
+                return Err(loc.err(sp, format!("`{text}` is varied twice")));
+            }
+            paths.push(p);
+            nominals.push(nominal_v);
+        }
+        for (f, x) in [("low", v.low), ("high", v.high)] {
+            if !x.is_finite() {
+                return Err(loc.err(&at(f), format!("must be a finite number, got {x}")));
+            }
+        }
+        if !(v.low <= v.high) {
+            return Err(loc.err(&at("high"), format!("must be >= low = {}, got {}", v.low, v.high)));
+        }
+        let dist = match v.dist {
+            DistKind::Uniform => {
+                for (f, x) in [("mean", v.mean), ("sd", v.sd)] {
+                    if x.is_some() {
+                        return Err(loc.err(&at(f), "applies to dist = \"normal\" only"));
+                    }
+                }
+                Dist::Uniform { low: v.low, high: v.high }
+            }
+            DistKind::Normal => {
+                let mean = v.mean.ok_or_else(|| {
+                    loc.err(
+                        &[key("vary"), Seg::Index(k)],
+                        "dist = \"normal\" needs `mean` and `sd`",
+                    )
+                })?;
+                let sd = v.sd.ok_or_else(|| {
+                    loc.err(
+                        &[key("vary"), Seg::Index(k)],
+                        "dist = \"normal\" needs `mean` and `sd`",
+                    )
+                })?;
+                if !mean.is_finite() {
+                    return Err(
+                        loc.err(&at("mean"), format!("must be a finite number, got {mean}"))
+                    );
+                }
+                if !(sd > 0.0 && sd.is_finite()) {
+                    return Err(loc.err(&at("sd"), format!("must be > 0 and finite, got {sd}")));
+                }
+                Dist::Normal { mean, sd, low: v.low, high: v.high }
+            }
+        };
+        let name = v
+            .name
+            .clone()
+            .unwrap_or_else(|| texts.first().map(|t| t.0.clone()).unwrap_or_default());
+        if vary.iter().any(|o| o.name == name) {
+            return Err(loc.err(&at("name"), format!("column name `{name}` is used twice")));
+        }
+        vary.push(Vary { name, paths, nominal: nominals, mode: v.mode, dist });
+    }
+
+    // Grid.
+    let mut grid_paths = Vec::new();
+    let mut grid_segs = Vec::new();
+    for (j, g) in raw.grid.iter().enumerate() {
+        let sp = vec![key("grid"), Seg::Index(j), key("path")];
+        let p = parse_path(&g.path).ok_or_else(|| {
+            loc.err(
+                &sp,
+                format!("`{}` is not a key path (expected e.g. `controllers[0].k`)", g.path),
+            )
+        })?;
+        if !is_grid_path(&p) {
+            return Err(loc.err(&sp, format!(
+                "`{}` is not a controller gain or the reference (controllers[i].*, reference.*, current.current_loop.*); \
+                 vary plant parameters with [[vary]]",
+                g.path
+            )));
+        }
+        if g.values.is_empty() {
+            return Err(loc.err(
+                &[key("grid"), Seg::Index(j), key("values")],
+                "must list at least one value",
+            ));
+        }
+        if grid_segs.contains(&p) {
+            return Err(loc.err(&sp, format!("`{}` is a grid path twice", g.path)));
+        }
+        grid_paths.push(format_path(&p));
+        grid_segs.push(p);
+    }
+    let n_grid: usize = raw
+        .grid
+        .iter()
+        .map(|g| g.values.len())
+        .try_fold(1usize, |a, n| a.checked_mul(n))
+        .unwrap_or(usize::MAX);
+    if n_grid > 100_000 {
+        return Err(loc.err(&[key("grid")], format!("{n_grid} grid points; at most 100000")));
+    }
+    let mut grid_labels = Vec::with_capacity(n_grid);
+    let mut docs = Vec::with_capacity(n_grid * controllers.len());
+    for gi in 0..n_grid {
+        // Mixed radix, last grid fastest.
+        let mut rem = gi;
+        let mut choice = vec![0usize; raw.grid.len()];
+        for (j, g) in raw.grid.iter().enumerate().rev() {
+            if let Some(c) = choice.get_mut(j) {
+                *c = rem % g.values.len();
+            }
+            rem /= g.values.len();
+        }
+        let mut doc = nominal.clone();
+        let mut labels = Vec::new();
+        for (j, g) in raw.grid.iter().enumerate() {
+            let vi = choice.get(j).copied().unwrap_or(0);
+            let vp = vec![key("grid"), Seg::Index(j), key("values"), Seg::Index(vi)];
+            let value = g.values.get(vi).cloned().unwrap_or(Value::Boolean(false));
+            labels.push(value.to_string());
+            if let Some(p) = grid_segs.get(j) {
+                set(&mut doc, p, value).map_err(|m| loc.err(&vp, m))?;
+            }
+        }
+        // Each grid point must be a valid scenario; an error is blamed on the grid value
+        // whose path leads to it.
+        let blame = |path: &str, message: String| -> SweepError {
+            let ep = parse_path(path).unwrap_or_default();
+            let j = grid_segs.iter().rposition(|p| ep.starts_with(p) || p.starts_with(&ep));
+            match j {
+                Some(j) => {
+                    let vi = choice.get(j).copied().unwrap_or(0);
+                    loc.err(
+                        &[key("grid"), Seg::Index(j), key("values"), Seg::Index(vi)],
+                        format!("gives an invalid scenario: `{path}`: {message}"),
+                    )
+                }
+                None => loc
+                    .err(&[key("grid")], format!("gives an invalid scenario: `{path}`: {message}")),
+            }
+        };
+        let cfg_g: SimConfig = match serde_path_to_error::deserialize(Value::Table(doc.clone())) {
+            Ok(c) => c,
+            Err(e) => {
+                let path = e.path().to_string();
+                return Err(blame(&path, e.into_inner().message().trim_end().to_string()));
+            }
+        };
+        if let Err(SimError::Invalid { path, message }) = Simulation::new(cfg_g) {
+            return Err(blame(&path, message));
+        }
+        let all = match doc.get("controllers") {
+            Some(Value::Array(a)) => a.clone(),
+            _ => Vec::new(),
+        };
+        for &c in &selected {
+            let mut d = doc.clone();
+            d.insert("controllers".into(), Value::Array(all.get(c).cloned().into_iter().collect()));
+            docs.push(d);
+        }
+        grid_labels.push(labels);
+    }
+
+    // The extremes of each parameter must give a valid plant (others nominal), and so must
+    // all parameters at their low ends together and at their high ends together.
+    let check_at = |which: &[(usize, bool)]| -> Result<(), (usize, bool, String)> {
+        let mut d = docs.first().cloned().unwrap_or_default();
+        for &(k, hi) in which {
+            if let Some(v) = vary.get(k) {
+                let (lo_x, hi_x) = v.dist.bounds();
+                let x = if hi { hi_x } else { lo_x };
+                for (pi, p) in v.paths.iter().enumerate() {
+                    let _ = set(&mut d, p, Value::Float(v.value(pi, x)));
+                }
+            }
+        }
+        let first = which.first().map_or((0, false), |&(k, h)| (k, h));
+        let c: SimConfig = serde_path_to_error::deserialize(Value::Table(d))
+            .map_err(|e| (first.0, first.1, e.to_string()))?;
+        match Simulation::new(c) {
+            Err(SimError::Invalid { path, message }) => {
+                let ep = parse_path(&path).unwrap_or_default();
+                let k = which.iter().find(|(k, _)| {
+                    vary.get(*k).is_some_and(|v| {
+                        v.paths.iter().any(|p| ep.starts_with(p) || p.starts_with(&ep))
+                    })
+                });
+                let (k, h) = k.copied().unwrap_or(first);
+                Err((k, h, format!("`{path}`: {message}")))
+            }
+            _ => Ok(()),
+        }
+    };
+    let mut cases: Vec<Vec<(usize, bool)>> = Vec::new();
+    for k in 0..vary.len() {
+        cases.push(vec![(k, false)]);
+        cases.push(vec![(k, true)]);
+    }
+    cases.push((0..vary.len()).map(|k| (k, false)).collect());
+    cases.push((0..vary.len()).map(|k| (k, true)).collect());
+    for case in cases.iter().filter(|c| !c.is_empty()) {
+        if let Err((k, hi, m)) = check_at(case) {
+            let f = if hi { "high" } else { "low" };
+            let together = if case.len() > 1 { " (with every parameter at that end)" } else { "" };
+            return Err(loc.err(
+                &[key("vary"), Seg::Index(k), key(f)],
+                format!("this end of the range gives an invalid plant{together}: {m}"),
+            ));
+        }
+    }
+
+    // Pass/fail spec.
+    let mut pass = Vec::new();
+    for (name, v) in &raw.pass {
+        let sp = [key("pass"), key(name)];
+        let m = metric_index(name).ok_or_else(|| {
+            loc.err(&sp, format!("unknown metric `{name}`; expected one of {}", METRICS.join(", ")))
+        })?;
+        let x = match v {
+            Value::Float(x) => *x,
+            Value::Integer(i) => *i as f64,
+            other => {
+                return Err(loc.err(
+                    &sp,
+                    format!("must be a number (upper bound), got a {}", other.type_str()),
+                ))
+            }
+        };
+        if !(x >= 0.0 && x.is_finite()) {
+            return Err(loc.err(&sp, format!("must be a finite bound >= 0, got {x}")));
+        }
+        pass.push((m, x));
+    }
+    pass.sort_by_key(|&(m, _)| m);
+
+    // Plots.
+    let scatter_y = match &raw.plots.scatter_y {
+        Some(n) => metric_index(n).ok_or_else(|| {
+            loc.err(
+                &[key("plots"), key("scatter_y")],
+                format!("unknown metric `{n}`; expected one of {}", METRICS.join(", ")),
+            )
+        })?,
+        None => 0,
+    };
+    let scatter_x = match &raw.plots.scatter_x {
+        Some(n) => Some(vary.iter().position(|v| v.name == *n).ok_or_else(|| {
+            let names: Vec<&str> = vary.iter().map(|v| v.name.as_str()).collect();
+            loc.err(
+                &[key("plots"), key("scatter_x")],
+                format!("`{n}` is not a varied parameter; expected one of: {}", names.join(", ")),
+            )
+        })?),
+        None => (!vary.is_empty()).then_some(0),
+    };
+
+    let fingerprint = fnv1a(&[
+        spec_source.as_bytes(),
+        base_text.as_bytes(),
+        &runs.to_le_bytes(),
+        &seed.to_le_bytes(),
+    ]);
+    Ok(Plan {
+        name: if raw.name.is_empty() { spec_name.to_string() } else { raw.name },
+        description: raw.description,
+        runs,
+        seed,
+        vary,
+        grid_paths,
+        grid_labels,
+        controllers,
+        docs,
+        pass,
+        scatter: scatter_x.map(|x| (x, scatter_y)),
+        fingerprint,
+    })
+}

@@ -1,0 +1,419 @@
+//! End-to-end tests of the sweep: determinism across thread counts, shard + merge = one
+//! run (byte for byte), divergent runs recorded, spec errors located, outputs present.
+
+use std::path::{Path, PathBuf};
+
+use pmsm_sweep::{merge, run, ProgressMode, Shard, SweepError, SweepOptions};
+
+const FIG3: &str = include_str!("../../../scenarios/fig3.toml");
+
+fn resolve(name: &str) -> Result<String, String> {
+    match name {
+        "fig3" => Ok(FIG3.to_string()),
+        other => Err(format!("no built-in scenario `{other}`; available: fig3")),
+    }
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn opts(jobs: usize) -> SweepOptions {
+    SweepOptions { jobs: Some(jobs), progress: ProgressMode::Off, ..SweepOptions::default() }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The Fig. 3 scenario shortened to 0.7 s (steps at 0 s, load step at 0.5 s) with coarse
+/// integration, so a test sweep of a few dozen simulations is quick in a debug build.
+const SHORT: &str = r#"
+name = "short"
+base = "fig3"
+runs = 7
+seed = 42
+
+[set]
+"timing.duration" = 0.7
+"timing.substeps" = 2
+friction.kind = "none"
+
+[[vary]]
+path = "motor.j"
+mode = "relative"
+dist = "uniform"
+low = -0.5
+high = 0.5
+
+[[vary]]
+paths = ["motor.ld", "motor.lq"]
+name = "L"
+mode = "relative"
+dist = "normal"
+mean = 0.0
+sd = 0.2
+low = -0.3
+high = 0.3
+
+[[vary]]
+path = "events[0].action.value"
+name = "load_torque"
+mode = "absolute"
+dist = "uniform"
+low = 1.0
+high = 3.0
+
+[pass]
+settling_time = 0.3
+peak_command = 2500.0
+"#;
+
+fn rows(csv: &str) -> Vec<Vec<String>> {
+    csv.lines().skip(1).map(|l| pmsm_sweep::record::split_csv(l).unwrap()).collect()
+}
+
+fn col(csv: &str, name: &str) -> usize {
+    let h = csv.lines().next().unwrap();
+    pmsm_sweep::record::split_csv(h)
+        .unwrap()
+        .iter()
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let (a, b, c) = (tmp(), tmp(), tmp());
+    let ra = run(SHORT, "short.toml", None, &opts(1), &resolve, a.path()).unwrap();
+    run(SHORT, "short.toml", None, &opts(2), &resolve, b.path()).unwrap();
+    for f in ["runs.csv", "summary.json", "summary.md"] {
+        assert_eq!(
+            read(&a.path().join(f)),
+            read(&b.path().join(f)),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    // 7 runs × 4 controllers, none dropped.
+    let csv = read(&a.path().join("runs.csv"));
+    assert_eq!(ra.rows, 28);
+    assert_eq!(rows(&csv).len(), 28);
+    // Anti-test: another seed gives other plants.
+    let o = SweepOptions { seed: Some(43), ..opts(2) };
+    run(SHORT, "short.toml", None, &o, &resolve, c.path()).unwrap();
+    assert_ne!(read(&c.path().join("runs.csv")), csv);
+
+    // Sampled values respect their ranges: J within ±50 % of 1.32e-3, L_d within ±30 % of
+    // 5.33e-3, T_L absolute in [1, 3]; every controller of one run sees the same plant.
+    let (j, l, tl, run_c) =
+        (col(&csv, "motor.j"), col(&csv, "L"), col(&csv, "load_torque"), col(&csv, "run"));
+    let rs = rows(&csv);
+    for r in &rs {
+        let x: f64 = r[j].parse().unwrap();
+        assert!((0.5 * 1.32e-3..=1.5 * 1.32e-3).contains(&x), "{x}");
+        let x: f64 = r[l].parse().unwrap();
+        assert!((0.7 * 5.33e-3 - 1e-18..=1.3 * 5.33e-3 + 1e-18).contains(&x), "{x}");
+        let x: f64 = r[tl].parse().unwrap();
+        assert!((1.0..=3.0).contains(&x), "{x}");
+    }
+    for pair in rs.windows(2) {
+        if pair[0][run_c] == pair[1][run_c] {
+            assert_eq!(pair[0][j], pair[1][j]);
+        }
+    }
+    // The pass column agrees with the stated bounds, recomputed from the row's columns.
+    let (st, pk, ps, status) = (
+        col(&csv, "settling_time"),
+        col(&csv, "peak_command"),
+        col(&csv, "pass"),
+        col(&csv, "status"),
+    );
+    for r in &rs {
+        let ok = r[status] == "ok"
+            && r[st].parse::<f64>().is_ok_and(|x| x <= 0.3)
+            && r[pk].parse::<f64>().is_ok_and(|x| x <= 2500.0);
+        assert_eq!(r[ps] == "true", ok, "{r:?}");
+    }
+
+    // Outputs: plots are PNG/SVG, the HTML section is there.
+    for f in ["box_iae", "box_chattering", "scatter"] {
+        let png = std::fs::read(a.path().join(format!("{f}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(read(&a.path().join(format!("{f}.svg"))).contains("<svg"));
+    }
+    let html = read(&a.path().join("sweep.html"));
+    assert!(html.starts_with("<section") && html.contains("adaptive") && html.contains("<svg"));
+    assert_eq!(html, ra.html);
+}
+
+#[test]
+fn shards_merge_into_exactly_the_single_run() {
+    let whole = tmp();
+    run(SHORT, "short.toml", None, &opts(2), &resolve, whole.path()).unwrap();
+    let dirs: Vec<tempfile::TempDir> = (0..3).map(|_| tmp()).collect();
+    for (k, d) in dirs.iter().enumerate() {
+        let o = SweepOptions {
+            shard: Some(Shard { index: k as u64 + 1, count: 3 }),
+            ..opts(1 + k % 2)
+        };
+        let r = run(SHORT, "short.toml", None, &o, &resolve, d.path()).unwrap();
+        assert!(r.summary.is_none());
+        // Round-robin: shard 1 has runs 0, 3, 6; shards 2 and 3 two runs each.
+        assert_eq!(r.rows, [12, 8, 8][k]);
+    }
+    // Merge in a scrambled order.
+    let paths: Vec<PathBuf> = [2, 0, 1].iter().map(|&i| dirs[i].path().to_path_buf()).collect();
+    let out = tmp();
+    let rep = merge(&paths, out.path(), false).unwrap();
+    assert_eq!(rep.rows, 28);
+    for f in ["runs.csv", "summary.json", "summary.md", "sweep.html", "box_iae.svg", "scatter.svg"]
+    {
+        assert_eq!(
+            read(&whole.path().join(f)),
+            read(&out.path().join(f)),
+            "{f} differs after merge"
+        );
+    }
+
+    // A missing shard, a repeated one, and a shard of another sweep are refused.
+    let e = merge(&paths[..2], &tmp().path().join("x"), true).unwrap_err();
+    assert!(matches!(&e, SweepError::Usage(m) if m.contains("shard 2/3 is missing")), "{e}");
+    let e = merge(
+        &[paths[0].clone(), paths[0].clone(), paths[1].clone()],
+        &tmp().path().join("x"),
+        true,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("given twice"), "{e}");
+    let other = tmp();
+    let o = SweepOptions { seed: Some(1), shard: Some(Shard { index: 1, count: 3 }), ..opts(2) };
+    run(SHORT, "short.toml", None, &o, &resolve, other.path()).unwrap();
+    let e = merge(
+        &[other.path().to_path_buf(), paths[0].clone(), paths[2].clone()],
+        &tmp().path().join("x"),
+        true,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("another sweep"), "{e}");
+    assert_eq!(e.exit_code(), 2);
+}
+
+#[test]
+fn divergent_runs_are_recorded_and_do_not_stop_the_sweep() {
+    // Adaptive two-phase VSC (K₃ = 5, nominal Ĵ = 1.32e-3) on a plant whose true J is drawn
+    // from [1e-5, 6e-4]. Near s = 0 the sampled loop is s⁺ ≈ (1 − K₃·(K_t/J)·T_s)·s: with
+    // K_t = 0.6732, T_s = 1e-4 the factor is 1 − 3.4 (|·| > 1, unstable) for J = 1e-4 and
+    // below, and 1 − 0.67 (stable) for J = 5e-4 and above. (The core rejects an unstable
+    // *gain* at construction, so the instability must come from the plant.)
+    let spec = r#"
+name = "unstable"
+base = "fig3"
+runs = 24
+seed = 3
+controllers = ["adaptive"]
+[set]
+"timing.duration" = 0.3
+"timing.substeps" = 2
+friction.kind = "none"
+[[vary]]
+path = "motor.j"
+mode = "absolute"
+dist = "uniform"
+low = 1e-5
+high = 6e-4
+[[grid]]
+path = "controllers[3].k"
+values = [5.0]
+"#;
+    let d = tmp();
+    let r = run(spec, "unstable.toml", None, &opts(2), &resolve, d.path()).unwrap();
+    assert_eq!(r.rows, 24);
+    let csv = read(&d.path().join("runs.csv"));
+    let (j, div, t, st, iae, msg) = (
+        col(&csv, "motor.j"),
+        col(&csv, "diverged"),
+        col(&csv, "divergence_time"),
+        col(&csv, "status"),
+        col(&csv, "iae"),
+        col(&csv, "message"),
+    );
+    let (mut low, mut high) = (0, 0);
+    for row in rows(&csv) {
+        let jv: f64 = row[j].parse().unwrap();
+        if row[div] == "true" {
+            assert_eq!(row[st], "diverged");
+            let time: f64 = row[t].parse().unwrap();
+            assert!(time > 0.0 && time <= 0.3, "{time}");
+            assert!(row[iae].is_empty() && !row[msg].is_empty(), "{row:?}");
+        } else {
+            assert_eq!(row[st], "ok");
+            assert!(row[iae].parse::<f64>().unwrap() > 0.0);
+        }
+        if jv <= 1e-4 {
+            assert_eq!(row[div], "true", "J = {jv} should diverge");
+            low += 1;
+        }
+        if jv >= 5e-4 {
+            assert_eq!(row[div], "false", "J = {jv} should not diverge");
+            high += 1;
+        }
+    }
+    // The seed gives runs in both bands (so both branches above are exercised).
+    assert!(low >= 1 && high >= 1, "{low} {high}");
+    let s = r.summary.unwrap();
+    assert_eq!(s.groups[0].diverged, r.diverged);
+    assert!(r.diverged >= low as u64);
+    assert_eq!(s.groups[0].runs, 24);
+    assert!(s.groups[0].label.contains("controllers[3].k=5.0"));
+    let iae_sum = s.groups[0].metrics.iter().find(|m| m.metric == "iae").unwrap();
+    assert_eq!(iae_sum.n + iae_sum.missing, 24);
+    assert_eq!(iae_sum.missing, r.diverged);
+}
+
+fn spec_err(spec: &str) -> SweepError {
+    match pmsm_sweep::check(spec, "bad.toml", None, &resolve) {
+        Ok(_) => panic!("accepted:\n{spec}"),
+        Err(e) => e,
+    }
+}
+
+const HEAD: &str = "base = \"fig3\"\nruns = 2\nseed = 1\n";
+
+#[test]
+fn spec_errors_name_the_path_line_and_column() {
+    let vary = |body: &str| format!("{HEAD}[[vary]]\n{body}\n");
+    let ok_vary =
+        "path = \"motor.j\"\nmode = \"relative\"\ndist = \"uniform\"\nlow = -0.5\nhigh = 0.5";
+    let cases: Vec<(String, &str, Option<usize>, &str)> = vec![
+        // (spec, path, line, message fragment)
+        (
+            vary(&ok_vary.replace("motor.j", "controllers[1].c")),
+            "vary[0].path",
+            Some(5),
+            "not a plant parameter",
+        ),
+        (
+            vary(&ok_vary.replace("motor.j", "controllers[1].model.j")),
+            "vary[0].path",
+            Some(5),
+            "nominal models",
+        ),
+        (vary(&ok_vary.replace("low", "lo")), "vary[0].lo", Some(8), "unknown field `lo`"),
+        (
+            vary(&ok_vary.replace("low = -0.5", "low = 0.6")),
+            "vary[0].high",
+            Some(9),
+            "must be >= low",
+        ),
+        (
+            vary(&ok_vary.replace("low = -0.5", "low = -1.5")),
+            "vary[0].low",
+            Some(8),
+            "`motor.j`: must be > 0",
+        ),
+        (
+            vary(&ok_vary.replace("\"uniform\"", "\"gauss\"")),
+            "vary[0].dist",
+            Some(7),
+            "unknown variant",
+        ),
+        (
+            vary(&ok_vary.replace("\"uniform\"", "\"normal\"")),
+            "vary[0]",
+            Some(4),
+            "needs `mean` and `sd`",
+        ),
+        (
+            vary(&ok_vary.replace("motor.j", "motor.pole_pairs")),
+            "vary[0].path",
+            Some(5),
+            "not a real number",
+        ),
+        (
+            vary(&ok_vary.replace("motor.j", "load.torque")),
+            "vary[0].mode",
+            Some(6),
+            "use mode = \"absolute\"",
+        ),
+        (
+            vary(&ok_vary.replace("motor.j", "motor.jj")),
+            "vary[0].path",
+            Some(5),
+            "not a value of the base",
+        ),
+        (
+            format!("{HEAD}[[grid]]\npath = \"motor.j\"\nvalues = [1e-3]\n"),
+            "grid[0].path",
+            Some(5),
+            "not a controller gain",
+        ),
+        (
+            format!("{HEAD}[[grid]]\npath = \"controllers[3].k\"\nvalues = [1.0, -2.0]\n"),
+            "grid[0].values[1]",
+            Some(6),
+            "`controllers[3].k`: `k` must be >= 0",
+        ),
+        (format!("{HEAD}[pass]\nsettle = 0.3\n"), "pass.settle", Some(5), "unknown metric"),
+        (format!("{HEAD}[set]\n\"motor.j\" = -1.0\n"), "set.motor.j", Some(5), "must be > 0"),
+        (
+            format!("{HEAD}controllers = [\"CVSC\", \"LQR\"]\n"),
+            "controllers[1]",
+            Some(4),
+            "no controller `LQR`",
+        ),
+        ("base = \"fig9\"\nruns = 2\nseed = 1\n".to_string(), "base", Some(1), "available: fig3"),
+        (
+            "base = \"fig3\"\nruns = 0\nseed = 1\n".to_string(),
+            "runs",
+            Some(2),
+            "must be an integer >= 1",
+        ),
+        (
+            "base = \"fig3\"\nruns = \"many\"\nseed = 1\n".to_string(),
+            "runs",
+            Some(2),
+            "invalid type",
+        ),
+        ("base = \"fig3\"\nseed = 1\n".to_string(), "", None, "missing field `runs`"),
+    ];
+    for (spec, path, line, needle) in cases {
+        let e = spec_err(&spec);
+        assert_eq!(e.exit_code(), 2);
+        let SweepError::Spec { path: p, line: l, message, source, .. } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(source, "bad.toml");
+        assert_eq!(p, path, "{e}");
+        assert_eq!(*l, line, "{e}");
+        assert!(message.contains(needle), "expected `{needle}` in:\n{e}");
+    }
+    // The column is reported too: `values = [1.0, -2.0]`, the second value at column 16.
+    let e =
+        spec_err(&format!("{HEAD}[[grid]]\npath = \"controllers[3].k\"\nvalues = [1.0, -2.0]\n"));
+    assert!(matches!(e, SweepError::Spec { column: Some(16), .. }), "{e:?}");
+    assert!(e.to_string().starts_with("bad.toml:6:16: `grid[0].values[1]`"), "{e}");
+}
+
+#[test]
+fn the_builtin_fig3_robust_sweep_is_valid() {
+    let text = pmsm_sweep::builtin_sweep("fig3-robust").unwrap();
+    let plan = pmsm_sweep::check(text, "fig3-robust", None, &resolve).unwrap();
+    assert_eq!(plan.controllers, ["P-PI", "CVSC", "two-phase", "adaptive"]);
+    let names: Vec<&str> = plan.vary.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["motor.j", "motor.b", "load_torque"]);
+    // ±50 % around the Table 1 / Fig. 3 values.
+    assert_eq!(plan.vary[0].nominal, [1.32e-3]);
+    assert_eq!(plan.vary[1].nominal, [0.093e-3]);
+    assert_eq!(plan.vary[2].nominal, [2.0]);
+    for v in &plan.vary {
+        assert_eq!(v.dist.bounds(), (-0.5, 0.5));
+    }
+}
+
+#[test]
+fn shard_strings() {
+    assert_eq!("2/8".parse::<Shard>().unwrap(), Shard { index: 2, count: 8 });
+    for bad in ["0/3", "4/3", "1", "a/b", "1/0"] {
+        assert_eq!(bad.parse::<Shard>().unwrap_err().exit_code(), 2, "{bad}");
+    }
+}
