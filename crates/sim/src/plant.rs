@@ -99,13 +99,31 @@ impl PlantParams {
         (ta - self.friction.torque(omega, ta)) * c.inv_j
     }
 
+    /// [`Self::dq_rhs_with`] for `Friction::None` (the caller has checked).
+    #[inline(always)]
+    fn dq_rhs_frictionless(&self, c: &Coeffs, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
+        self.dq_rhs_gen(c, x, u, |te, omega| self.applied_torque(te, omega) * c.inv_j)
+    }
+
     #[inline(always)]
     fn dq_rhs_with(&self, c: &Coeffs, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
+        self.dq_rhs_gen(c, x, u, |te, omega| self.accel_with(c, te, omega))
+    }
+
+    /// Eqs. 1–2 (electrical) and 7, 9 (mechanical) with `accel(T_e, ω)` = dω/dt.
+    #[inline(always)]
+    fn dq_rhs_gen(
+        &self,
+        c: &Coeffs,
+        x: &[f64; 4],
+        u: Dq<f64>,
+        accel: impl Fn(f64, f64) -> f64,
+    ) -> [f64; 4] {
         let [_, omega, id, iq] = *x;
         let we = self.pole_pairs * omega;
         let did = (u.d - self.r * id + we * self.lq * iq) * c.inv_ld;
         let diq = (u.q - self.r * iq - we * (self.ld * id + self.lambda_af)) * c.inv_lq;
-        [omega, self.accel_with(c, self.torque(id, iq), omega), did, diq]
+        [omega, accel(self.torque(id, iq), omega), did, diq]
     }
 
     /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction):
@@ -138,10 +156,21 @@ impl PlantParams {
     pub fn step_ideal(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
         let c = self.coeffs();
         let te = self.kt() * iq;
-        for _ in 0..n {
-            let w0 = x[1];
-            *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
-            self.hold(w0, &mut x[1], te, h);
+        // Dispatch on the friction model once, outside the substep loop, so that the
+        // frictionless loop is compiled without it (the RK4 stages then stay in registers).
+        match &self.friction {
+            Friction::None => {
+                for _ in 0..n {
+                    *x = rk4(x, h, |y| [y[1], self.applied_torque(te, y[1]) * c.inv_j]);
+                }
+            }
+            _ => {
+                for _ in 0..n {
+                    let w0 = x[1];
+                    *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
+                    self.hold(w0, &mut x[1], te, h);
+                }
+            }
         }
     }
 
@@ -184,11 +213,21 @@ impl PlantParams {
     #[inline]
     pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
         let c = self.coeffs();
-        for _ in 0..n {
-            let w0 = x[1];
-            *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
-            let te = self.torque(x[2], x[3]);
-            self.hold(w0, &mut x[1], te, h);
+        // As in `step_ideal`: one friction dispatch per call, not per RK4 stage.
+        match &self.friction {
+            Friction::None => {
+                for _ in 0..n {
+                    *x = rk4(x, h, |y| self.dq_rhs_frictionless(&c, y, u));
+                }
+            }
+            _ => {
+                for _ in 0..n {
+                    let w0 = x[1];
+                    *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
+                    let te = self.torque(x[2], x[3]);
+                    self.hold(w0, &mut x[1], te, h);
+                }
+            }
         }
     }
 }
