@@ -18,7 +18,7 @@ fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r bench/gem/requirements.txt
 t1=$(date +%s)
 echo "venv + pip install: $((t1 - t0)) s"
-cargo build --release --quiet -p pmsm-sim --example openloop
+cargo build --release --quiet --locked -p pmsm-sim --example openloop
 t2=$(date +%s)
 echo "cargo build: $((t2 - t1)) s"
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); load: $(cut -d' ' -f1-3 /proc/loadavg)"
