@@ -1,5 +1,372 @@
-//! pmsm-tune (in progress).
+//! # pmsm-tune
+//!
+//! Gain tuning for the pmsm-servo controllers (issue 6): chooses the gains of one controller
+//! of a scenario, within bounds, to minimise a stated objective over the scenario or over a
+//! set of plant samples (robust tuning), with seeded, parallel, reproducible differential
+//! evolution.
+//!
+//! * Spec format: [`spec`] (TOML, unknown keys rejected, every error located).
+//! * Objective and penalties: [`objective`]; a candidate that diverges or that the
+//!   simulator rejects is penalised (large, finite), never fatal.
+//! * Optimiser: [`de`] (DE/rand/1/bin, Storn & Price 1997); same seed ⇒ same result and
+//!   history whatever the number of threads.
+//! * Entry point for the `pmsm tune` command: [`tune`].
+//!
+//! ## Outputs (in the output directory)
+//!
+//! | file | content |
+//! |---|---|
+//! | `tuned.toml` | the base scenario with the tuned values written in (comments kept), `name` suffixed `-tuned`; `pmsm run` accepts it (checked: parsed back and validated) |
+//! | `history.csv` | `eval,generation,objective,best,failed_samples,<gain paths…>`, one row per evaluation |
+//! | `convergence.png`, `.svg` | best objective vs evaluation |
+//! | `comparison.md`, `.json` | start vs tuned: gains, objective, nominal-run metrics |
+//! | `comparison.png`, `.svg` | position and command traces, start vs tuned gains, nominal scenario |
+
+#![forbid(unsafe_code)]
+// `!(x > 0.0)` is deliberate in validation: it is also true for NaN, which `x <= 0.0` is not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod de;
 pub mod doc;
 pub mod error;
 pub mod located;
+pub mod objective;
+pub mod output;
+pub mod plot;
+pub mod problem;
+pub mod progress;
+pub mod spec;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub use error::{ErrorKind, TuneError};
+pub use problem::Problem;
+
+use crate::de::Stop;
+use crate::output::{markdown, num, write_atomic, Side};
+use crate::plot::{Panel, Series, PALETTE};
+
+/// Options of [`tune`] set by the caller (command line), overriding the spec.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TuneOptions {
+    /// Worker threads (`None`: all cores).
+    pub jobs: Option<usize>,
+    /// Overrides the spec's `seed`.
+    pub seed: Option<u64>,
+    /// Overrides `budget.max_evals`.
+    pub max_evals: Option<u64>,
+    /// Overrides `budget.max_time`, s.
+    pub max_time: Option<f64>,
+    /// Show progress on stderr (a bar on a terminal, lines otherwise).
+    pub progress: bool,
+}
+
+/// One evaluation of the history, in gain units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HistoryRow {
+    /// 0-based evaluation index.
+    pub eval: u64,
+    /// DE generation (0 = initial population; evaluation 0 is the start point).
+    pub generation: u32,
+    /// The gains, in the order of the spec's `[[gains]]`.
+    pub gains: Vec<f64>,
+    /// Objective J.
+    pub objective: f64,
+    /// Best J so far.
+    pub best: f64,
+    /// Plant samples that diverged or were rejected.
+    pub failed_samples: usize,
+}
+
+/// What [`tune`] found and wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneReport {
+    /// Gain paths (`controllers[3].k`), in spec order.
+    pub paths: Vec<String>,
+    /// Start gains.
+    pub start: Vec<f64>,
+    /// Best gains.
+    pub best: Vec<f64>,
+    /// Objective at the start gains.
+    pub start_objective: f64,
+    /// Objective at the best gains.
+    pub best_objective: f64,
+    /// Every evaluation.
+    pub history: Vec<HistoryRow>,
+    /// Generations evaluated.
+    pub generations: u32,
+    /// True if the wall-time budget stopped the search (else the evaluation budget).
+    pub stopped_by_time: bool,
+    /// Wall time of the search, s.
+    pub search_seconds: f64,
+    /// The comparison table (Markdown), also in `comparison.md`.
+    pub summary: String,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs a tuning spec and writes its results to `out_dir` (created if needed).
+///
+/// * `spec_text`, `spec_path`: the spec file's text and path (the path names it in messages
+///   and anchors a relative `scenario = "file.toml"`);
+/// * `resolve`: the text of a built-in scenario by name (`None` if there is none);
+/// * `opts`: threads, seed and budget overrides, progress on/off.
+///
+/// Errors: [`ErrorKind::Spec`] for a bad spec or base scenario (message
+/// `FILE:LINE:COL: `key.path`: what is wrong`; the CLI's exit 2), [`ErrorKind::Run`] if the
+/// results cannot be written (exit 1). Candidates that diverge are penalised, not errors.
+pub fn tune(
+    spec_text: &str,
+    spec_path: &Path,
+    resolve: &dyn Fn(&str) -> Option<String>,
+    opts: &TuneOptions,
+    out_dir: &Path,
+) -> Result<TuneReport, TuneError> {
+    let problem = Problem::load(spec_text, spec_path, resolve, opts)?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = opts.jobs {
+        builder = builder.num_threads(j.max(1));
+    }
+    let pool = builder.build().map_err(|e| TuneError::run(format!("cannot start threads: {e}")))?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| TuneError::run(format!("cannot create {}: {e}", out_dir.display())))?;
+
+    // Search.
+    let t0 = Instant::now();
+    let mut failed: Vec<usize> = Vec::new();
+    let mut prog = progress::Progress::new(opts.progress, problem.settings.max_evals);
+    let dim = problem.gains.len();
+    let start_u = problem.start_unit();
+    let result = pool.install(|| {
+        de::minimise(
+            dim,
+            Some(&start_u),
+            &problem.settings,
+            &mut |pts| {
+                let gains: Vec<Vec<f64>> = pts.iter().map(|u| problem.gains_at(u)).collect();
+                problem
+                    .evaluate(&gains)
+                    .into_iter()
+                    .map(|(s, _)| {
+                        failed.push(s.failed);
+                        s.objective
+                    })
+                    .collect()
+            },
+            &mut |done, best| prog.update(done, best),
+        )
+    });
+    prog.finish();
+    let search_seconds = t0.elapsed().as_secs_f64();
+    let history: Vec<HistoryRow> = result
+        .history
+        .iter()
+        .map(|e| HistoryRow {
+            eval: e.index,
+            generation: e.generation,
+            gains: problem.gains_at(&e.x),
+            objective: e.f,
+            best: e.best,
+            failed_samples: failed.get(e.index as usize).copied().unwrap_or(0),
+        })
+        .collect();
+    let start = problem.start_gains();
+    let best = problem.gains_at(&result.best_x);
+    let paths: Vec<String> = problem.gains.iter().map(|g| g.label.clone()).collect();
+
+    // Before/after on every sample (the start's aggregate recomputed, not taken from the
+    // history, in case the start was clamped) and the nominal run.
+    let both = pool.install(|| problem.evaluate(&[start.clone(), best.clone()]));
+    // A sample index past the samples writes no sample values: the nominal scenario.
+    let nominal = |g: &[f64]| pool.install(|| problem.run(g, usize::MAX));
+    let side = |g: &[f64], k: usize| -> Side {
+        let (scored, _) = &both[k];
+        let o = nominal(g);
+        let c = objective::cost(&problem.spec.objective, &o);
+        Side::new(
+            paths.iter().cloned().zip(g.iter().copied()).collect(),
+            scored.objective,
+            c,
+            &o,
+            scored.failed,
+        )
+    };
+    let (s_start, s_best) = (side(&start, 0), side(&best, 1));
+
+    let mut files = Vec::new();
+    let mut put = |name: &str, bytes: &[u8]| -> Result<(), TuneError> {
+        let p = out_dir.join(name);
+        write_atomic(&p, bytes)?;
+        files.push(p);
+        Ok(())
+    };
+
+    // tuned.toml, verified.
+    let mut doc = problem.document(&best, None).map_err(TuneError::run)?;
+    let base_name = problem.base_config.name.clone();
+    doc.set_string(
+        "name",
+        &format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name }),
+    );
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "# Tuned by `pmsm tune {}` (seed {}, {} evaluations).",
+        problem.spec_src.name,
+        problem.settings.seed,
+        history.len()
+    );
+    let _ = writeln!(
+        text,
+        "# Controller `{}`; objective {} (start) -> {} (tuned).",
+        problem.spec.controller, s_start.objective, s_best.objective
+    );
+    for (p, (a, b)) in paths.iter().zip(start.iter().zip(&best)) {
+        let _ = writeln!(text, "#   {p}: {} -> {}", num(*a), num(*b));
+    }
+    text.push_str(&doc.text());
+    verify_tuned(&problem, &text, &best)?;
+    put("tuned.toml", text.as_bytes())?;
+
+    // history.csv
+    let mut csv = String::from("eval,generation,objective,best,failed_samples");
+    for p in &paths {
+        let _ = write!(csv, ",{p}");
+    }
+    csv.push('\n');
+    for h in &history {
+        let _ = write!(
+            csv,
+            "{},{},{},{},{}",
+            h.eval,
+            h.generation,
+            num(h.objective),
+            num(h.best),
+            h.failed_samples
+        );
+        for g in &h.gains {
+            let _ = write!(csv, ",{}", num(*g));
+        }
+        csv.push('\n');
+    }
+    put("history.csv", csv.as_bytes())?;
+
+    // convergence plot
+    let conv = Panel {
+        caption: "Best objective so far".into(),
+        x_label: "evaluation".into(),
+        y_label: "J".into(),
+        log_y: true,
+        series: vec![Series {
+            label: "best J".into(),
+            points: history.iter().map(|h| (h.eval as f64, h.best)).collect(),
+            color: PALETTE[2],
+        }],
+    };
+    let (svg, png) = plot::render(
+        &format!("Convergence: {} in {}", problem.spec.controller, base_name),
+        &[conv],
+        800,
+        420,
+    )?;
+    put("convergence.svg", svg.as_bytes())?;
+    put("convergence.png", &png)?;
+
+    // comparison
+    let notes = vec![
+        format!("Objective: {:?}, aggregated ({:?}) over {} plant sample(s); metrics are of the nominal scenario.", problem.spec.objective.tracking, problem.aggregate, problem.samples.len()),
+        format!("Search: {} evaluations, {} generations, {:.2} s, stopped by {}.", history.len(), result.generations, search_seconds, if result.stop == Stop::Time { "time" } else { "evaluation budget" }),
+    ];
+    let summary = markdown(
+        &format!("Tuning `{}` in `{}`", problem.spec.controller, base_name),
+        &s_start,
+        &s_best,
+        &notes,
+    );
+    put("comparison.md", summary.as_bytes())?;
+    let json = serde_json::json!({ "start": s_start, "tuned": s_best, "evaluations": history.len(), "generations": result.generations, "search_seconds": search_seconds, "seed": problem.settings.seed });
+    let json = serde_json::to_string_pretty(&json).map_err(|e| TuneError::run(e.to_string()))?;
+    put("comparison.json", json.as_bytes())?;
+
+    let (ta, ea) = pool.install(|| problem.trace(&start));
+    let (tb, eb) = pool.install(|| problem.trace(&best));
+    let pts = |t: &[f64], y: &[f64]| t.iter().copied().zip(y.iter().copied()).collect::<Vec<_>>();
+    let tag = |e: &Option<String>| if e.is_some() { " (diverged)" } else { "" };
+    let panels = [
+        Panel {
+            caption: "Position".into(),
+            x_label: "t (s)".into(),
+            y_label: "θ (rad)".into(),
+            log_y: false,
+            series: vec![
+                Series {
+                    label: "θ_d".into(),
+                    points: pts(&tb.t, &tb.theta_ref),
+                    color: PALETTE[0],
+                },
+                Series {
+                    label: format!("θ, start{}", tag(&ea)),
+                    points: pts(&ta.t, &ta.theta),
+                    color: PALETTE[1],
+                },
+                Series {
+                    label: format!("θ, tuned{}", tag(&eb)),
+                    points: pts(&tb.t, &tb.theta),
+                    color: PALETTE[2],
+                },
+            ],
+        },
+        Panel {
+            caption: "Command i_q*".into(),
+            x_label: "t (s)".into(),
+            y_label: "i_q* (A)".into(),
+            log_y: false,
+            series: vec![
+                Series { label: "start".into(), points: pts(&ta.t, &ta.iq_ref), color: PALETTE[1] },
+                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[2] },
+            ],
+        },
+    ];
+    let (svg, png) = plot::render(
+        &format!("{}: start vs tuned gains ({base_name})", problem.spec.controller),
+        &panels,
+        900,
+        360,
+    )?;
+    put("comparison.svg", svg.as_bytes())?;
+    put("comparison.png", &png)?;
+
+    Ok(TuneReport {
+        paths,
+        start,
+        best,
+        start_objective: s_start.objective,
+        best_objective: s_best.objective,
+        history,
+        generations: result.generations,
+        stopped_by_time: result.stop == Stop::Time,
+        search_seconds,
+        summary,
+        files,
+    })
+}
+
+/// Parses the tuned scenario back, validates it, and checks it holds the tuned values.
+fn verify_tuned(problem: &Problem, text: &str, best: &[f64]) -> Result<(), TuneError> {
+    let bad = |m: String| {
+        TuneError::run(format!("internal error: the tuned scenario does not read back: {m}"))
+    };
+    let back = doc::ScenarioDoc::parse(text).map_err(bad)?;
+    let cfg = back.config().map_err(bad)?;
+    pmsm_sim::Simulation::new(cfg).map_err(|e| bad(e.to_string()))?;
+    for (g, &x) in problem.gains.iter().zip(best) {
+        let v = back.get(&g.path).map_err(bad)?.map(|n| n.value());
+        let want = if g.int { x.round() } else { x };
+        if v != Some(want) {
+            return Err(bad(format!("`{}` reads {v:?}, expected {want}", g.label)));
+        }
+    }
+    Ok(())
+}

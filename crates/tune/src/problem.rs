@@ -1,0 +1,522 @@
+//! The tuning problem: the spec checked against its base scenario (every error located),
+//! the map from the optimiser's unit cube to gains, the plant samples, and the evaluation
+//! of gain sets (in parallel over candidates × samples).
+
+use std::path::Path;
+use std::time::Duration;
+
+use pmsm_sim::rng::Rng;
+use pmsm_sim::{MetricsSink, SimConfig, SimError, Simulation, Trace};
+use rayon::prelude::*;
+
+use crate::de::DeSettings;
+use crate::doc::{Number, ScenarioDoc};
+use crate::error::TuneError;
+use crate::located::{format_path, parse_path, Seg, Source};
+use crate::objective::{cost, Cost, Outcome, PeakCurrent};
+use crate::spec::{Aggregate, Spec};
+use crate::TuneOptions;
+
+/// One tuned value, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gain {
+    /// Key path in the scenario.
+    pub path: Vec<Seg>,
+    /// The path as text (`controllers[3].k`), used as the column name in outputs.
+    pub label: String,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// Logarithmic search.
+    pub log: bool,
+    /// The scenario holds an integer here: values are rounded.
+    pub int: bool,
+    /// Start value.
+    pub start: f64,
+}
+
+impl Gain {
+    /// The gain at unit-cube coordinate `u ∈ [0, 1]`: `min + u(max − min)`, or
+    /// `min·(max/min)^u` on a log scale; clamped into `[min, max]` (rounded for integers).
+    /// The start's own coordinate maps back to the start value exactly (not through a
+    /// rounding `exp(ln(..))`), so evaluation 0 is the scenario as written.
+    pub fn from_unit(&self, u: f64) -> f64 {
+        if u.to_bits() == self.to_unit(self.start).to_bits() {
+            return self.start;
+        }
+        let u = u.clamp(0.0, 1.0);
+        let x = if self.log {
+            self.min * (self.max / self.min).powf(u)
+        } else {
+            self.min + u * (self.max - self.min)
+        };
+        let x = x.clamp(self.min, self.max);
+        if self.int {
+            x.round().clamp(self.min.ceil(), self.max.floor())
+        } else {
+            x
+        }
+    }
+
+    /// The inverse of [`Gain::from_unit`] (for the start point).
+    pub fn to_unit(&self, x: f64) -> f64 {
+        let u = if self.log {
+            (x / self.min).ln() / (self.max / self.min).ln()
+        } else {
+            (x - self.min) / (self.max - self.min)
+        };
+        u.clamp(0.0, 1.0)
+    }
+}
+
+/// What one candidate scored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scored {
+    /// Aggregated objective (mean or max over the samples).
+    pub objective: f64,
+    /// Per-sample cost terms.
+    pub costs: Vec<Cost>,
+    /// Samples that diverged or were rejected.
+    pub failed: usize,
+}
+
+/// The checked problem.
+#[derive(Debug)]
+pub struct Problem {
+    /// The spec as read.
+    pub spec: Spec,
+    /// Its source (for messages).
+    pub spec_src: Source,
+    /// The base scenario source.
+    pub scenario_src: Source,
+    /// The base scenario document.
+    pub base: ScenarioDoc,
+    /// Base scenario configuration (as read, start gains).
+    pub base_config: SimConfig,
+    /// Index of the tuned controller in the scenario.
+    pub controller: usize,
+    /// The tuned values.
+    pub gains: Vec<Gain>,
+    /// Per plant sample, the values written over the base (path, value, integer).
+    pub samples: Vec<Vec<(Vec<Seg>, f64, bool)>>,
+    /// Optimiser settings, budget included.
+    pub settings: DeSettings,
+    /// Aggregation over samples.
+    pub aggregate: Aggregate,
+}
+
+fn seg_path(s: &str) -> Vec<Seg> {
+    parse_path(s).unwrap_or_default()
+}
+
+/// Resolves `scenario`: a built-in name, or a path relative to the spec's directory.
+fn scenario_text(
+    spec_src: &Source,
+    name: &str,
+    spec_path: &Path,
+    resolve: &dyn Fn(&str) -> Option<String>,
+) -> Result<(String, String), TuneError> {
+    let is_path = name.ends_with(".toml") || name.contains('/') || name.contains('\\');
+    if !is_path {
+        return resolve(name).map(|t| (format!("builtin:{name}"), t)).ok_or_else(|| {
+            spec_src.error_at(
+                &seg_path("scenario"),
+                &format!(
+                    "no built-in scenario `{name}` (a file path must end in .toml or contain /)"
+                ),
+            )
+        });
+    }
+    let p = Path::new(name);
+    let full = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        spec_path.parent().unwrap_or(Path::new("")).join(p)
+    };
+    let text = std::fs::read_to_string(&full).map_err(|e| {
+        spec_src.error_at(&seg_path("scenario"), &format!("cannot read {}: {e}", full.display()))
+    })?;
+    Ok((full.display().to_string(), text))
+}
+
+/// A simulator validation error, located in the scenario source.
+fn sim_invalid(src: &Source, e: &SimError, context: &str) -> TuneError {
+    match e {
+        SimError::Invalid { path, message } => {
+            src.error_at(&parse_path(path).unwrap_or_default(), &format!("{message}{context}"))
+        }
+        other => TuneError::spec(format!("{}: {other}{context}", src.name)),
+    }
+}
+
+impl Problem {
+    /// Reads and checks the spec against its base scenario. Every error is a spec error
+    /// naming the key path (of the spec, or of the scenario) with its line and column.
+    pub fn load(
+        spec_text: &str,
+        spec_path: &Path,
+        resolve: &dyn Fn(&str) -> Option<String>,
+        opts: &TuneOptions,
+    ) -> Result<Problem, TuneError> {
+        let spec_src = Source::new(&spec_path.display().to_string(), spec_text)?;
+        let spec: Spec = spec_src.deserialize()?;
+        let at = |p: &str, m: &str| spec_src.error_at(&seg_path(p), m);
+
+        let (scen_name, scen_text) = scenario_text(&spec_src, &spec.scenario, spec_path, resolve)?;
+        let scenario_src = Source::new(&scen_name, &scen_text)?;
+        let base_config: SimConfig = scenario_src.deserialize()?;
+        Simulation::new(base_config.clone()).map_err(|e| sim_invalid(&scenario_src, &e, ""))?;
+        let base = ScenarioDoc::parse(&scen_text)
+            .map_err(|e| TuneError::spec(format!("{scen_name}: {e}")))?;
+
+        let names: Vec<&str> = base_config.controllers.iter().map(|c| c.name.as_str()).collect();
+        let controller = names.iter().position(|n| *n == spec.controller).ok_or_else(|| {
+            at(
+                "controller",
+                &format!(
+                    "no controller `{}` in {scen_name}; it has: {}",
+                    spec.controller,
+                    names.join(", ")
+                ),
+            )
+        })?;
+
+        // Gains.
+        if spec.gains.is_empty() {
+            return Err(at("gains", "at least one [[gains]] table is required"));
+        }
+        let mut gains: Vec<Gain> = Vec::new();
+        for (i, g) in spec.gains.iter().enumerate() {
+            let p = |f: &str| format!("gains[{i}].{f}");
+            let path = parse_path(&g.path).ok_or_else(|| {
+                at(
+                    &p("path"),
+                    &format!("`{}` is not a key path (e.g. `controllers[{controller}].k`)", g.path),
+                )
+            })?;
+            if let [Seg::Key(k), Seg::Index(j), ..] = path.as_slice() {
+                if k == "controllers" && *j != controller {
+                    return Err(at(&p("path"), &format!(
+                        "`{}` belongs to controller {j}, but the tuned controller `{}` is controllers[{controller}]",
+                        g.path, spec.controller
+                    )));
+                }
+            }
+            let label = format_path(&path);
+            if gains.iter().any(|o| o.label == label) {
+                return Err(at(&p("path"), &format!("`{label}` is tuned twice")));
+            }
+            if !g.min.is_finite() {
+                return Err(at(&p("min"), &format!("must be a finite number, got {}", g.min)));
+            }
+            if !g.max.is_finite() || !(g.max > g.min) {
+                return Err(at(
+                    &p("max"),
+                    &format!("must be a finite number > min = {}, got {}", g.min, g.max),
+                ));
+            }
+            if g.log && !(g.min > 0.0) {
+                return Err(at(&p("min"), &format!("must be > 0 with log = true, got {}", g.min)));
+            }
+            let found = base.get(&path).map_err(|m| at(&p("path"), &m))?;
+            let int = matches!(found, Some(Number::Int(_)));
+            let start = match (g.start, found) {
+                (Some(s), _) => s,
+                (None, Some(n)) => n.value(),
+                (None, None) => {
+                    return Err(at(
+                        &p("path"),
+                        &format!("`{label}` is not set in {scen_name}; give `start`"),
+                    ))
+                }
+            };
+            if !(start >= g.min && start <= g.max) {
+                let key = if g.start.is_some() { p("start") } else { p("path") };
+                return Err(at(
+                    &key,
+                    &format!("start value {start} is outside [min, max] = [{}, {}]", g.min, g.max),
+                ));
+            }
+            gains.push(Gain { path, label, min: g.min, max: g.max, log: g.log, int, start });
+        }
+
+        // Objective.
+        let o = &spec.objective;
+        for (name, w) in [
+            ("w_tracking", o.w_tracking),
+            ("w_chattering", o.w_chattering),
+            ("w_peak_current", o.w_peak_current),
+            ("w_violation", o.w_violation),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(at(
+                    &format!("objective.{name}"),
+                    &format!("must be a finite number >= 0, got {w}"),
+                ));
+            }
+        }
+        if !(o.divergence_penalty.is_finite() && o.divergence_penalty > 0.0) {
+            return Err(at(
+                "objective.divergence_penalty",
+                &format!("must be a finite number > 0, got {}", o.divergence_penalty),
+            ));
+        }
+        for (name, l) in
+            [("peak_command", o.limits.peak_command), ("peak_current", o.limits.peak_current)]
+        {
+            if let Some(l) = l {
+                if !(l.is_finite() && l > 0.0) {
+                    return Err(at(
+                        &format!("objective.limits.{name}"),
+                        &format!("must be a finite number > 0, got {l}"),
+                    ));
+                }
+            }
+        }
+
+        // Optimiser and budget.
+        let d = gains.len();
+        let population = spec.optimizer.population.unwrap_or((10 * d).clamp(8, 40));
+        if !(4..=10_000).contains(&population) {
+            return Err(at(
+                "optimizer.population",
+                &format!("must be an integer in [4, 10000], got {population}"),
+            ));
+        }
+        let mutation = spec.optimizer.mutation.unwrap_or(0.7);
+        if !(mutation > 0.0 && mutation <= 2.0) {
+            return Err(at("optimizer.mutation", &format!("must be in (0, 2], got {mutation}")));
+        }
+        let crossover = spec.optimizer.crossover.unwrap_or(0.9);
+        if !(0.0..=1.0).contains(&crossover) {
+            return Err(at("optimizer.crossover", &format!("must be in [0, 1], got {crossover}")));
+        }
+        if spec.budget.max_evals == Some(0) {
+            return Err(at("budget.max_evals", "must be an integer >= 1, got 0"));
+        }
+        if let Some(t) = spec.budget.max_time {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(at(
+                    "budget.max_time",
+                    &format!("must be a finite number > 0 (s), got {t}"),
+                ));
+            }
+        }
+        let mut max_evals = opts.max_evals.or(spec.budget.max_evals);
+        let max_time = opts.max_time.or(spec.budget.max_time);
+        if max_evals.is_none() && max_time.is_none() {
+            max_evals = Some(200);
+        }
+        if max_evals == Some(0) || max_time.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
+            return Err(TuneError::spec("the budget override must be >= 1 evaluation and > 0 s"));
+        }
+        let seed = opts.seed.unwrap_or(spec.seed);
+        let settings = DeSettings {
+            population,
+            mutation,
+            crossover,
+            seed,
+            max_evals,
+            max_time: max_time.map(Duration::from_secs_f64),
+        };
+
+        // Plant samples.
+        let mut samples = vec![Vec::new()];
+        let mut aggregate = Aggregate::Mean;
+        if let Some(r) = &spec.robust {
+            if !(1..=10_000).contains(&r.samples) {
+                return Err(at(
+                    "robust.samples",
+                    &format!("must be an integer in [1, 10000], got {}", r.samples),
+                ));
+            }
+            aggregate = r.aggregate;
+            let mut unc = Vec::new();
+            for (i, u) in r.uncertain.iter().enumerate() {
+                let p = |f: &str| format!("robust.uncertain[{i}].{f}");
+                let path = parse_path(&u.path).ok_or_else(|| {
+                    at(&p("path"), &format!("`{}` is not a key path (e.g. `motor.j`)", u.path))
+                })?;
+                if gains.iter().any(|g| g.path == path) {
+                    return Err(at(&p("path"), "is also a tuned gain"));
+                }
+                let n = base.get(&path).map_err(|m| at(&p("path"), &m))?.ok_or_else(|| {
+                    at(
+                        &p("path"),
+                        &format!(
+                            "`{}` is not set in {scen_name}: write its nominal value there",
+                            u.path
+                        ),
+                    )
+                })?;
+                if !(u.rel >= 0.0 && u.rel < 1.0) {
+                    return Err(at(&p("rel"), &format!("must be in [0, 1), got {}", u.rel)));
+                }
+                unc.push((path, n, u.rel));
+            }
+            let noise_path = seg_path("noise.seed");
+            let noise_seed = base_config.noise.seed;
+            let rseed = r.seed.unwrap_or(spec.seed);
+            samples = (0..r.samples)
+                .map(|n| {
+                    let mut v = Vec::new();
+                    if !(n == 0 && r.include_nominal) {
+                        // Sample n's own stream: the same plants for every candidate.
+                        let mut rng =
+                            Rng::new(rseed ^ (n as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                        for (path, nominal, rel) in &unc {
+                            let f = 1.0 + rel * (2.0 * rng.uniform() - 1.0);
+                            v.push((
+                                path.clone(),
+                                nominal.value() * f,
+                                matches!(nominal, Number::Int(_)),
+                            ));
+                        }
+                    }
+                    if r.vary_noise_seed {
+                        v.push((
+                            noise_path.clone(),
+                            noise_seed.wrapping_add(n as u64) as f64,
+                            true,
+                        ));
+                    }
+                    v
+                })
+                .collect();
+        }
+
+        let problem = Problem {
+            spec,
+            spec_src,
+            scenario_src,
+            base,
+            base_config,
+            controller,
+            gains,
+            samples,
+            settings,
+            aggregate,
+        };
+        // The start point must be a valid scenario for every sample.
+        let start = problem.start_gains();
+        for n in 0..problem.samples.len() {
+            let doc = problem.document(&start, Some(n)).map_err(|m| {
+                TuneError::spec(format!("{}: with the start gains: {m}", problem.scenario_src.name))
+            })?;
+            let cfg = doc.config().map_err(|m| {
+                TuneError::spec(format!("{}: with the start gains: {m}", problem.scenario_src.name))
+            })?;
+            Simulation::new(cfg).map_err(|e| {
+                let ctx = if n == 0 {
+                    " (with the start gains)".to_string()
+                } else {
+                    format!(" (with the start gains, plant sample {n})")
+                };
+                sim_invalid(&problem.scenario_src, &e, &ctx)
+            })?;
+        }
+        Ok(problem)
+    }
+
+    /// The start gains.
+    pub fn start_gains(&self) -> Vec<f64> {
+        self.gains.iter().map(|g| g.start).collect()
+    }
+
+    /// Gains at a unit-cube point.
+    pub fn gains_at(&self, u: &[f64]) -> Vec<f64> {
+        self.gains.iter().zip(u).map(|(g, &x)| g.from_unit(x)).collect()
+    }
+
+    /// The start point in the unit cube.
+    pub fn start_unit(&self) -> Vec<f64> {
+        self.gains.iter().map(|g| g.to_unit(g.start)).collect()
+    }
+
+    /// The base document with `gains` written, and plant sample `sample`'s values (none for
+    /// `None`: the nominal scenario).
+    pub fn document(&self, gains: &[f64], sample: Option<usize>) -> Result<ScenarioDoc, String> {
+        let mut doc = self.base.clone();
+        for (g, &x) in self.gains.iter().zip(gains) {
+            doc.set(&g.path, x, g.int)?;
+        }
+        if let Some(v) = sample.and_then(|n| self.samples.get(n)) {
+            for (path, x, int) in v {
+                doc.set(path, *x, *int)?;
+            }
+        }
+        Ok(doc)
+    }
+
+    fn simulation(&self, gains: &[f64], sample: Option<usize>) -> Result<Simulation, Outcome> {
+        let invalid = |message: String| Outcome::Invalid { message };
+        let doc = self.document(gains, sample).map_err(invalid)?;
+        let cfg = doc.config().map_err(invalid)?;
+        Simulation::new(cfg).map_err(|e| invalid(e.to_string()))
+    }
+
+    /// Runs the tuned controller with `gains` on plant sample `sample`.
+    pub fn run(&self, gains: &[f64], sample: usize) -> Outcome {
+        let sim = match self.simulation(gains, Some(sample)) {
+            Ok(s) => s,
+            Err(o) => return o,
+        };
+        let mut c = match sim.controller(self.controller) {
+            Ok(c) => c,
+            Err(e) => return Outcome::Invalid { message: e.to_string() },
+        };
+        let mut sink = (MetricsSink::new(sim.config().metrics.clone()), PeakCurrent::default());
+        match sim.run(&mut c, &mut sink) {
+            Ok(_) => {
+                Outcome::Finished { metrics: Box::new(sink.0.finish()), peak_current: sink.1 .0 }
+            }
+            Err(SimError::Diverged { time, message }) => {
+                Outcome::Diverged { time, duration: sim.config().timing.duration, message }
+            }
+            Err(e) => Outcome::Invalid { message: e.to_string() },
+        }
+    }
+
+    /// The nominal-scenario trace of the tuned controller with `gains` (up to the divergence
+    /// if it diverges), with the error if it did.
+    pub fn trace(&self, gains: &[f64]) -> (Trace, Option<String>) {
+        let sim = match self.simulation(gains, None) {
+            Ok(s) => s,
+            Err(Outcome::Invalid { message }) => return (Trace::new(1), Some(message)),
+            Err(_) => return (Trace::new(1), Some("not runnable".into())),
+        };
+        let mut trace = Trace::new(sim.config().output.decimation);
+        let err = match sim.controller(self.controller) {
+            Ok(mut c) => sim.run(&mut c, &mut trace).err().map(|e| e.to_string()),
+            Err(e) => Some(e.to_string()),
+        };
+        (trace, err)
+    }
+
+    /// Aggregates per-sample outcomes.
+    pub fn score(&self, outcomes: &[Outcome]) -> Scored {
+        let costs: Vec<Cost> = outcomes.iter().map(|o| cost(&self.spec.objective, o)).collect();
+        let failed = outcomes.iter().filter(|o| !matches!(o, Outcome::Finished { .. })).count();
+        let totals = costs.iter().map(|c| c.total);
+        let objective = match self.aggregate {
+            Aggregate::Mean => totals.sum::<f64>() / costs.len().max(1) as f64,
+            Aggregate::Max => totals.fold(f64::NEG_INFINITY, f64::max),
+        };
+        Scored { objective, costs, failed }
+    }
+
+    /// Evaluates gain sets on every sample, in parallel over all (candidate, sample) pairs
+    /// on the current rayon pool; results in input order.
+    pub fn evaluate(&self, candidates: &[Vec<f64>]) -> Vec<(Scored, Vec<Outcome>)> {
+        let ns = self.samples.len();
+        let outcomes: Vec<Outcome> = (0..candidates.len() * ns)
+            .into_par_iter()
+            .map(|k| match candidates.get(k / ns) {
+                Some(g) => self.run(g, k % ns),
+                None => Outcome::Invalid { message: "no candidate".into() },
+            })
+            .collect();
+        outcomes.chunks(ns.max(1)).map(|o| (self.score(o), o.to_vec())).collect()
+    }
+}
