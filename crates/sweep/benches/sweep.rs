@@ -51,14 +51,14 @@ fn main() {
             outputs.push(std::fs::read(dir.path().join("runs.csv")).unwrap_or_default());
             let sims = report.rows as f64;
             println!(
-                "  {label:<36} jobs={jobs}: {dt:8.3} s  {:8.3} ms/simulation  ({} diverged)  -> 10000 runs: {:7.1} s",
+                "  {label:<38} jobs={jobs}: {dt:8.3} s  {:8.3} ms/simulation  ({} diverged)  -> 10000 runs: {:7.1} s",
                 1e3 * dt * jobs as f64 / sims,
                 report.diverged,
                 dt * 10_000.0 / runs as f64
             );
         }
         println!(
-            "  {label:<36} scaling 1 -> 2 threads: {:.2}x; outputs identical: {}",
+            "  {label:<38} scaling 1 -> 2 threads: {:.2}x; outputs identical: {}",
             times[0] / times[1],
             outputs[0] == outputs[1]
         );

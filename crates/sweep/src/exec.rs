@@ -275,10 +275,22 @@ impl Progress {
     }
 }
 
+/// A temporary file in `dir`, readable by others like a normally created file (tempfile's
+/// default is 0600; the umask still applies).
+fn temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(".pmsm-sweep-");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    b.tempfile_in(dir)
+}
+
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut f =
-        tempfile::NamedTempFile::new_in(dir).map_err(|e| SweepError::io(path.display(), e))?;
+    let mut f = temp_in(dir).map_err(|e| SweepError::io(path.display(), e))?;
     f.write_all(bytes).map_err(|e| SweepError::io(path.display(), e))?;
     f.persist(path).map_err(|e| SweepError::io(path.display(), e.error))?;
     Ok(())
@@ -319,8 +331,7 @@ pub fn run(
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);
 
     let csv_path = out_dir.join("runs.csv");
-    let tmp = tempfile::NamedTempFile::new_in(out_dir)
-        .map_err(|e| SweepError::io(csv_path.display(), e))?;
+    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(csv_path.display(), e))?;
     let mut w = BufWriter::new(tmp);
     let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
     writeln!(
