@@ -54,8 +54,8 @@
 //! * **Plant only.** `[[vary]]` paths must be plant values: `motor.*` (J, B, R, L_d, L_q,
 //!   λ_af — vary `motor.lambda_af` to vary K_t = 1.5·P·λ_af, eq. 8), `friction.*` (f_c, f_e,
 //!   ω_s, …), `load.torque` (initial T_L), `events[i].action.value|factor` (event loads and
-//!   parameter steps), `initial.*`. The controllers' nominal models (`controllers[i].model`)
-//!   are never touched. `[[grid]]` paths must be controller gains (`controllers[i].*`,
+//!   parameter steps), `initial.*`, `current.v_dc` (the inverter's true DC link). The
+//!   controllers' nominal models (`controllers[i].model`) are never touched. `[[grid]]` paths must be controller gains (`controllers[i].*`,
 //!   `current.current_loop.*`) or the reference (`reference.*`, e.g. its amplitude).
 //! * Relative variations take the nominal from the base scenario *with its defaults*, so
 //!   a parameter the base file omits still has a nominal; a nominal of 0 must be varied in

@@ -62,11 +62,7 @@ fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
 }
 
-fn render(
-    size: (u32, u32),
-    draw: DrawPng<'_>,
-    draw_svg: DrawSvg<'_>,
-) -> Result<Rendered, String> {
+fn render(size: (u32, u32), draw: DrawPng<'_>, draw_svg: DrawSvg<'_>) -> Result<Rendered, String> {
     register_font()?;
     let (w, h) = size;
     let mut buf = vec![255u8; (w * h * 3) as usize];

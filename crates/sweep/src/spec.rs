@@ -304,6 +304,9 @@ const PLANT: [&str; 4] = ["motor", "friction", "load", "initial"];
 fn is_plant_path(p: &[Seg]) -> bool {
     match p {
         [Seg::Key(k), ..] if PLANT.contains(&k.as_str()) => true,
+        // The inverter's true DC-link voltage (the current loop's belief is
+        // `current.current_loop.v_dc`, a controller value).
+        [Seg::Key(c), Seg::Key(v)] => c == "current" && v == "v_dc",
         [Seg::Key(e), Seg::Index(_), Seg::Key(a), Seg::Key(f)] => {
             e == "events" && a == "action" && (f == "value" || f == "factor")
         }
@@ -494,7 +497,7 @@ pub fn load(
             if !is_plant_path(&p) {
                 return Err(loc.err(sp, format!(
                     "`{text}` is not a plant parameter: the controllers keep their nominal models, only the plant varies \
-                     (motor.*, friction.*, load.*, initial.*, events[i].action.value|factor); sweep controller gains with [[grid]]"
+                     (motor.*, friction.*, load.*, initial.*, events[i].action.value|factor, current.v_dc); sweep controller gains with [[grid]]"
                 )));
             }
             let nominal_v = match get(&nominal, &p) {
