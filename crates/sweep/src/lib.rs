@@ -55,8 +55,9 @@
 //!   λ_af — vary `motor.lambda_af` to vary K_t = 1.5·P·λ_af, eq. 8), `friction.*` (f_c, f_e,
 //!   ω_s, …), `load.torque` (initial T_L), `events[i].action.value|factor` (event loads and
 //!   parameter steps), `initial.*`, `current.v_dc` (the inverter's true DC link). The
-//!   controllers' nominal models (`controllers[i].model`) are never touched. `[[grid]]` paths must be controller gains (`controllers[i].*`,
-//!   `current.current_loop.*`) or the reference (`reference.*`, e.g. its amplitude).
+//!   controllers' nominal models (`controllers[i].model`) are never touched. `[[grid]]`
+//!   paths must be controller gains (`controllers[i].*`, `current.current_loop.*`) or the
+//!   reference (`reference.*`, e.g. its amplitude).
 //! * Relative variations take the nominal from the base scenario *with its defaults*, so
 //!   a parameter the base file omits still has a nominal; a nominal of 0 must be varied in
 //!   absolute terms. Both ends of every range (alone and all together) must give a valid
