@@ -273,3 +273,21 @@ fn an_invalid_start_point_is_a_spec_error_located_in_the_scenario() {
     );
     assert!(e.message.contains("start gains"), "{e}");
 }
+
+#[test]
+fn the_builtin_example_spec_loads_against_fig3_drive() {
+    let text = include_str!("../../../scenarios/tune/fig3-drive-adaptive.toml");
+    let resolve = |n: &str| {
+        (n == "fig3-drive").then(|| include_str!("../../../scenarios/fig3-drive.toml").to_string())
+    };
+    let p = pmsm_tune::Problem::load(
+        text,
+        Path::new("scenarios/tune/fig3-drive-adaptive.toml"),
+        &resolve,
+        &TuneOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    // The start is the scenario's (paper) gains: C = 100, K3 = 5, γ = 2000, Ê_max = 10 A.
+    assert_eq!(p.start_gains(), vec![100.0, 5.0, 2000.0, 10.0]);
+    assert_eq!(p.settings.max_evals, Some(240));
+}
