@@ -29,9 +29,16 @@ fn main() {
     let base = pmsm_sweep::builtin_sweep("fig3-robust").unwrap_or_default();
     let no_friction = format!("{base}\n[set]\nfriction.kind = \"none\"\n");
     println!("sweep bench: fig3-robust, {runs} runs x 4 controllers, paper mode (4 s, 10 RK4 substeps per 100 us)");
-    for (label, spec) in
-        [("stick-slip friction (as fig3.toml)", base.to_string()), ("friction off", no_friction)]
-    {
+    // A proxy for the cost of a plant update as cheap as the exact zero-order-hold solution
+    // of the linear mechanics: one RK4 step per sample instead of ten (not accurate enough to
+    // use, but about the arithmetic of the exact update). What remains is the floor set by the
+    // controller, the reference, the metrics and the loop.
+    let one_step = format!("{no_friction}\"timing.substeps\" = 1\n");
+    for (label, spec) in [
+        ("stick-slip friction (as fig3.toml)", base.to_string()),
+        ("friction off", no_friction),
+        ("friction off, 1 RK4 step (ZOH proxy)", one_step),
+    ] {
         let mut times = Vec::new();
         let mut outputs = Vec::new();
         for jobs in [1usize, 2] {

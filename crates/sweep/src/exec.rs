@@ -322,10 +322,12 @@ pub fn run(
         .map_err(|e| SweepError::Usage(format!("cannot start {jobs} threads: {e}")))?;
     std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
 
-    let runs: Vec<u64> =
-        (0..plan.runs).filter(|&i| opts.shard.is_none_or(|s| s.contains(i))).collect();
+    // This shard's run indices, generated block by block (never a list of all N).
+    let shard = opts.shard.unwrap_or(Shard { index: 1, count: 1 });
+    let (first, step) = (shard.index - 1, shard.count);
+    let n_runs = if first < plan.runs { (plan.runs - first).div_ceil(step) } else { 0 };
     let per_run = plan.n_groups();
-    let total = runs.len() as u64 * per_run as u64;
+    let total = n_runs * per_run as u64;
     let progress = Progress::new(opts.progress, total, &plan.name);
     let m = meta(&plan, opts.shard);
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);
@@ -340,13 +342,16 @@ pub fn run(
         header(&plan.grid_paths, &plan.vary.iter().map(|v| v.name.clone()).collect::<Vec<_>>())
     )
     .map_err(io)?;
-    let runs_per_block = (BLOCK / per_run.max(1)).max(1);
+    let runs_per_block = (BLOCK / per_run.max(1)).max(1) as u64;
     let (mut diverged, mut invalid) = (0, 0);
-    for block in runs.chunks(runs_per_block) {
+    let mut next = 0u64;
+    while next < n_runs {
+        let block = next..(next + runs_per_block).min(n_runs);
+        next = block.end;
         let (ng, nc) = (plan.n_grid(), plan.controllers.len());
         let items: Vec<(u64, usize, usize)> = block
-            .iter()
-            .flat_map(|&i| (0..ng).flat_map(move |g| (0..nc).map(move |c| (i, g, c))))
+            .map(|j| first + j * step)
+            .flat_map(|i| (0..ng).flat_map(move |g| (0..nc).map(move |c| (i, g, c))))
             .collect();
         let records: Vec<Record> = pool.install(|| {
             items
@@ -546,9 +551,9 @@ pub fn merge(
         .ok_or_else(|| SweepError::Usage("merge needs at least one shard directory".into()))?;
     let first = read_manifest(first_dir)?;
     let count = first.shard.map_or(1, |s| s[1]);
-    let mut seen = vec![false; count as usize];
     let mut header_line: Option<String> = None;
-    let mut lines: Vec<(u64, String)> = Vec::new();
+    type Rows = std::iter::Enumerate<std::io::Lines<std::io::BufReader<std::fs::File>>>;
+    let mut readers: Vec<Option<(PathBuf, Rows)>> = (0..count).map(|_| None).collect();
     for dir in shard_dirs {
         let m = read_manifest(dir)?;
         let mut expect = m.clone();
@@ -567,16 +572,15 @@ pub fn merge(
                 dir.display()
             )));
         }
-        let slot = seen
+        let slot = readers
             .get_mut(k as usize - 1)
             .ok_or_else(|| SweepError::Usage("bad shard index".into()))?;
-        if *slot {
+        if slot.is_some() {
             return Err(SweepError::Usage(format!(
                 "{}: shard {k}/{count} given twice",
                 dir.display()
             )));
         }
-        *slot = true;
         let p = dir.join("runs.csv");
         let f = std::fs::File::open(&p)
             .map_err(|e| SweepError::Usage(format!("{}: {e}", p.display())))?;
@@ -592,64 +596,61 @@ pub fn merge(
             }
             _ => header_line = Some(h),
         }
-        let shard = Shard { index: k, count };
-        for (n, line) in it.enumerate() {
-            let line = line.map_err(|e| SweepError::io(p.display(), e))?;
-            let run: u64 =
-                line.split(',').next().and_then(|s| s.parse().ok()).ok_or_else(|| {
-                    SweepError::Usage(format!("{}:{}: no run index", p.display(), n + 2))
-                })?;
-            if !shard.contains(run) || run >= first.runs {
-                return Err(SweepError::Usage(format!(
-                    "{}:{}: run {run} is not part of shard {k}/{count}",
-                    p.display(),
-                    n + 2
-                )));
-            }
-            lines.push((run, line));
-        }
+        *slot = Some((p, it.enumerate()));
     }
-    if let Some(missing) = seen.iter().position(|s| !s) {
+    if let Some(missing) = readers.iter().position(Option::is_none) {
         return Err(SweepError::Usage(format!("shard {}/{count} is missing", missing + 1)));
     }
-    let per_run = (first.grid_labels.len() * first.controllers.len()) as u64;
-    if lines.len() as u64 != first.runs * per_run {
-        return Err(SweepError::Usage(format!(
-            "the shards hold {} rows; the sweep has {} runs × {per_run} = {}",
-            lines.len(),
-            first.runs,
-            first.runs * per_run
-        )));
-    }
-    // Rows of one run come from one shard, in (grid, controller) order: a stable sort by
-    // run index restores the single-run order exactly.
-    lines.sort_by_key(|(run, _)| *run);
+    let per_run = first.grid_labels.len() * first.controllers.len();
     std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
     let scatter = first.scatter.as_ref().and_then(|[x, y]| {
         Some((first.parameters.iter().position(|p| p.name == *x)?, metric_index(y)?))
     });
-    let mut acc = Accumulator::new(per_run as usize, first.controllers.len(), scatter);
-    let mut csv = String::with_capacity(lines.len() * 300);
-    csv.push_str(header_line.as_deref().unwrap_or(""));
-    csv.push('\n');
-    let (mut diverged, mut invalid) = (0, 0);
-    for (_, line) in &lines {
-        let r =
-            Record::parse(line, first.grid_paths.len(), first.parameters.len(), &first.controllers)
-                .map_err(|e| {
-                    SweepError::Usage(format!(
-                        "runs.csv row for run {}: {e}",
-                        line.split(',').next().unwrap_or("")
-                    ))
-                })?;
-        diverged += matches!(r.status, Status::Diverged { .. }) as u64;
-        invalid += matches!(r.status, Status::Invalid { .. }) as u64;
-        acc.add(&r);
-        csv.push_str(line);
-        csv.push('\n');
-    }
+    let mut acc = Accumulator::new(per_run, first.controllers.len(), scatter);
     let csv_path = out_dir.join("runs.csv");
-    write_atomic(&csv_path, csv.as_bytes())?;
+    let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
+    let mut w = BufWriter::new(temp_in(out_dir).map_err(io)?);
+    writeln!(w, "{}", header_line.as_deref().unwrap_or("")).map_err(io)?;
+    let (mut diverged, mut invalid) = (0, 0);
+    // Shard k holds the runs i = k − 1, k − 1 + M, … in order, each as its `per_run` rows in
+    // (grid, controller) order: taking run i from shard i mod M + 1 restores the single-run
+    // order exactly, streaming (one row in memory at a time).
+    for i in 0..first.runs {
+        let Some(Some((p, rows))) = readers.get_mut((i % count) as usize) else { continue };
+        for _ in 0..per_run {
+            let (n, line) = rows.next().ok_or_else(|| {
+                SweepError::Usage(format!("{}: ends before the rows of run {i}", p.display()))
+            })?;
+            let line = line.map_err(|e| SweepError::io(p.display(), e))?;
+            let bad = |e: String| SweepError::Usage(format!("{}:{}: {e}", p.display(), n + 2));
+            let r = Record::parse(
+                &line,
+                first.grid_paths.len(),
+                first.parameters.len(),
+                &first.controllers,
+            )
+            .map_err(bad)?;
+            if r.run != i {
+                return Err(bad(format!("expected a row of run {i}, found run {}", r.run)));
+            }
+            diverged += matches!(r.status, Status::Diverged { .. }) as u64;
+            invalid += matches!(r.status, Status::Invalid { .. }) as u64;
+            acc.add(&r);
+            writeln!(w, "{line}").map_err(io)?;
+        }
+    }
+    for (p, rows) in readers.iter_mut().flatten() {
+        if let Some((n, _)) = rows.next() {
+            return Err(SweepError::Usage(format!(
+                "{}:{}: more rows than the sweep's {} runs",
+                p.display(),
+                n + 2,
+                first.runs
+            )));
+        }
+    }
+    let tmp = w.into_inner().map_err(|e| io(e.into_error()))?;
+    tmp.persist(&csv_path).map_err(|e| io(e.error))?;
     let mut m = first.clone();
     m.shard = None;
     let manifest = out_dir.join("sweep.json");

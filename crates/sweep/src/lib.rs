@@ -94,8 +94,10 @@
 //! computed in blocks of about 2048 simulations: a block runs in parallel, its rows are
 //! collected in order and written, then the next block starts. So rows come out in a fixed
 //! order with at most one block in memory; the cost is a short idle tail per block (one
-//! simulation per thread at most). The summary keeps one `f64` per row and metric for exact
-//! quantiles ([`summary`]).
+//! simulation per thread at most). The run indices of a shard are generated block by block.
+//! [`merge`] streams too: run i is read from shard `i mod M + 1`, one row at a time. The only
+//! O(N) state is the summary's one `f64` per row and metric, for exact quantiles
+//! ([`summary`]; about 180 bytes per row).
 
 #![forbid(unsafe_code)]
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -185,6 +185,21 @@ fn shards_merge_into_exactly_the_single_run() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("given twice"), "{e}");
+    // A truncated shard (last row lost) is refused, not merged into a short result.
+    let cut = tmp();
+    for f in ["runs.csv", "sweep.json"] {
+        std::fs::copy(paths[1].join(f), cut.path().join(f)).unwrap();
+    }
+    let csv = read(&cut.path().join("runs.csv"));
+    let n = csv.trim_end().rfind('\n').unwrap();
+    std::fs::write(cut.path().join("runs.csv"), &csv[..n + 1]).unwrap();
+    let e = merge(
+        &[paths[0].clone(), cut.path().to_path_buf(), paths[2].clone()],
+        &tmp().path().join("x"),
+        true,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("ends before the rows of run"), "{e}");
     let other = tmp();
     let o = SweepOptions { seed: Some(1), shard: Some(Shard { index: 1, count: 3 }), ..opts(2) };
     run(SHORT, "short.toml", None, &o, &resolve, other.path()).unwrap();
