@@ -432,3 +432,29 @@ fn shard_strings() {
         assert_eq!(bad.parse::<Shard>().unwrap_err().exit_code(), 2, "{bad}");
     }
 }
+
+#[test]
+fn a_base_path_is_resolved_from_the_spec_file_directory() {
+    let d = tmp();
+    std::fs::create_dir(d.path().join("sub")).unwrap();
+    std::fs::write(d.path().join("sub/base.toml"), FIG3).unwrap();
+    let spec = "base = \"sub/base.toml\"\nruns = 1\nseed = 1\ncontrollers = [\"CVSC\"]\n";
+    let spec_path = d.path().join("spec.toml");
+    let never = |_: &str| -> Result<String, String> { Err("not a built-in".into()) };
+    let plan = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path), &never).unwrap();
+    assert_eq!(plan.controllers, ["CVSC"]);
+    // A missing file is an error at `base`.
+    let bad = "base = \"sub/nope.toml\"\nruns = 1\nseed = 1\n";
+    let e = pmsm_sweep::check(bad, "spec.toml", Some(&spec_path), &never).unwrap_err();
+    assert_eq!(e.path(), Some("base"));
+    assert!(e.to_string().contains("cannot read base scenario"), "{e}");
+    // An error inside the base file is located in the base file.
+    std::fs::write(d.path().join("sub/base.toml"), FIG3.replace("j = 1.32e-3\n", "j = -1.0\n"))
+        .unwrap();
+    let e = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path), &never).unwrap_err();
+    let SweepError::Spec { source, path, line, .. } = &e else { panic!("{e:?}") };
+    assert!(source.ends_with("base.toml"), "{e}");
+    assert_eq!(path, "motor.j");
+    let expect = FIG3.lines().position(|l| l.starts_with("j = 1.32e-3")).unwrap() + 1;
+    assert_eq!(*line, Some(expect), "{e}");
+}
