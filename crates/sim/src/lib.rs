@@ -85,7 +85,7 @@ pub use events::{Action, Event, Param};
 pub use friction::{Friction, StickSlip, Stribeck};
 pub use metrics::{EventMetrics, Metrics, MetricsConfig, MetricsSink, StepMetrics};
 pub use motor::MotorParams;
-pub use plant::{rk4, DqPlant, DqState, PlantParams};
+pub use plant::{rk4, DqPlant, DqState, PlantParams, Zoh};
 pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};
 pub use trace::Trace;

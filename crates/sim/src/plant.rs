@@ -174,27 +174,19 @@ impl PlantParams {
         }
     }
 
-    /// One step of length `h` of the ideal-mode plant *without friction*, solved exactly.
-    ///
-    /// With i_q held, `ω̇ = a − β ω`, `a = (K_t i_q − T_L)/J`, `β = B/J` (eqs. 9, 11) is linear
-    /// with constant coefficients, so (standard first-order solution, e.g. Ogata, *Modern
-    /// Control Engineering*, §2):
-    ///
-    /// ```text
-    /// φ(h) = (1 − e^{−βh})/β      (→ h as β → 0)
-    /// ω(h) = ω₀ e^{−βh} + a φ(h)
-    /// θ(h) = θ₀ + ω₀ φ(h) + a (h − φ(h))/β      (→ θ₀ + ω₀h + a h²/2 as β → 0)
-    /// ```
-    ///
-    /// `1 − e^{−x}` is computed with `exp_m1` and `(h − φ)/β` with a series for small `βh`,
-    /// so B = 0 is exact too. Friction is ignored: the caller (validated config) ensures
-    /// there is none.
+    /// One step of length `h` of the ideal-mode plant *without friction*, solved exactly
+    /// (see [`Zoh`]). Equal to `self.zoh(h).step(self, x, iq)`; a loop should build the
+    /// [`Zoh`] once and rebuild it only when J or B change.
     #[inline]
     pub fn step_ideal_exact(&self, x: &mut [f64; 2], iq: f64, h: f64) {
+        self.zoh(h).step(self, x, iq);
+    }
+
+    /// The exact zero-order-hold coefficients of the frictionless mechanics over a step `h`
+    /// for the current J and B.
+    pub fn zoh(&self, h: f64) -> Zoh {
         let inv_j = 1.0 / self.j;
-        let a = (self.kt() * iq - self.load_torque) * inv_j;
-        let beta = self.b * inv_j;
-        let z = beta * h;
+        let z = self.b * inv_j * h;
         // φ = h·g1(z), (h − φ)/β = h²·g2(z), g1 = (1 − e^{−z})/z, g2 = (z − 1 + e^{−z})/z².
         let (g1, g2) = if z < 1e-4 {
             // Taylor series to O(z³): error below 1e-17 relative for z < 1e-4.
@@ -203,10 +195,7 @@ impl PlantParams {
             let em1 = -(-z).exp_m1(); // 1 − e^{−z}
             (em1 / z, (z - em1) / (z * z))
         };
-        let phi = h * g1;
-        let [theta0, omega0] = *x;
-        x[1] = omega0 * (1.0 - z * g1) + a * phi;
-        x[0] = theta0 + omega0 * phi + a * h * h * g2;
+        Zoh { decay: 1.0 - z * g1, phi: h * g1, psi: h * h * g2, inv_j }
     }
 
     /// `n` RK4 substeps of length `h` of the dq plant with (u_d, u_q) held.
@@ -238,6 +227,45 @@ struct Coeffs {
     inv_j: f64,
     inv_ld: f64,
     inv_lq: f64,
+}
+
+/// Exact zero-order-hold solution of the frictionless ideal-mode mechanics over one step.
+///
+/// With i_q held, `ω̇ = a − β ω`, `a = (K_t i_q − T_L)/J`, `β = B/J` (eqs. 9, 11) is linear
+/// with constant coefficients, so (standard first-order solution, e.g. Ogata, *Modern
+/// Control Engineering*, §2):
+///
+/// ```text
+/// φ(h) = (1 − e^{−βh})/β                    (→ h as β → 0)
+/// ω(h) = ω₀ e^{−βh} + a φ(h)
+/// θ(h) = θ₀ + ω₀ φ(h) + a (h − φ(h))/β      (→ θ₀ + ω₀h + a h²/2 as β → 0)
+/// ```
+///
+/// `1 − e^{−x}` is computed with `exp_m1` and `(h − φ)/β` with a series for small `βh`, so
+/// B = 0 is exact too. Built by [`PlantParams::zoh`]; depends on J, B and h only, so a run
+/// rebuilds it only after an event. Friction is ignored: the validated config ensures there
+/// is none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Zoh {
+    /// e^{−βh}.
+    decay: f64,
+    /// φ(h), s.
+    phi: f64,
+    /// (h − φ(h))/β, s².
+    psi: f64,
+    /// 1/J, 1/(kg·m²).
+    inv_j: f64,
+}
+
+impl Zoh {
+    /// Advances `x = [θ, ω]` by one step with i_q held, T_L and K_t from `p`.
+    #[inline(always)]
+    pub fn step(&self, p: &PlantParams, x: &mut [f64; 2], iq: f64) {
+        let a = (p.kt() * iq - p.load_torque) * self.inv_j;
+        let [theta0, omega0] = *x;
+        x[1] = omega0 * self.decay + a * self.phi;
+        x[0] = theta0 + omega0 * self.phi + a * self.psi;
+    }
 }
 
 /// One step of the classical fourth-order Runge–Kutta method (Kutta 1901; E. Hairer,

@@ -148,6 +148,7 @@ impl Simulation {
             CurrentMode::Ideal(ideal) => {
                 let imax = ideal.limit.unwrap_or(f64::INFINITY);
                 let exact = cfg.timing.integrator == crate::config::Integrator::Exact;
+                let mut zoh = p.zoh(ts);
                 let mut x = [cfg.initial.theta, cfg.initial.omega];
                 for k in 0..n {
                     let t = k as f64 * ts;
@@ -187,7 +188,10 @@ impl Simulation {
                         event,
                     });
                     if exact {
-                        p.step_ideal_exact(&mut x, iq, ts);
+                        if event {
+                            zoh = p.zoh(ts); // J or B may have changed
+                        }
+                        zoh.step(&p, &mut x, iq);
                     } else {
                         p.step_ideal(&mut x, iq, h, nsub);
                     }
