@@ -10,7 +10,7 @@ use crate::error::{CliError, Result};
 use crate::output::{create_dir, write_atomic};
 use crate::report::{Block, Report, Section, Table};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
-use crate::scenario::{builtin, load_file, slug, BUILTINS};
+use crate::scenario::{builtin, load_builtin, load_file, slug};
 
 /// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
 pub fn print(text: &str) {
@@ -200,8 +200,8 @@ pub fn scenario(action: &ScenarioAction) -> Result<()> {
     match action {
         ScenarioAction::List => {
             let mut text = String::new();
-            for b in &BUILTINS {
-                let loaded = crate::scenario::load_builtin(b, &[])?;
+            for b in pmsm_scenario::builtins(pmsm_scenario::Kind::Scenario) {
+                let loaded = load_builtin(b, &[])?;
                 text.push_str(&format!("{:<11} {}\n", b.name, loaded.config().description));
             }
             print(&text);

@@ -53,5 +53,12 @@ impl fmt::Display for CliError {
 
 impl std::error::Error for CliError {}
 
+/// A located document error is bad input (exit status 2).
+impl From<pmsm_scenario::LocatedError> for CliError {
+    fn from(e: pmsm_scenario::LocatedError) -> Self {
+        CliError::input(e.to_string())
+    }
+}
+
 /// Result alias used by every command.
 pub type Result<T> = std::result::Result<T, CliError>;

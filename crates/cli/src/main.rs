@@ -5,7 +5,6 @@
 mod cli;
 mod commands;
 mod csv;
-mod doc;
 mod error;
 mod output;
 mod paper;

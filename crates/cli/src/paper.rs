@@ -87,8 +87,12 @@ fn k3_sweep(base: &Loaded, id: &str, title: &str) -> Result<Job> {
         })
         .collect();
     let sim = Simulation::new(cfg).map_err(|e| sim_error(&base.doc, e))?;
-    let doc = crate::doc::Document::parse(&base.doc.source_name, builtin("fig3")?.text)?;
-    Ok(Job { loaded: Loaded { doc, sim }, id: id.into(), title: title.into(), files: false })
+    Ok(Job {
+        loaded: Loaded { doc: base.doc.clone(), sim },
+        id: id.into(),
+        title: title.into(),
+        files: false,
+    })
 }
 
 /// Loads every scenario of the paper (all validation happens here, before anything runs or
