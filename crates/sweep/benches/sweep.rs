@@ -16,13 +16,6 @@ use std::time::Instant;
 
 use pmsm_sweep::{run, ProgressMode, SweepOptions};
 
-fn resolve(name: &str) -> Result<String, String> {
-    match name {
-        "fig3" => Ok(include_str!("../../../scenarios/fig3.toml").to_string()),
-        other => Err(format!("no built-in scenario `{other}`")),
-    }
-}
-
 fn main() {
     let runs: u64 =
         std::env::var("SWEEP_BENCH_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(40);
@@ -51,8 +44,7 @@ fn main() {
                 ..SweepOptions::default()
             };
             let t = Instant::now();
-            let report =
-                run(&spec, "fig3-robust", None, &opts, &resolve, dir.path()).expect("sweep");
+            let report = run(&spec, "fig3-robust", None, &opts, dir.path()).expect("sweep");
             let dt = t.elapsed().as_secs_f64();
             times.push(dt);
             outputs.push(std::fs::read(dir.path().join("runs.csv")).unwrap_or_default());

@@ -19,13 +19,9 @@ fn main() -> std::process::ExitCode {
         }
         None => None,
     };
-    let resolve = |name: &str| match name {
-        "fig3" => Ok(include_str!("../../../scenarios/fig3.toml").to_string()),
-        other => Err(format!("no built-in scenario `{other}`; available: fig3")),
-    };
     let spec = pmsm_sweep::builtin_sweep("fig3-robust").unwrap_or_default();
     let opts = SweepOptions { runs, shard, ..SweepOptions::default() };
-    match run(spec, "built-in sweep fig3-robust", None, &opts, &resolve, &out) {
+    match run(spec, "built-in sweep fig3-robust", None, &opts, &out) {
         Ok(r) => {
             println!("{}", r.summary_markdown);
             println!(

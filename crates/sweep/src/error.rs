@@ -3,24 +3,17 @@
 
 use std::fmt;
 
+use pmsm_scenario::LocatedError;
+
 /// Why a sweep could not run or finish. Divergent simulations are *not* errors: they are
 /// recorded in `runs.csv` and counted in the summary.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SweepError {
-    /// A spec (or base scenario) value is invalid: exit status 2.
-    Spec {
-        /// File the value is in (the spec, the base scenario), as named by the caller.
-        source: String,
-        /// Dotted key path of the value in that file, e.g. `vary[1].low`; empty for a
-        /// syntax error or a missing top-level key.
-        path: String,
-        /// 1-based line, if the value is located in the file.
-        line: Option<usize>,
-        /// 1-based column (in characters), if located.
-        column: Option<usize>,
-        /// What is wrong and what was expected, plus a source snippet if located.
-        message: String,
-    },
+    /// A spec (or base scenario) value is invalid: exit status 2. The error names the file
+    /// (the spec, or the base scenario), the key path in it (e.g. `vary[1].low`; empty for
+    /// a syntax error or a missing top-level key), the line and column when located, and
+    /// what is wrong.
+    Spec(LocatedError),
     /// Bad options or inconsistent inputs (a shard string, shard outputs that do not belong
     /// together): exit status 2.
     Usage(String),
@@ -33,7 +26,7 @@ impl SweepError {
     /// 2 bad input or usage, 1 run failure).
     pub fn exit_code(&self) -> u8 {
         match self {
-            SweepError::Spec { .. } | SweepError::Usage(_) => 2,
+            SweepError::Spec(_) | SweepError::Usage(_) => 2,
             SweepError::Io(_) => 1,
         }
     }
@@ -41,7 +34,7 @@ impl SweepError {
     /// The key path for [`SweepError::Spec`].
     pub fn path(&self) -> Option<&str> {
         match self {
-            SweepError::Spec { path, .. } => Some(path),
+            SweepError::Spec(e) => Some(&e.path),
             _ => None,
         }
     }
@@ -54,20 +47,16 @@ impl SweepError {
 impl fmt::Display for SweepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SweepError::Spec { source, path, line, column, message } => {
-                write!(f, "{source}")?;
-                if let (Some(l), Some(c)) = (line, column) {
-                    write!(f, ":{l}:{c}")?;
-                }
-                if path.is_empty() {
-                    write!(f, ": {message}")
-                } else {
-                    write!(f, ": `{path}`: {message}")
-                }
-            }
+            SweepError::Spec(e) => e.fmt(f),
             SweepError::Usage(m) | SweepError::Io(m) => f.write_str(m),
         }
     }
 }
 
 impl std::error::Error for SweepError {}
+
+impl From<LocatedError> for SweepError {
+    fn from(e: LocatedError) -> Self {
+        SweepError::Spec(e)
+    }
+}

@@ -12,12 +12,12 @@ use serde::Deserialize;
 use toml::Value;
 
 use crate::error::SweepError;
-use crate::path::{format_path, set};
 use crate::plot;
 use crate::record::{header, metric_index, metric_values, Record, Status, METRICS, NM};
 use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
+use pmsm_scenario::path::{format_path, set};
 
 /// Which slice of the runs to compute: run indices `i` with `i mod count = index − 1`
 /// (round-robin, so every shard gets the same mix of early and late runs and the same
@@ -306,11 +306,10 @@ pub fn run(
     spec_name: &str,
     spec_path: Option<&Path>,
     opts: &SweepOptions,
-    resolve_base: &dyn Fn(&str) -> Result<String, String>,
     out_dir: &Path,
 ) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
-    let plan = spec::load(spec_source, spec_name, spec_path, resolve_base, opts.runs, opts.seed)?;
+    let plan = spec::load(spec_source, spec_name, spec_path, opts.runs, opts.seed)?;
     let jobs =
         opts.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 {

@@ -13,7 +13,7 @@
 //! ```toml
 //! name = "fig3-robust"
 //! description = "Fig. 3 controllers under ±50 % J, B and T_L"
-//! base = "fig3"        # a built-in scenario name (resolved by the caller), or a path
+//! base = "fig3"        # a built-in scenario name (`pmsm scenario list`), or a path
 //!                      # (ends in .toml or contains /; relative to the spec file)
 //! runs = 1000          # Monte Carlo runs N (--runs overrides)
 //! seed = 1             # (--seed overrides)
@@ -104,7 +104,6 @@
 
 pub mod error;
 mod exec;
-pub mod path;
 pub mod plot;
 pub mod record;
 pub mod sample;
@@ -118,13 +117,13 @@ pub use exec::{ProgressMode, Shard, SweepOptions, SweepReport};
 pub use spec::Plan;
 pub use summary::Summary;
 
-/// The built-in sweeps: (name, TOML text), embedded from `scenarios/sweeps/`.
-pub const BUILTIN_SWEEPS: [(&str, &str); 1] =
-    [("fig3-robust", include_str!("../../../scenarios/sweeps/fig3-robust.toml"))];
+/// Key paths (`vary[0].path`, `controllers[3].k`): the shared syntax of every spec.
+pub use pmsm_scenario::path;
 
-/// The text of built-in sweep `name`.
+/// The text of built-in sweep `name` (`scenarios/sweeps/NAME.toml`, embedded by
+/// [`pmsm_scenario`], which lists them).
 pub fn builtin_sweep(name: &str) -> Option<&'static str> {
-    BUILTIN_SWEEPS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+    pmsm_scenario::builtin(pmsm_scenario::Kind::Sweep, name).ok().map(|b| b.text)
 }
 
 /// Runs the sweep described by `spec_source` and writes its outputs into `out_dir`
@@ -133,8 +132,6 @@ pub fn builtin_sweep(name: &str) -> Option<&'static str> {
 /// * `spec_name`: how messages name the spec (its path, or `built-in sweep fig3-robust`);
 /// * `spec_path`: the spec's file, if any — a `base` given as a relative path is resolved
 ///   from its directory;
-/// * `resolve_base`: maps a built-in scenario name (e.g. `"fig3"`) to its TOML text, or
-///   returns the message to show (e.g. the list of names);
 /// * `opts`: the command-line options (`--runs`, `--seed`, `--jobs`, `--shard`, progress).
 ///
 /// Errors: [`SweepError::Spec`] / [`SweepError::Usage`] (exit 2) for bad input,
@@ -145,10 +142,9 @@ pub fn run(
     spec_name: &str,
     spec_path: Option<&Path>,
     opts: &SweepOptions,
-    resolve_base: &dyn Fn(&str) -> Result<String, String>,
     out_dir: &Path,
 ) -> Result<SweepReport, SweepError> {
-    exec::run(spec_source, spec_name, spec_path, opts, resolve_base, out_dir)
+    exec::run(spec_source, spec_name, spec_path, opts, out_dir)
 }
 
 /// Combines the output directories of the shards `1/M … M/M` of one sweep into `out_dir`:
@@ -168,7 +164,6 @@ pub fn check(
     spec_source: &str,
     spec_name: &str,
     spec_path: Option<&Path>,
-    resolve_base: &dyn Fn(&str) -> Result<String, String>,
 ) -> Result<Plan, SweepError> {
-    spec::load(spec_source, spec_name, spec_path, resolve_base, None, None)
+    spec::load(spec_source, spec_name, spec_path, None, None)
 }

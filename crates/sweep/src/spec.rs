@@ -1,149 +1,30 @@
 //! The sweep spec: TOML text → a validated [`Plan`], with every error naming the key path,
 //! the file, the line and the column.
 //!
-//! Location works like the `pmsm` binary's scenario documents (which are not a library this
-//! crate can call): the text is parsed once into data and once into toml's spanned
-//! `DeTable`, whose key spans are indexed by path; deserialisation goes through
-//! `serde_path_to_error` so type errors carry their path; later validation errors name a
-//! path that is looked up in the same index (longest located prefix).
+//! Location: the spec and the base scenario are [`pmsm_scenario::Document`]s, so every
+//! error (a syntax or type error, an unknown key, a later validation error naming a path)
+//! is located at the longest prefix of its key path found in the file.
 
-use std::collections::HashMap;
-use std::ops::Range;
 use std::path::Path;
 
+use pmsm_scenario::path::{format_path, get, parse_path, set, Seg};
+use pmsm_scenario::{Document, Kind, LocatedError};
 use pmsm_sim::{SimConfig, SimError, Simulation};
 use serde::Deserialize;
-use toml::de::{DeTable, DeValue};
 use toml::{Table, Value};
 
 use crate::error::SweepError;
-use crate::path::{format_path, get, parse_path, set, Seg};
 use crate::record::{metric_index, METRICS};
 use crate::sample::Dist;
 
-/// A TOML text with the span of every key, for located errors.
-#[derive(Clone, Debug)]
-pub(crate) struct Located {
-    pub name: String,
-    text: String,
-    spans: HashMap<Vec<Seg>, Range<usize>>,
+/// A located [`SweepError::Spec`] about `path` of a document.
+trait Err {
+    fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError;
 }
 
-fn line_col(text: &str, offset: usize) -> (usize, usize, String) {
-    let offset = offset.min(text.len());
-    let before = text.get(..offset).unwrap_or("");
-    let line = before.matches('\n').count() + 1;
-    let start = before.rfind('\n').map_or(0, |i| i + 1);
-    let column = text.get(start..offset).map_or(0, |s| s.chars().count()) + 1;
-    let end = text.get(start..).and_then(|s| s.find('\n')).map_or(text.len(), |i| start + i);
-    (line, column, text.get(start..end).unwrap_or("").to_string())
-}
-
-fn index_table(prefix: &mut Vec<Seg>, t: &DeTable<'_>, out: &mut HashMap<Vec<Seg>, Range<usize>>) {
-    for (k, v) in t {
-        prefix.push(Seg::Key(k.get_ref().to_string()));
-        out.entry(prefix.clone()).or_insert_with(|| k.span());
-        index_value(prefix, v.get_ref(), out);
-        prefix.pop();
-    }
-}
-
-fn index_value(prefix: &mut Vec<Seg>, v: &DeValue<'_>, out: &mut HashMap<Vec<Seg>, Range<usize>>) {
-    match v {
-        DeValue::Table(t) => index_table(prefix, t, out),
-        DeValue::Array(a) => {
-            for (i, item) in a.iter().enumerate() {
-                prefix.push(Seg::Index(i));
-                out.entry(prefix.clone()).or_insert_with(|| item.span());
-                index_value(prefix, item.get_ref(), out);
-                prefix.pop();
-            }
-        }
-        _ => {}
-    }
-}
-
-impl Located {
-    /// Parses `text` into a table; a syntax error is located.
-    pub fn parse(name: &str, text: &str) -> Result<(Located, Table), SweepError> {
-        let table: Table = toml::from_str(text).map_err(|e| {
-            let (line, column) = match e.span() {
-                Some(s) => {
-                    let (l, c, _) = line_col(text, s.start);
-                    (Some(l), Some(c))
-                }
-                None => (None, None),
-            };
-            SweepError::Spec {
-                source: name.to_string(),
-                path: String::new(),
-                line,
-                column,
-                message: format!("not valid TOML: {}", e.message().trim_end()),
-            }
-        })?;
-        let mut spans = HashMap::new();
-        if let Ok(de) = DeTable::parse(text) {
-            index_table(&mut Vec::new(), de.get_ref(), &mut spans);
-        }
-        Ok((Located { name: name.to_string(), text: text.to_string(), spans }, table))
-    }
-
-    /// An error about `path`, located at the longest prefix of it found in the text.
-    pub fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
-        let mut message = message.into();
-        let mut line = None;
-        let mut column = None;
-        for n in (1..=path.len()).rev() {
-            if let Some(span) = path.get(..n).and_then(|p| self.spans.get(p)) {
-                let (l, c, src) = line_col(&self.text, span.start);
-                let num = l.to_string();
-                let pad = " ".repeat(num.len());
-                message = format!(
-                    "{message}\n{pad} |\n{num} | {src}\n{pad} | {}^",
-                    " ".repeat(c.saturating_sub(1))
-                );
-                line = Some(l);
-                column = Some(c);
-                break;
-            }
-        }
-        SweepError::Spec {
-            source: self.name.clone(),
-            path: format_path(path),
-            line,
-            column,
-            message,
-        }
-    }
-
-    /// Deserialises `table` into `T`; errors carry the key path and location.
-    pub fn deserialize<T: serde::de::DeserializeOwned>(
-        &self,
-        table: Table,
-    ) -> Result<T, SweepError> {
-        serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
-            let mut path = Vec::new();
-            for seg in e.path().iter() {
-                match seg {
-                    serde_path_to_error::Segment::Seq { index } => path.push(Seg::Index(*index)),
-                    serde_path_to_error::Segment::Map { key } => path.push(Seg::Key(key.clone())),
-                    serde_path_to_error::Segment::Enum { variant } => {
-                        path.push(Seg::Key(variant.clone()))
-                    }
-                    serde_path_to_error::Segment::Unknown => {}
-                }
-            }
-            let message = e.into_inner().message().trim_end().to_string();
-            if let Some(rest) = message.strip_prefix("unknown field `") {
-                if let Some(name) = rest.split('`').next() {
-                    if path.last() != Some(&Seg::Key(name.to_string())) {
-                        path.push(Seg::Key(name.to_string()));
-                    }
-                }
-            }
-            self.err(&path, message)
-        })
+impl Err for Document {
+    fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
+        SweepError::Spec(self.error_at(path, message))
     }
 }
 
@@ -333,7 +214,7 @@ fn flatten_set(
     spec_path: &mut Vec<Seg>,
     t: &Table,
     out: &mut Vec<(Vec<Seg>, Vec<Seg>, Value)>,
-    loc: &Located,
+    loc: &Document,
 ) -> Result<(), SweepError> {
     for (k, v) in t {
         spec_path.push(Seg::Key(k.clone()));
@@ -355,88 +236,55 @@ fn flatten_set(
 /// Reads and validates a sweep spec.
 ///
 /// * `spec_name` names the spec in messages; `spec_path` (if the spec is a file) is where a
-///   `base` given as a path is resolved from;
-/// * `resolve_base` maps a built-in scenario name (`base` without `/` and not ending in
-///   `.toml`) to its TOML text, or returns a message (e.g. listing the names);
+///   `base` given as a path is resolved from; a `base` that is not a path (no `/`, not
+///   ending in `.toml`) is a built-in scenario ([`pmsm_scenario::builtin`]);
 /// * `runs`, `seed` override the spec's values (command-line options).
 pub fn load(
     spec_source: &str,
     spec_name: &str,
     spec_path: Option<&Path>,
-    resolve_base: &dyn Fn(&str) -> Result<String, String>,
     runs: Option<u64>,
     seed: Option<u64>,
 ) -> Result<Plan, SweepError> {
     if spec_source.trim().is_empty() {
-        return Err(SweepError::Spec {
-            source: spec_name.to_string(),
-            path: String::new(),
-            line: None,
-            column: None,
-            message: "the sweep spec is empty; expected at least `base`, `runs` and `seed` (see `fig3-robust`)".into(),
-        });
+        return Err(SweepError::Spec(LocatedError::whole(
+            spec_name,
+            "the sweep spec is empty; expected at least `base`, `runs` and `seed` (see `fig3-robust`)",
+        )));
     }
-    let (loc, table) = Located::parse(spec_name, spec_source)?;
-    let raw: RawSpec = loc.deserialize(table)?;
+    let loc = Document::parse(spec_name, spec_source)?;
+    let raw: RawSpec = loc.deserialize()?;
     let runs = runs.unwrap_or(raw.runs);
     let seed = seed.unwrap_or(raw.seed);
     if runs == 0 {
         return Err(loc.err(&[key("runs")], "must be an integer >= 1, got 0"));
     }
 
-    // Base scenario.
+    // Base scenario: a built-in name, or a path relative to the spec file.
     let base_key = [key("base")];
-    let (base_name, base_text) = if raw.base.ends_with(".toml") || raw.base.contains(['/', '\\']) {
-        let p = Path::new(&raw.base);
-        let full = match spec_path.and_then(Path::parent) {
-            Some(dir) if p.is_relative() => dir.join(p),
-            _ => p.to_path_buf(),
-        };
-        let text = std::fs::read_to_string(&full).map_err(|e| {
-            loc.err(&base_key, format!("cannot read base scenario `{}`: {e}", full.display()))
-        })?;
-        (full.display().to_string(), text)
-    } else {
-        let text = resolve_base(&raw.base).map_err(|m| loc.err(&base_key, m))?;
-        (format!("built-in scenario `{}`", raw.base), text)
-    };
-    let (base_loc, mut base) = Located::parse(&base_name, &base_text)?;
+    let source = pmsm_scenario::open(Kind::Scenario, &raw.base, spec_path.and_then(Path::parent))
+        .map_err(|m| loc.err(&base_key, format!("base scenario: {m}")))?;
+    let base_text = source.text;
+    let mut base = Document::parse(&source.name, &base_text)?;
     let mut sets = Vec::new();
     flatten_set(&mut Vec::new(), &mut vec![key("set")], &raw.set, &mut sets, &loc)?;
     for (p, sp, v) in &sets {
-        set(&mut base, p, v.clone()).map_err(|m| loc.err(sp, m))?;
+        base.set(p, v.clone()).map_err(|m| loc.err(sp, m))?;
     }
     // A base error is located in the base file, or at the `[set]` key that wrote it.
-    let locate_base = |path: &[Seg], message: String| -> SweepError {
-        match sets.iter().rev().find(|(p, _, _)| path.starts_with(p) || p.starts_with(path)) {
+    let locate_base = |e: LocatedError| -> SweepError {
+        let path = parse_path(&e.path).unwrap_or_default();
+        match sets.iter().rev().find(|(p, _, _)| path.starts_with(p) || p.starts_with(&path)) {
             Some((_, sp, _)) => {
-                loc.err(sp, format!("in the base scenario: `{}`: {message}", format_path(path)))
+                loc.err(sp, format!("in the base scenario: `{}`: {}", e.path, e.message))
             }
-            None => base_loc.err(path, message),
+            None => SweepError::Spec(e),
         }
     };
-    let de = |t: Table| -> Result<SimConfig, SweepError> {
-        match base_loc.deserialize::<SimConfig>(t) {
-            Ok(c) => Ok(c),
-            Err(SweepError::Spec { path, message, .. }) => {
-                let first = message.lines().next().unwrap_or("").to_string();
-                Err(locate_base(&parse_path(&path).unwrap_or_default(), first))
-            }
-            Err(e) => Err(e),
-        }
-    };
-    let sim_err = |e: SimError| -> SweepError {
-        match e {
-            SimError::Invalid { path, message } => {
-                locate_base(&parse_path(&path).unwrap_or_default(), message)
-            }
-            d => base_loc.err(&[], d.to_string()),
-        }
-    };
-    let cfg = de(base)?;
-    Simulation::new(cfg.clone()).map_err(sim_err)?;
+    let cfg: SimConfig = base.deserialize().map_err(locate_base)?;
+    Simulation::new(cfg.clone()).map_err(|e| locate_base(base.sim_error(&e)))?;
     if cfg.controllers.is_empty() {
-        return Err(base_loc.err(&[], "the base scenario has no [[controllers]]"));
+        return Err(base.err(&[], "the base scenario has no [[controllers]]"));
     }
     // The controllers to run, as indices into the base scenario's list (grid paths such as
     // `controllers[3].k` use the base scenario's indices, whatever the subset).
@@ -466,7 +314,7 @@ pub fn load(
     // The nominal document: every field explicit, so relative variations have a nominal
     // value even where the base file relies on a default.
     let nominal = Table::try_from(&cfg)
-        .map_err(|e| base_loc.err(&[], format!("cannot re-serialise the scenario: {e}")))?;
+        .map_err(|e| base.err(&[], format!("cannot re-serialise the scenario: {e}")))?;
 
     // Uncertain parameters.
     let mut vary: Vec<Vary> = Vec::new();

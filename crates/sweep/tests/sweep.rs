@@ -7,13 +7,6 @@ use pmsm_sweep::{merge, run, ProgressMode, Shard, SweepError, SweepOptions};
 
 const FIG3: &str = include_str!("../../../scenarios/fig3.toml");
 
-fn resolve(name: &str) -> Result<String, String> {
-    match name {
-        "fig3" => Ok(FIG3.to_string()),
-        other => Err(format!("no built-in scenario `{other}`; available: fig3")),
-    }
-}
-
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
@@ -85,8 +78,8 @@ fn col(csv: &str, name: &str) -> usize {
 #[test]
 fn results_do_not_depend_on_the_number_of_threads() {
     let (a, b, c) = (tmp(), tmp(), tmp());
-    let ra = run(SHORT, "short.toml", None, &opts(1), &resolve, a.path()).unwrap();
-    run(SHORT, "short.toml", None, &opts(2), &resolve, b.path()).unwrap();
+    let ra = run(SHORT, "short.toml", None, &opts(1), a.path()).unwrap();
+    run(SHORT, "short.toml", None, &opts(2), b.path()).unwrap();
     for f in ["runs.csv", "summary.json", "summary.md"] {
         assert_eq!(
             read(&a.path().join(f)),
@@ -100,7 +93,7 @@ fn results_do_not_depend_on_the_number_of_threads() {
     assert_eq!(rows(&csv).len(), 28);
     // Anti-test: another seed gives other plants.
     let o = SweepOptions { seed: Some(43), ..opts(2) };
-    run(SHORT, "short.toml", None, &o, &resolve, c.path()).unwrap();
+    run(SHORT, "short.toml", None, &o, c.path()).unwrap();
     assert_ne!(read(&c.path().join("runs.csv")), csv);
 
     // Sampled values respect their ranges: J within ±50 % of 1.32e-3, L_d within ±30 % of
@@ -149,14 +142,14 @@ fn results_do_not_depend_on_the_number_of_threads() {
 #[test]
 fn shards_merge_into_exactly_the_single_run() {
     let whole = tmp();
-    run(SHORT, "short.toml", None, &opts(2), &resolve, whole.path()).unwrap();
+    run(SHORT, "short.toml", None, &opts(2), whole.path()).unwrap();
     let dirs: Vec<tempfile::TempDir> = (0..3).map(|_| tmp()).collect();
     for (k, d) in dirs.iter().enumerate() {
         let o = SweepOptions {
             shard: Some(Shard { index: k as u64 + 1, count: 3 }),
             ..opts(1 + k % 2)
         };
-        let r = run(SHORT, "short.toml", None, &o, &resolve, d.path()).unwrap();
+        let r = run(SHORT, "short.toml", None, &o, d.path()).unwrap();
         assert!(r.summary.is_none());
         // Round-robin: shard 1 has runs 0, 3, 6; shards 2 and 3 two runs each.
         assert_eq!(r.rows, [12, 8, 8][k]);
@@ -202,7 +195,7 @@ fn shards_merge_into_exactly_the_single_run() {
     assert!(e.to_string().contains("ends before the rows of run"), "{e}");
     let other = tmp();
     let o = SweepOptions { seed: Some(1), shard: Some(Shard { index: 1, count: 3 }), ..opts(2) };
-    run(SHORT, "short.toml", None, &o, &resolve, other.path()).unwrap();
+    run(SHORT, "short.toml", None, &o, other.path()).unwrap();
     let e = merge(
         &[other.path().to_path_buf(), paths[0].clone(), paths[2].clone()],
         &tmp().path().join("x"),
@@ -241,7 +234,7 @@ path = "controllers[3].k"
 values = [5.0]
 "#;
     let d = tmp();
-    let r = run(spec, "unstable.toml", None, &opts(2), &resolve, d.path()).unwrap();
+    let r = run(spec, "unstable.toml", None, &opts(2), d.path()).unwrap();
     assert_eq!(r.rows, 24);
     let csv = read(&d.path().join("runs.csv"));
     let (j, div, t, st, iae, msg) = (
@@ -286,7 +279,7 @@ values = [5.0]
 }
 
 fn spec_err(spec: &str) -> SweepError {
-    match pmsm_sweep::check(spec, "bad.toml", None, &resolve) {
+    match pmsm_sweep::check(spec, "bad.toml", None) {
         Ok(_) => panic!("accepted:\n{spec}"),
         Err(e) => e,
     }
@@ -299,7 +292,7 @@ fn spec_errors_name_the_path_line_and_column() {
     let vary = |body: &str| format!("{HEAD}[[vary]]\n{body}\n");
     let ok_vary =
         "path = \"motor.j\"\nmode = \"relative\"\ndist = \"uniform\"\nlow = -0.5\nhigh = 0.5";
-    let cases: Vec<(String, &str, Option<usize>, &str)> = vec![
+    let cases: Vec<(String, &str, Option<u32>, &str)> = vec![
         // (spec, path, line, message fragment)
         (
             vary(&ok_vary.replace("motor.j", "controllers[1].c")),
@@ -394,25 +387,24 @@ fn spec_errors_name_the_path_line_and_column() {
     for (spec, path, line, needle) in cases {
         let e = spec_err(&spec);
         assert_eq!(e.exit_code(), 2);
-        let SweepError::Spec { path: p, line: l, message, source, .. } = &e else {
-            panic!("{e:?}")
-        };
-        assert_eq!(source, "bad.toml");
-        assert_eq!(p, path, "{e}");
-        assert_eq!(*l, line, "{e}");
+        let SweepError::Spec(l) = &e else { panic!("{e:?}") };
+        assert_eq!(l.source, "bad.toml");
+        assert_eq!(l.path, path, "{e}");
+        assert_eq!(l.line, line, "{e}");
+        let message = &l.message;
         assert!(message.contains(needle), "expected `{needle}` in:\n{e}");
     }
     // The column is reported too: `values = [1.0, -2.0]`, the second value at column 16.
     let e =
         spec_err(&format!("{HEAD}[[grid]]\npath = \"controllers[3].k\"\nvalues = [1.0, -2.0]\n"));
-    assert!(matches!(e, SweepError::Spec { column: Some(16), .. }), "{e:?}");
+    assert!(matches!(&e, SweepError::Spec(l) if l.column == Some(16)), "{e:?}");
     assert!(e.to_string().starts_with("bad.toml:6:16: `grid[0].values[1]`"), "{e}");
 }
 
 #[test]
 fn the_builtin_fig3_robust_sweep_is_valid() {
     let text = pmsm_sweep::builtin_sweep("fig3-robust").unwrap();
-    let plan = pmsm_sweep::check(text, "fig3-robust", None, &resolve).unwrap();
+    let plan = pmsm_sweep::check(text, "fig3-robust", None).unwrap();
     assert_eq!(plan.controllers, ["P-PI", "CVSC", "two-phase", "adaptive"]);
     let names: Vec<&str> = plan.vary.iter().map(|v| v.name.as_str()).collect();
     assert_eq!(names, ["motor.j", "motor.b", "load_torque"]);
@@ -440,21 +432,20 @@ fn a_base_path_is_resolved_from_the_spec_file_directory() {
     std::fs::write(d.path().join("sub/base.toml"), FIG3).unwrap();
     let spec = "base = \"sub/base.toml\"\nruns = 1\nseed = 1\ncontrollers = [\"CVSC\"]\n";
     let spec_path = d.path().join("spec.toml");
-    let never = |_: &str| -> Result<String, String> { Err("not a built-in".into()) };
-    let plan = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path), &never).unwrap();
+    let plan = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path)).unwrap();
     assert_eq!(plan.controllers, ["CVSC"]);
     // A missing file is an error at `base`.
     let bad = "base = \"sub/nope.toml\"\nruns = 1\nseed = 1\n";
-    let e = pmsm_sweep::check(bad, "spec.toml", Some(&spec_path), &never).unwrap_err();
+    let e = pmsm_sweep::check(bad, "spec.toml", Some(&spec_path)).unwrap_err();
     assert_eq!(e.path(), Some("base"));
-    assert!(e.to_string().contains("cannot read base scenario"), "{e}");
+    assert!(e.to_string().contains("base scenario: cannot read"), "{e}");
     // An error inside the base file is located in the base file.
     std::fs::write(d.path().join("sub/base.toml"), FIG3.replace("j = 1.32e-3\n", "j = -1.0\n"))
         .unwrap();
-    let e = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path), &never).unwrap_err();
-    let SweepError::Spec { source, path, line, .. } = &e else { panic!("{e:?}") };
-    assert!(source.ends_with("base.toml"), "{e}");
-    assert_eq!(path, "motor.j");
+    let e = pmsm_sweep::check(spec, "spec.toml", Some(&spec_path)).unwrap_err();
+    let SweepError::Spec(l) = &e else { panic!("{e:?}") };
+    assert!(l.source.ends_with("base.toml"), "{e}");
+    assert_eq!(l.path, "motor.j");
     let expect = FIG3.lines().position(|l| l.starts_with("j = 1.32e-3")).unwrap() + 1;
-    assert_eq!(*line, Some(expect), "{e}");
+    assert_eq!(l.line, u32::try_from(expect).ok(), "{e}");
 }
