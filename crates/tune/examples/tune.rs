@@ -1,20 +1,8 @@
 //! Runs a tuning spec: `cargo run --release -p pmsm-tune --example tune -- SPEC.toml [OUT] [JOBS]`
-//! (what `pmsm tune` does; built-in scenario names resolve to `scenarios/NAME.toml`).
+//! (what `pmsm tune` does; built-in scenario names are `pmsm scenario list`'s).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-fn builtin(name: &str) -> Option<String> {
-    let text = match name {
-        "fig3" => include_str!("../../../scenarios/fig3.toml"),
-        "fig4" => include_str!("../../../scenarios/fig4.toml"),
-        "fig5" => include_str!("../../../scenarios/fig5.toml"),
-        "fig6" => include_str!("../../../scenarios/fig6.toml"),
-        "fig3-drive" => include_str!("../../../scenarios/fig3-drive.toml"),
-        _ => return None,
-    };
-    Some(text.to_string())
-}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -33,7 +21,7 @@ fn main() -> ExitCode {
     };
     let opts = pmsm_tune::TuneOptions { jobs, progress: true, ..Default::default() };
     let t = std::time::Instant::now();
-    match pmsm_tune::tune(&text, &spec, &builtin, &opts, &out) {
+    match pmsm_tune::tune(&text, &spec, &opts, &out) {
         Ok(r) => {
             println!("{}", r.summary);
             println!("search {:.2} s, total {:.2} s", r.search_seconds, t.elapsed().as_secs_f64());

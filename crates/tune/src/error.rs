@@ -49,3 +49,10 @@ impl fmt::Display for TuneError {
 }
 
 impl std::error::Error for TuneError {}
+
+/// A located spec or scenario error is a spec error (exit status 2 in the CLI).
+impl From<pmsm_scenario::LocatedError> for TuneError {
+    fn from(e: pmsm_scenario::LocatedError) -> Self {
+        TuneError::spec(e.to_string())
+    }
+}

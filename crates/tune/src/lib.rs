@@ -27,9 +27,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod de;
-pub mod doc;
 pub mod error;
-pub mod located;
 pub mod objective;
 pub mod output;
 pub mod plot;
@@ -111,7 +109,8 @@ pub struct TuneReport {
 ///
 /// * `spec_text`, `spec_path`: the spec file's text and path (the path names it in messages
 ///   and anchors a relative `scenario = "file.toml"`);
-/// * `resolve`: the text of a built-in scenario by name (`None` if there is none);
+/// * the spec's `scenario` is a built-in scenario name ([`pmsm_scenario::builtin`]) or a
+///   file path;
 /// * `opts`: threads, seed and budget overrides, progress on/off.
 ///
 /// Errors: [`ErrorKind::Spec`] for a bad spec or base scenario (message
@@ -120,11 +119,10 @@ pub struct TuneReport {
 pub fn tune(
     spec_text: &str,
     spec_path: &Path,
-    resolve: &dyn Fn(&str) -> Option<String>,
     opts: &TuneOptions,
     out_dir: &Path,
 ) -> Result<TuneReport, TuneError> {
-    let problem = Problem::load(spec_text, spec_path, resolve, opts)?;
+    let problem = Problem::load(spec_text, spec_path, opts)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = opts.jobs {
         builder = builder.num_threads(j.max(1));
@@ -206,15 +204,15 @@ pub fn tune(
     // tuned.toml, verified.
     let mut doc = problem.document(&best, None).map_err(TuneError::run)?;
     let base_name = problem.base_config.name.clone();
-    doc.set_string(
-        "name",
-        &format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name }),
-    );
+    let tuned_name =
+        format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name });
+    doc.set(&[pmsm_scenario::key("name")], toml::Value::String(tuned_name))
+        .map_err(TuneError::run)?;
     let mut text = String::new();
     let _ = writeln!(
         text,
         "# Tuned by `pmsm tune {}` (seed {}, {} evaluations).",
-        problem.spec_src.name,
+        problem.spec_src.name(),
         problem.settings.seed,
         history.len()
     );
@@ -226,7 +224,7 @@ pub fn tune(
     for (p, (a, b)) in paths.iter().zip(start.iter().zip(&best)) {
         let _ = writeln!(text, "#   {p}: {} -> {}", num(*a), num(*b));
     }
-    text.push_str(&doc.text());
+    text.push_str(&doc.to_toml());
     verify_tuned(&problem, &text, &best)?;
     put("tuned.toml", text.as_bytes())?;
 
@@ -358,11 +356,12 @@ fn verify_tuned(problem: &Problem, text: &str, best: &[f64]) -> Result<(), TuneE
     let bad = |m: String| {
         TuneError::run(format!("internal error: the tuned scenario does not read back: {m}"))
     };
-    let back = doc::ScenarioDoc::parse(text).map_err(bad)?;
-    let cfg = back.config().map_err(bad)?;
+    let back =
+        pmsm_scenario::Document::parse("tuned.toml", text).map_err(|e| bad(e.to_string()))?;
+    let cfg = problem::scenario_config(&back).map_err(bad)?;
     pmsm_sim::Simulation::new(cfg).map_err(|e| bad(e.to_string()))?;
     for (g, &x) in problem.gains.iter().zip(best) {
-        let v = back.get(&g.path).map_err(bad)?.map(|n| n.value());
+        let v = back.number(&g.path).map_err(bad)?.map(|n| n.value());
         let want = if g.int { x.round() } else { x };
         if v != Some(want) {
             return Err(bad(format!("`{}` reads {v:?}, expected {want}", g.label)));

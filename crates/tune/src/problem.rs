@@ -10,9 +10,10 @@ use pmsm_sim::{MetricsSink, SimConfig, SimError, Simulation, Trace};
 use rayon::prelude::*;
 
 use crate::de::DeSettings;
-use crate::doc::{Number, ScenarioDoc};
+use pmsm_scenario::{format_path, parse_path, Document, Kind, Number, Seg};
+use toml::Value;
+
 use crate::error::TuneError;
-use crate::located::{format_path, parse_path, Seg, Source};
 use crate::objective::{cost, Cost, Outcome, PeakCurrent};
 use crate::spec::{Aggregate, Spec};
 use crate::TuneOptions;
@@ -86,12 +87,11 @@ pub struct Scored {
 pub struct Problem {
     /// The spec as read.
     pub spec: Spec,
-    /// Its source (for messages).
-    pub spec_src: Source,
-    /// The base scenario source.
-    pub scenario_src: Source,
-    /// The base scenario document.
-    pub base: ScenarioDoc,
+    /// The spec document (for messages).
+    pub spec_src: Document,
+    /// The base scenario document: every evaluated scenario is this text with values
+    /// written in, comments kept.
+    pub base: Document,
     /// Base scenario configuration (as read, start gains).
     pub base_config: SimConfig,
     /// Index of the tuned controller in the scenario.
@@ -110,44 +110,27 @@ fn seg_path(s: &str) -> Vec<Seg> {
     parse_path(s).unwrap_or_default()
 }
 
-/// Resolves `scenario`: a built-in name, or a path relative to the spec's directory.
-fn scenario_text(
-    spec_src: &Source,
-    name: &str,
-    spec_path: &Path,
-    resolve: &dyn Fn(&str) -> Option<String>,
-) -> Result<(String, String), TuneError> {
-    let is_path = name.ends_with(".toml") || name.contains('/') || name.contains('\\');
-    if !is_path {
-        return resolve(name).map(|t| (format!("builtin:{name}"), t)).ok_or_else(|| {
-            spec_src.error_at(
-                &seg_path("scenario"),
-                &format!(
-                    "no built-in scenario `{name}` (a file path must end in .toml or contain /)"
-                ),
-            )
-        });
-    }
-    let p = Path::new(name);
-    let full = if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        spec_path.parent().unwrap_or(Path::new("")).join(p)
-    };
-    let text = std::fs::read_to_string(&full).map_err(|e| {
-        spec_src.error_at(&seg_path("scenario"), &format!("cannot read {}: {e}", full.display()))
-    })?;
-    Ok((full.display().to_string(), text))
+/// A simulator validation error, located in the scenario document.
+fn sim_invalid(doc: &Document, e: &SimError, context: &str) -> TuneError {
+    let mut located = doc.sim_error(e);
+    located.message.push_str(context);
+    located.into()
 }
 
-/// A simulator validation error, located in the scenario source.
-fn sim_invalid(src: &Source, e: &SimError, context: &str) -> TuneError {
-    match e {
-        SimError::Invalid { path, message } => {
-            src.error_at(&parse_path(path).unwrap_or_default(), &format!("{message}{context}"))
-        }
-        other => TuneError::spec(format!("{}: {other}{context}", src.name)),
+/// A tuned or sampled value as TOML: an integer (rounded) where the scenario has one.
+fn number_value(x: f64, int: bool) -> Value {
+    if int {
+        Value::Integer(x.round() as i64)
+    } else {
+        Value::Float(x)
     }
+}
+
+/// A scenario document read as a scenario, through its text (types only;
+/// [`pmsm_sim::Simulation::new`] validates): what is evaluated is exactly the text that
+/// `tuned.toml` holds.
+pub fn scenario_config(doc: &Document) -> Result<SimConfig, String> {
+    toml::from_str(&doc.to_toml()).map_err(|e| e.message().trim_end().to_string())
 }
 
 impl Problem {
@@ -156,19 +139,19 @@ impl Problem {
     pub fn load(
         spec_text: &str,
         spec_path: &Path,
-        resolve: &dyn Fn(&str) -> Option<String>,
         opts: &TuneOptions,
     ) -> Result<Problem, TuneError> {
-        let spec_src = Source::new(&spec_path.display().to_string(), spec_text)?;
+        let spec_src = Document::parse(&spec_path.display().to_string(), spec_text)?;
         let spec: Spec = spec_src.deserialize()?;
-        let at = |p: &str, m: &str| spec_src.error_at(&seg_path(p), m);
+        let at = |p: &str, m: &str| -> TuneError { spec_src.error_at(&seg_path(p), m).into() };
 
-        let (scen_name, scen_text) = scenario_text(&spec_src, &spec.scenario, spec_path, resolve)?;
-        let scenario_src = Source::new(&scen_name, &scen_text)?;
-        let base_config: SimConfig = scenario_src.deserialize()?;
-        Simulation::new(base_config.clone()).map_err(|e| sim_invalid(&scenario_src, &e, ""))?;
-        let base = ScenarioDoc::parse(&scen_text)
-            .map_err(|e| TuneError::spec(format!("{scen_name}: {e}")))?;
+        // The base scenario: a built-in name, or a path relative to the spec's directory.
+        let source = pmsm_scenario::open(Kind::Scenario, &spec.scenario, spec_path.parent())
+            .map_err(|m| at("scenario", &m))?;
+        let scen_name = source.name;
+        let base = Document::parse(&scen_name, &source.text)?;
+        let base_config: SimConfig = base.deserialize()?;
+        Simulation::new(base_config.clone()).map_err(|e| sim_invalid(&base, &e, ""))?;
 
         let names: Vec<&str> = base_config.controllers.iter().map(|c| c.name.as_str()).collect();
         let controller = names.iter().position(|n| *n == spec.controller).ok_or_else(|| {
@@ -219,7 +202,7 @@ impl Problem {
             if g.log && !(g.min > 0.0) {
                 return Err(at(&p("min"), &format!("must be > 0 with log = true, got {}", g.min)));
             }
-            let found = base.get(&path).map_err(|m| at(&p("path"), &m))?;
+            let found = base.number(&path).map_err(|m| at(&p("path"), &m))?;
             let int = matches!(found, Some(Number::Int(_)));
             let start = match (g.start, found) {
                 (Some(s), _) => s,
@@ -341,7 +324,7 @@ impl Problem {
                 if gains.iter().any(|g| g.path == path) {
                     return Err(at(&p("path"), "is also a tuned gain"));
                 }
-                let n = base.get(&path).map_err(|m| at(&p("path"), &m))?.ok_or_else(|| {
+                let n = base.number(&path).map_err(|m| at(&p("path"), &m))?.ok_or_else(|| {
                     at(
                         &p("path"),
                         &format!(
@@ -389,7 +372,6 @@ impl Problem {
         let problem = Problem {
             spec,
             spec_src,
-            scenario_src,
             base,
             base_config,
             controller,
@@ -402,10 +384,10 @@ impl Problem {
         let start = problem.start_gains();
         for n in 0..problem.samples.len() {
             let doc = problem.document(&start, Some(n)).map_err(|m| {
-                TuneError::spec(format!("{}: with the start gains: {m}", problem.scenario_src.name))
+                TuneError::spec(format!("{}: with the start gains: {m}", problem.base.name()))
             })?;
-            let cfg = doc.config().map_err(|m| {
-                TuneError::spec(format!("{}: with the start gains: {m}", problem.scenario_src.name))
+            let cfg = scenario_config(&doc).map_err(|m| {
+                TuneError::spec(format!("{}: with the start gains: {m}", problem.base.name()))
             })?;
             Simulation::new(cfg).map_err(|e| {
                 let ctx = if n == 0 {
@@ -413,7 +395,7 @@ impl Problem {
                 } else {
                     format!(" (with the start gains, plant sample {n})")
                 };
-                sim_invalid(&problem.scenario_src, &e, &ctx)
+                sim_invalid(&problem.base, &e, &ctx)
             })?;
         }
         Ok(problem)
@@ -436,14 +418,14 @@ impl Problem {
 
     /// The base document with `gains` written, and plant sample `sample`'s values (none for
     /// `None`: the nominal scenario).
-    pub fn document(&self, gains: &[f64], sample: Option<usize>) -> Result<ScenarioDoc, String> {
+    pub fn document(&self, gains: &[f64], sample: Option<usize>) -> Result<Document, String> {
         let mut doc = self.base.clone();
         for (g, &x) in self.gains.iter().zip(gains) {
-            doc.set(&g.path, x, g.int)?;
+            doc.set(&g.path, number_value(x, g.int))?;
         }
         if let Some(v) = sample.and_then(|n| self.samples.get(n)) {
             for (path, x, int) in v {
-                doc.set(path, *x, *int)?;
+                doc.set(path, number_value(*x, *int))?;
             }
         }
         Ok(doc)
@@ -452,7 +434,7 @@ impl Problem {
     fn simulation(&self, gains: &[f64], sample: Option<usize>) -> Result<Simulation, Outcome> {
         let invalid = |message: String| Outcome::Invalid { message };
         let doc = self.document(gains, sample).map_err(invalid)?;
-        let cfg = doc.config().map_err(invalid)?;
+        let cfg = scenario_config(&doc).map_err(invalid)?;
         Simulation::new(cfg).map_err(|e| invalid(e.to_string()))
     }
 

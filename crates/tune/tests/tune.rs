@@ -1,7 +1,8 @@
 //! End-to-end tuning tests on a small, fast scenario (ideal current source, T_s = 1 ms,
 //! 0.4 s), with expectations that do not come from the code under test.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use pmsm_tune::{tune, ErrorKind, TuneOptions, TuneReport};
 
@@ -30,14 +31,22 @@ k = 0.01
 switching = { kind = "sign", q = 0.5 }
 "#;
 
-fn resolve(name: &str) -> Option<String> {
-    (name == "small").then(|| SCENARIO.to_string())
+/// A directory holding `small.toml` (the scenario above); specs are read as if they were
+/// `spec.toml` next to it.
+fn spec_path() -> PathBuf {
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let dir = DIR.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("small.toml"), SCENARIO).unwrap();
+        d
+    });
+    dir.path().join("spec.toml")
 }
 
 fn spec(extra: &str) -> String {
     format!(
         r#"
-scenario = "small"
+scenario = "small.toml"
 controller = "smc"
 seed = 3
 [[gains]]
@@ -62,7 +71,7 @@ fn run(
     opts: &TuneOptions,
     out: &Path,
 ) -> Result<TuneReport, pmsm_tune::TuneError> {
-    tune(spec_text, Path::new("spec.toml"), &resolve, opts, out)
+    tune(spec_text, &spec_path(), opts, out)
 }
 
 #[test]
@@ -233,7 +242,7 @@ fn spec_errors_name_the_key_line_and_column_and_write_nothing() {
             "spec.toml:3:1: `controller`: no controller `x`",
         ),
         (
-            spec("").replace("scenario = \"small\"", "scenario = \"nope\""),
+            spec("").replace("scenario = \"small.toml\"", "scenario = \"nope\""),
             "spec.toml:2:1: `scenario`: no built-in scenario `nope`",
         ),
         (spec("").replace("min = 0.005", "min = 0.1"), "start value 0.01 is outside"),
@@ -247,7 +256,7 @@ fn spec_errors_name_the_key_line_and_column_and_write_nothing() {
         ),
         (
             spec("[robust]\nsamples = 2\nuncertain = [{ path = \"motor.b\", rel = 0.5 }]"),
-            "`robust.uncertain[0].path`: `motor.b` is not set in builtin:small",
+            "`robust.uncertain[0].path`: `motor.b` is not set in ",
         ),
         (spec("").replace("[budget]", "[budget\n"), "spec.toml:15:"),
     ];
@@ -267,23 +276,16 @@ fn an_invalid_start_point_is_a_spec_error_located_in_the_scenario() {
     let text = spec("").replace("log = true", "log = true\nstart = 5.0");
     let e = run(&text, &TuneOptions::default(), Path::new("/nonexistent/out")).unwrap_err();
     assert_eq!(e.kind, ErrorKind::Spec);
-    assert!(
-        e.message.contains("builtin:small:") && e.message.contains("`controllers[1].k`"),
-        "{e}"
-    );
+    assert!(e.message.contains("small.toml:") && e.message.contains("`controllers[1].k`"), "{e}");
     assert!(e.message.contains("start gains"), "{e}");
 }
 
 #[test]
 fn the_builtin_example_spec_loads_against_fig3_drive() {
     let text = include_str!("../../../scenarios/tune/fig3-drive-adaptive.toml");
-    let resolve = |n: &str| {
-        (n == "fig3-drive").then(|| include_str!("../../../scenarios/fig3-drive.toml").to_string())
-    };
     let p = pmsm_tune::Problem::load(
         text,
         Path::new("scenarios/tune/fig3-drive-adaptive.toml"),
-        &resolve,
         &TuneOptions::default(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
