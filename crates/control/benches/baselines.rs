@@ -48,24 +48,24 @@ fn inputs<T: Real>() -> Vec<(Reference<T>, Measurement<T>)> {
         .collect()
 }
 
-fn ring<I: Copy + Default, O>(
-    c: &mut Criterion,
-    name: &str,
-    data: Vec<I>,
-    mut f: impl FnMut(I) -> O,
-) {
+/// Feeds the ring's samples, read in place through a black-boxed reference (no copy of the
+/// sample through the stack, whose store-forwarding stalls on packed f32 structs cost
+/// several ns that are not part of the update), to `f`.
+fn ring<I, O>(c: &mut Criterion, name: &str, data: Vec<I>, mut f: impl FnMut(&I) -> O) {
     let mut i = 0usize;
     c.bench_function(name, |b| {
         b.iter(|| {
             i = (i + 1) & (N - 1);
-            let x = data.get(i).copied().unwrap_or_default();
-            black_box(f(black_box(x)))
+            if let Some(x) = black_box(&data).get(i) {
+                black_box(f(x));
+            }
         })
     });
 }
 
 fn position<T: Real, C: PositionController<T>>(c: &mut Criterion, name: &str, mut ctl: C) {
-    ring(c, name, inputs::<T>(), move |(r, m)| ctl.update(&r, &m));
+    // i_q* only: see the note in benches/smc.rs on black-boxing a packed `Command<f32>`.
+    ring(c, name, inputs::<T>(), move |(r, m)| ctl.update(r, m).iq_ref);
 }
 
 fn all<T: Real>(c: &mut Criterion, ty: &str) {
@@ -86,17 +86,19 @@ fn all<T: Real>(c: &mut Criterion, ty: &str) {
         c,
         &format!("current_loop/{ty}"),
         inputs::<T>(),
-        move |(_, m): (Reference<T>, Measurement<T>)| {
+        move |(_, m): &(Reference<T>, Measurement<T>)| {
             cl.update(Dq { d: T::zero(), q: T::lit(2.0) }, m.currents.unwrap_or_default(), m.omega)
+                .u
+                .q
         },
     );
 
     let thetas: Vec<T> = inputs::<T>().iter().map(|(_, m)| m.theta).collect();
     let mut pll = VelocityEstimator::new(VelocityEstimatorConfig::default(), ts).unwrap();
-    ring(c, &format!("pll/{ty}"), thetas.clone(), move |th| pll.update(th));
+    ring(c, &format!("pll/{ty}"), thetas.clone(), move |th| pll.update(*th).omega);
     let fd = VelocityEstimatorConfig::FilteredDifference { tau: T::lit(1e-3) };
     let mut fd = VelocityEstimator::new(fd, ts).unwrap();
-    ring(c, &format!("filtered_difference/{ty}"), thetas, move |th| fd.update(th));
+    ring(c, &format!("filtered_difference/{ty}"), thetas, move |th| fd.update(*th).omega);
 
     let planner = ReferenceConfig::PlannedSquare {
         low: T::zero(),
@@ -107,7 +109,7 @@ fn all<T: Real>(c: &mut Criterion, ty: &str) {
     };
     let g = ReferenceGenerator::new(planner).unwrap();
     let times: Vec<T> = (0..N).map(|i| T::lit(i as f64 * 4.0 / N as f64)).collect();
-    ring(c, &format!("planned_square_at/{ty}"), times, move |t| g.at(t));
+    ring(c, &format!("planned_square_at/{ty}"), times, move |t| g.at(*t).theta);
 
     let mut sup = Supervisor::new(SupervisorConfig::<T>::default(), ts).unwrap();
     let cmd = pmsm_control::Command {
@@ -116,8 +118,8 @@ fn all<T: Real>(c: &mut Criterion, ty: &str) {
         fault: pmsm_control::Fault::NONE,
     };
     ring(c, &format!("supervisor/{ty}"), inputs::<T>(), move |(r, m)| {
-        sup.check(&r, &m, true);
-        sup.gate(cmd)
+        sup.check(r, m, true);
+        sup.gate(cmd).iq_ref
     });
 }
 
@@ -129,7 +131,7 @@ fn benches(c: &mut Criterion) {
         .map(|i| i.wrapping_mul(977).wrapping_add((noise(&mut seed) * 8.0) as u32))
         .collect();
     let mut enc = Encoder::new(EncoderConfig::default()).unwrap();
-    ring(c, "encoder/f32", raws, move |raw| enc.update::<f32>(raw));
+    ring(c, "encoder/f32", raws, move |raw| enc.update::<f32>(*raw));
 }
 
 criterion_group!(group, benches);

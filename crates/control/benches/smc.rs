@@ -45,9 +45,12 @@ fn bench_one<T: Real, C: PositionController<T>>(c: &mut Criterion, name: &str, m
     c.bench_function(name, |b| {
         b.iter(|| {
             i = (i + 1) & (N - 1);
-            // `get` keeps the bench free of indexing panics; the ring is never empty.
-            let (r, m) = data.get(i).copied().unwrap_or_default();
-            black_box(ctl.update(black_box(&r), black_box(&m)))
+            // The sample is read in place through a black-boxed reference to the ring: no
+            // copy of it and no black-boxed `Command` (copying a packed `Measurement<f32>`
+            // or `Command<f32>` through the stack caused store-forwarding stalls of several
+            // ns that are not part of `update`). `get` keeps the bench free of indexing panics.
+            let Some((r, m)) = black_box(&data).get(i) else { return T::zero() };
+            black_box(ctl.update(r, m).iq_ref)
         })
     });
 }
@@ -88,15 +91,15 @@ fn family<T: Real>(c: &mut Criterion, ty: &str) {
     );
 }
 
-/// Harness overhead: the same ring load and `black_box`es, no controller.
+/// Harness overhead: the same ring access and `black_box`, no controller.
 fn overhead<T: Real>(c: &mut Criterion, ty: &str) {
     let data = inputs::<T>();
     let mut i = 0usize;
     c.bench_function(&format!("overhead/{ty}"), |b| {
         b.iter(|| {
             i = (i + 1) & (N - 1);
-            let (r, m) = data.get(i).copied().unwrap_or_default();
-            black_box((black_box(&r).theta, black_box(&m).theta))
+            let Some((r, m)) = black_box(&data).get(i) else { return T::zero() };
+            black_box(r.theta - m.theta)
         })
     });
 }
