@@ -40,7 +40,32 @@ pub enum Command {
     /// Prints "ok" and a one-line description on success; on error names the key path,
     /// line and column and what was expected, and exits with status 2.
     Validate(ValidateArgs),
-    /// List or print the built-in scenarios.
+    /// Robustness sweep: Monte Carlo over the plant's uncertain parameters and grids over
+    /// gains, in parallel, reproducible, shardable.
+    ///
+    /// Runs the sweep spec (a file, or a built-in such as `fig3-robust`; `pmsm scenario
+    /// list` lists them, `pmsm scenario show fig3-robust` prints one to start from) and
+    /// writes, under --out: `runs.csv` (one row per run × grid point × controller: sampled
+    /// plant values, status, metrics), `summary.md` and `summary.json` (per controller:
+    /// median, 5/95 % quantiles, worst case, divergences, fraction passing the spec's
+    /// [pass] bounds), box and scatter plots (PNG + SVG), `sweep.html` (the section for a
+    /// report), `report.html` (that section as a page) and `sweep.json` (the manifest
+    /// `merge` reads). The same seed gives the same files whatever --jobs. The summary is
+    /// printed. Progress: a bar on a terminal, a line every 10 % otherwise.
+    ///
+    /// `--shard K/M` computes only the runs i with i mod M = K - 1 (writes `runs.csv` and
+    /// `sweep.json`); `pmsm sweep merge` combines the M shard directories into exactly the
+    /// output of one unsharded run.
+    Sweep(SweepArgs),
+    /// Gain tuning: the gains of one controller that minimise an objective, within bounds.
+    ///
+    /// Runs the tuning spec (a file, or a built-in such as `fig3-drive-adaptive`) with
+    /// seeded, parallel differential evolution and writes, under --out: `tuned.toml` (the
+    /// base scenario with the tuned gains, comments kept; `pmsm run` accepts it),
+    /// `history.csv` (every evaluation), `convergence.png|.svg`, `comparison.md|.json`
+    /// and `comparison.png|.svg` (start vs tuned gains). The comparison is printed.
+    Tune(TuneArgs),
+    /// List or print the built-in scenarios, sweeps and tuning specs.
     Scenario {
         /// What to do with the built-ins.
         #[command(subcommand)]
@@ -94,14 +119,89 @@ pub struct ValidateArgs {
     pub set: SetArgs,
 }
 
+/// Arguments of `pmsm sweep`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    /// `merge`: combine shard outputs.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep spec: a TOML file, or a built-in name (e.g. fig3-robust).
+    #[arg(value_name = "SPEC.toml|NAME", required = true)]
+    pub spec: Option<String>,
+    /// Output directory (default: `out/sweep/<name>`, `<name>` the built-in's name or the
+    /// file's stem; a shard's default is `out/sweep/<name>-shard-K-of-M`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Number of Monte Carlo runs (overrides the spec's `runs`).
+    #[arg(long, value_name = "N")]
+    pub runs: Option<u64>,
+    /// Seed of the draws (overrides the spec's `seed`).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores); the results do not depend on it.
+    #[arg(long, value_name = "J")]
+    pub jobs: Option<usize>,
+    /// Compute only shard K of M (1 <= K <= M), e.g. a Slurm array task's index + 1.
+    #[arg(long, value_name = "K/M")]
+    pub shard: Option<String>,
+    /// Do not write the PNG/SVG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// `pmsm sweep merge ...`
+#[derive(Debug, Subcommand)]
+pub enum SweepAction {
+    /// Combine the output directories of shards 1/M ... M/M of one sweep into the output of
+    /// a single run (byte for byte the same `runs.csv` and summary).
+    Merge {
+        /// The shard output directories (all M of them, any order).
+        #[arg(value_name = "SHARD_DIR", required = true, num_args = 1..)]
+        dirs: Vec<PathBuf>,
+        /// Output directory of the merged sweep.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Do not write the PNG/SVG plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+}
+
+/// Arguments of `pmsm tune`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// The tuning spec: a TOML file, or a built-in name (e.g. fig3-drive-adaptive).
+    #[arg(value_name = "SPEC.toml|NAME")]
+    pub spec: String,
+    /// Output directory (default: `out/tune/<name>`, `<name>` the built-in's name or the
+    /// file's stem).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores); the result does not depend on it.
+    #[arg(long, value_name = "J")]
+    pub jobs: Option<usize>,
+    /// Seed of the optimiser (overrides the spec's `seed`).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Evaluation budget (overrides `budget.max_evals`).
+    #[arg(long, value_name = "N")]
+    pub max_evals: Option<u64>,
+    /// Wall-time budget in seconds, checked between generations (overrides
+    /// `budget.max_time`).
+    #[arg(long, value_name = "SECONDS")]
+    pub max_time: Option<f64>,
+}
+
 /// `pmsm scenario ...`
 #[derive(Debug, Subcommand)]
 pub enum ScenarioAction {
-    /// List the built-in scenarios with a one-line description each.
+    /// List the built-in scenarios, sweeps and tuning specs, one line each.
     List,
-    /// Print a built-in scenario as TOML (`pmsm run` accepts the output unchanged).
+    /// Print a built-in as TOML (`pmsm run`, `pmsm sweep` or `pmsm tune` accepts the output
+    /// unchanged as a file).
     Show {
-        /// Built-in name, e.g. fig3 (see `pmsm scenario list`).
+        /// Built-in name, e.g. fig3 or fig3-robust (see `pmsm scenario list`).
         name: String,
     },
 }
@@ -126,6 +226,21 @@ mod tests {
             }
             other => panic!("parsed as {other:?}"),
         }
+    }
+
+    #[test]
+    fn sweep_takes_a_spec_or_merge() {
+        let cli = Cli::try_parse_from(["pmsm", "sweep", "fig3-robust", "--runs", "4"]).unwrap();
+        let Command::Sweep(s) = cli.command else { panic!() };
+        assert_eq!(
+            (s.spec.as_deref(), s.runs, s.action.is_none()),
+            (Some("fig3-robust"), Some(4), true)
+        );
+        let cli = Cli::try_parse_from(["pmsm", "sweep", "merge", "a", "b", "--out", "m"]).unwrap();
+        let Command::Sweep(s) = cli.command else { panic!() };
+        assert!(matches!(s.action, Some(SweepAction::Merge { ref dirs, .. }) if dirs.len() == 2));
+        assert!(Cli::try_parse_from(["pmsm", "sweep"]).is_err());
+        assert!(Cli::try_parse_from(["pmsm", "sweep", "merge", "a"]).is_err(), "--out required");
     }
 
     #[test]

@@ -10,7 +10,7 @@ use crate::error::{CliError, Result};
 use crate::output::{create_dir, write_atomic};
 use crate::report::{Block, Report, Section, Table};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
-use crate::scenario::{builtin, load_builtin, load_file, slug};
+use crate::scenario::{load_builtin, load_file, slug};
 
 /// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
 pub fn print(text: &str) {
@@ -199,14 +199,38 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
 pub fn scenario(action: &ScenarioAction) -> Result<()> {
     match action {
         ScenarioAction::List => {
+            use pmsm_scenario::{builtins, Kind};
+            let width = pmsm_scenario::BUILTINS.iter().map(|b| b.name.len()).max().unwrap_or(0);
             let mut text = String::new();
-            for b in pmsm_scenario::builtins(pmsm_scenario::Kind::Scenario) {
-                let loaded = load_builtin(b, &[])?;
-                text.push_str(&format!("{:<11} {}\n", b.name, loaded.config().description));
+            for (kind, heading) in [
+                (Kind::Scenario, "Scenarios (`pmsm run`, `pmsm paper`):"),
+                (Kind::Sweep, "Sweeps (`pmsm sweep NAME`):"),
+                (Kind::Tune, "Tuning specs (`pmsm tune NAME`):"),
+            ] {
+                if !text.is_empty() {
+                    text.push('\n');
+                }
+                text.push_str(heading);
+                text.push('\n');
+                for b in builtins(kind) {
+                    // A scenario's description is checked by loading it.
+                    let description = match kind {
+                        Kind::Scenario => load_builtin(b, &[])?.config().description.clone(),
+                        _ => b.description(),
+                    };
+                    text.push_str(&format!("{:<width$} {description}\n", b.name));
+                }
             }
+            text.push_str("\n`pmsm scenario show NAME` prints one.\n");
             print(&text);
         }
-        ScenarioAction::Show { name } => print(builtin(name)?.text),
+        ScenarioAction::Show { name } => {
+            let b = pmsm_scenario::BUILTINS.iter().find(|b| b.name == name).ok_or_else(|| {
+                let names: Vec<&str> = pmsm_scenario::BUILTINS.iter().map(|b| b.name).collect();
+                CliError::input(format!("no built-in `{name}`; available: {}", names.join(", ")))
+            })?;
+            print(b.text);
+        }
     }
     Ok(())
 }

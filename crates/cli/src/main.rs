@@ -12,6 +12,7 @@ mod plot;
 mod report;
 mod runs;
 mod scenario;
+mod studies;
 
 use std::process::ExitCode;
 
@@ -43,6 +44,8 @@ where
         Command::Paper(a) => paper::paper(a),
         Command::Run(a) => commands::run(a),
         Command::Validate(a) => commands::validate(a),
+        Command::Sweep(a) => studies::sweep(a),
+        Command::Tune(a) => studies::tune(a),
         Command::Scenario { action } => commands::scenario(action),
     };
     match result {

@@ -152,15 +152,7 @@ impl Report {
 
     /// A self-contained HTML5 page.
     pub fn to_html(&self) -> String {
-        let mut out = String::new();
-        let _ = write!(
-            out,
-            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-             <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-             <title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
-            escape(&self.title),
-            escape(&self.title)
-        );
+        let mut out = page_head(&self.title);
         for s in &self.sections {
             let _ = writeln!(out, "<section>\n<h2>{}</h2>", escape(&s.heading));
             for b in &s.blocks {
@@ -194,6 +186,26 @@ impl Report {
 }
 
 /// Drops an `<?xml ...?>` prolog, which is not allowed inside HTML.
+/// The start of a self-contained page: doctype, inline style, the title as `<h1>`.
+fn page_head(title: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+         <title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        escape(title),
+        escape(title)
+    )
+}
+
+/// A self-contained page (the report's style) around an HTML fragment that is already
+/// escaped and self-contained, e.g. the `<section>` a sweep writes as `sweep.html`.
+pub fn html_page(title: &str, body: &str) -> String {
+    let mut out = page_head(title);
+    out.push_str(body);
+    out.push_str("</body>\n</html>\n");
+    out
+}
+
 fn strip_xml_prolog(svg: &str) -> &str {
     let t = svg.trim_start();
     if t.starts_with("<?xml") {

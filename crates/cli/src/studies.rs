@@ -1,0 +1,154 @@
+//! `pmsm sweep` and `pmsm tune`: the command-line front ends of the `pmsm-sweep` and
+//! `pmsm-tune` libraries. Spec errors are bad input (exit 2), failures to write results are
+//! run failures (exit 1).
+
+use std::path::{Path, PathBuf};
+
+use pmsm_scenario::Kind;
+use pmsm_sweep::{ProgressMode, Shard, SweepError, SweepOptions, SweepReport};
+use pmsm_tune::{ErrorKind, TuneError, TuneOptions};
+
+use crate::cli::{SweepAction, SweepArgs, TuneArgs};
+use crate::commands::print;
+use crate::error::{CliError, Result};
+use crate::output::write_atomic;
+use crate::report::html_page;
+
+impl From<SweepError> for CliError {
+    fn from(e: SweepError) -> Self {
+        match e.exit_code() {
+            2 => CliError::input(e.to_string()),
+            _ => CliError::run(e.to_string()),
+        }
+    }
+}
+
+impl From<TuneError> for CliError {
+    fn from(e: TuneError) -> Self {
+        match e.kind {
+            ErrorKind::Spec => CliError::input(e.message),
+            ErrorKind::Run => CliError::run(e.message),
+        }
+    }
+}
+
+/// A spec named on the command line: its text, its name for messages, its file (if any),
+/// and the name its default output directory is called by.
+struct Spec {
+    source: pmsm_scenario::Source,
+    stem: String,
+}
+
+fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
+    let source = pmsm_scenario::open(kind, reference, None).map_err(CliError::input)?;
+    let stem = match &source.path {
+        Some(p) => p.file_stem().map_or("spec".into(), |s| s.to_string_lossy().into_owned()),
+        None => reference.to_string(),
+    };
+    Ok(Spec { source, stem: crate::scenario::slug(&stem) })
+}
+
+/// `pmsm sweep` and `pmsm sweep merge`.
+pub fn sweep(args: &SweepArgs) -> Result<()> {
+    if let Some(SweepAction::Merge { dirs, out, no_plots }) = &args.action {
+        let report = pmsm_sweep::merge(dirs, out, *no_plots)?;
+        return finish_sweep(&report, &format!("merged {} shards", dirs.len()));
+    }
+    let Some(reference) = args.spec.as_deref() else {
+        return Err(CliError::input("give a sweep spec (SPEC.toml or a built-in name)"));
+    };
+    // Check the options before reading anything.
+    let shard: Option<Shard> = args.shard.as_deref().map(str::parse).transpose()?;
+    if args.jobs == Some(0) {
+        return Err(CliError::input("--jobs must be >= 1"));
+    }
+    if args.runs == Some(0) {
+        return Err(CliError::input("--runs must be >= 1"));
+    }
+    let spec = open_spec(Kind::Sweep, reference)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let mut name = spec.stem.clone();
+        if let Some(s) = shard {
+            name = format!("{name}-shard-{}-of-{}", s.index, s.count);
+        }
+        Path::new("out/sweep").join(name)
+    });
+    let opts = SweepOptions {
+        runs: args.runs,
+        seed: args.seed,
+        jobs: args.jobs,
+        shard,
+        progress: ProgressMode::Auto,
+        no_plots: args.no_plots,
+    };
+    let src = &spec.source;
+    let report = pmsm_sweep::run(&src.text, &src.name, src.path.as_deref(), &opts, &out)?;
+    if let Some(s) = shard {
+        print(&format!(
+            "shard {}/{}: {} rows ({} diverged, {} invalid) in {:.2} s -> {}\n\
+             combine all {} shards with `pmsm sweep merge DIR... --out DIR`\n",
+            s.index,
+            s.count,
+            report.rows,
+            report.diverged,
+            report.invalid,
+            report.elapsed,
+            out.display(),
+            s.count
+        ));
+        return Ok(());
+    }
+    finish_sweep(&report, &spec.source.name)
+}
+
+/// Writes `report.html` (the sweep's section as a page) and prints the summary.
+fn finish_sweep(report: &SweepReport, what: &str) -> Result<()> {
+    let name = report.summary.as_ref().map_or("", |s| s.sweep.name.as_str());
+    let page = report.out_dir.join("report.html");
+    write_atomic(&page, html_page(&format!("pmsm sweep {name}"), &report.html).as_bytes())?;
+    let mut files: Vec<PathBuf> = report.files.clone();
+    files.push(page);
+    let mut text = report.summary_markdown.clone();
+    text.push_str(&format!(
+        "\n{what}: {} rows ({} diverged, {} invalid) in {:.2} s\n\nFiles:\n",
+        report.rows, report.diverged, report.invalid, report.elapsed
+    ));
+    for f in &files {
+        text.push_str(&format!("- {}\n", f.display()));
+    }
+    print(&text);
+    Ok(())
+}
+
+/// `pmsm tune`.
+pub fn tune(args: &TuneArgs) -> Result<()> {
+    if args.jobs == Some(0) {
+        return Err(CliError::input("--jobs must be >= 1"));
+    }
+    let spec = open_spec(Kind::Tune, &args.spec)?;
+    let out = args.out.clone().unwrap_or_else(|| Path::new("out/tune").join(&spec.stem));
+    let opts = TuneOptions {
+        jobs: args.jobs,
+        seed: args.seed,
+        max_evals: args.max_evals,
+        max_time: args.max_time,
+        progress: true,
+    };
+    // A built-in is read as if it were its file in the repository (a relative `scenario`
+    // path in it would be taken from there).
+    let path = spec.source.path.clone().unwrap_or_else(|| PathBuf::from(&spec.source.name));
+    let report = pmsm_tune::tune(&spec.source.text, &path, &opts, &out)?;
+    let mut text = report.summary.clone();
+    text.push_str(&format!(
+        "\n{} evaluations in {:.2} s ({} generations, stopped by {})\n\nFiles:\n",
+        report.history.len(),
+        report.search_seconds,
+        report.generations,
+        if report.stopped_by_time { "time" } else { "the evaluation budget" }
+    ));
+    for f in &report.files {
+        text.push_str(&format!("- {}\n", f.display()));
+    }
+    print(&text);
+    Ok(())
+}
