@@ -148,55 +148,41 @@ fn sweep_results_do_not_depend_on_jobs_and_shards_merge_into_the_single_run() {
         .stderr(predicate::str::contains("shard 2/2 is missing"));
 }
 
+/// Runs `pmsm <command> SPEC --out DIR <extra>` with DIR in a fresh directory; expects
+/// exit 2, every needle in stderr, and no output directory.
+fn rejects(command: &str, spec: &Path, extra: &[&str], needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let a = pmsm().arg(command).arg(spec).arg("--out").arg(&out).args(extra).assert().code(2);
+    let stderr = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+    for n in needles {
+        assert!(stderr.contains(n), "stderr lacks {n:?}:\n{stderr}");
+    }
+    assert!(!out.exists(), "{command} {extra:?}: output written for bad input");
+}
+
 #[test]
 fn bad_sweep_spec_exits_2_naming_the_field_and_writes_nothing() {
     let text =
         SPEC.replace("low = -0.5\nhigh = 0.5\n\n[[vary]]", "low = \"x\"\nhigh = 0.5\n\n[[vary]]");
     let line = text.lines().position(|l| l == "low = \"x\"").unwrap() + 1;
-    let (dir, spec) = spec_file(&text);
-    let out = dir.path().join("out");
-    pmsm().arg("sweep").arg(&spec).arg("--out").arg(&out).assert().code(2).stderr(
-        predicate::str::contains(format!("spec.toml:{line}:1: `vary[0].low`"))
-            .and(predicate::str::contains("invalid type")),
-    );
-    assert!(!out.exists(), "output written for a bad spec");
+    let (_dir, spec) = spec_file(&text);
+    rejects("sweep", &spec, &[], &[&format!("spec.toml:{line}:1: `vary[0].low`"), "invalid type"]);
     // A value the simulator rejects is located at the spec key that wrote it.
-    let (dir, spec) =
+    let (_dir, spec) =
         spec_file(&SPEC.replace("\"timing.duration\" = 1.2", "\"timing.duration\" = -1.0"));
-    let out = dir.path().join("out");
-    pmsm().arg("sweep").arg(&spec).arg("--out").arg(&out).assert().code(2).stderr(
-        predicate::str::contains("`set.timing.duration`")
-            .and(predicate::str::contains("in the base scenario")),
-    );
-    assert!(!out.exists());
-    pmsm()
-        .args(["sweep", "no-such-sweep"])
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("fig3-robust"));
-    pmsm()
-        .args(["sweep", "/no/such/spec.toml"])
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("cannot read"));
+    rejects("sweep", &spec, &[], &["`set.timing.duration`", "in the base scenario"]);
+    rejects("sweep", Path::new("no-such-sweep"), &[], &["fig3-robust"]);
+    rejects("sweep", Path::new("/no/such/spec.toml"), &[], &["cannot read"]);
 }
 
 #[test]
 fn bad_shard_or_jobs_exits_2_and_writes_nothing() {
-    let (dir, spec) = spec_file(SPEC);
+    let (_dir, spec) = spec_file(SPEC);
     for (flag, value) in
         [("--shard", "3/2"), ("--shard", "0/2"), ("--shard", "x"), ("--jobs", "0"), ("--runs", "0")]
     {
-        let out = dir.path().join("out");
-        pmsm()
-            .arg("sweep")
-            .arg(&spec)
-            .args([flag, value, "--out"])
-            .arg(&out)
-            .assert()
-            .code(2)
-            .stderr(predicate::str::contains(flag));
-        assert!(!out.exists(), "{flag} {value}: output written");
+        rejects("sweep", &spec, &[flag, value], &[flag]);
     }
 }
 
@@ -290,27 +276,12 @@ fn bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
         (TUNE.replace("population = 6", "populaton = 6"), "spec.toml:12:1: `optimizer.populaton`"),
         (TUNE.replace("small.toml", "none.toml"), "`scenario`: cannot read"),
     ] {
-        let (dir, spec) = tune_dir(&text);
-        let out = dir.path().join("out");
-        pmsm()
-            .arg("tune")
-            .arg(&spec)
-            .arg("--out")
-            .arg(&out)
-            .assert()
-            .code(2)
-            .stderr(predicate::str::contains(needle));
-        assert!(!out.exists(), "output written for a bad spec");
+        let (_dir, spec) = tune_dir(&text);
+        rejects("tune", &spec, &[], &[needle]);
     }
-    let (dir, spec) = tune_dir(TUNE);
-    let out = dir.path().join("out");
-    pmsm().arg("tune").arg(&spec).arg("--out").arg(&out).args(["--max-time", "0"]).assert().code(2);
-    assert!(!out.exists());
-    pmsm()
-        .args(["tune", "no-such-spec"])
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("fig3-drive-adaptive"));
+    let (_dir, spec) = tune_dir(TUNE);
+    rejects("tune", &spec, &["--max-time", "0"], &["budget"]);
+    rejects("tune", Path::new("no-such-spec"), &[], &["fig3-drive-adaptive"]);
 }
 
 #[test]
