@@ -1,5 +1,5 @@
 //! Runs the built-in `fig3-robust` sweep through the library entry point, as `pmsm sweep
-//! fig3-robust` will once the CLI is wired to this crate:
+//! fig3-robust` does:
 //!
 //! `cargo run --release -p pmsm-sweep --example fig3_robust -- OUT_DIR [RUNS] [K/M]`
 
