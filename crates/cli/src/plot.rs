@@ -1,37 +1,25 @@
 //! Figures: a grid of time-series panels, rendered to PNG and SVG with plotters.
 //!
-//! Text is drawn with DejaVu Sans, embedded in the binary (`assets/DejaVuSans.ttf`, licence
-//! beside it) and registered with plotters' `ab_glyph` font backend, so rendering needs no
-//! system font package. PNG output is rendered into an RGB buffer and encoded in memory with
-//! the `png` crate, so that it can be written atomically like every other output.
+//! Text is drawn with DejaVu Sans, embedded in the binary by `pmsm-output`
+//! (`crates/output/assets/DejaVuSans.ttf`, licence beside it) and registered with plotters'
+//! `ab_glyph` font backend, so rendering needs no system font package. PNG output is rendered
+//! into an RGB buffer and encoded in memory, so that it can be written atomically like every
+//! other output.
 //!
 //! Long traces are decimated before drawing ([`decimate_min_max`]): each pixel-wide bucket
 //! of samples is replaced by its minimum and maximum, in time order, so a command that
 //! chatters between two levels still fills its band instead of being aliased away.
-
-use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{CliError, Result};
 
-/// The embedded font (DejaVu Sans; Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-/// The family name the font is registered under.
-const FAMILY: &str = "sans-serif";
+/// The family name of the embedded plot font ([`pmsm_output::register_font`]).
+const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<()> {
-    static ONCE: Once = Once::new();
-    let mut ok = true;
-    ONCE.call_once(|| {
-        ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok();
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(CliError::run("the embedded plot font could not be loaded"))
-    }
+    pmsm_output::register_font().map_err(|e| CliError::run(e.0))
 }
 
 /// Line colours, in series order (colour-blind-safe Okabe–Ito palette).
@@ -249,18 +237,7 @@ pub fn render_png(fig: &Figure<'_>) -> Result<Vec<u8>> {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         draw(root, fig)?;
     }
-    let mut png_bytes = Vec::with_capacity(rgb.len() / 8);
-    {
-        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Balanced);
-        let png_err = |e: png::EncodingError| CliError::run(format!("encoding a PNG failed: {e}"));
-        let mut writer = enc.write_header().map_err(png_err)?;
-        writer.write_image_data(&rgb).map_err(png_err)?;
-        writer.finish().map_err(png_err)?;
-    }
-    Ok(png_bytes)
+    pmsm_output::png_from_rgb(&rgb, w, h).map_err(|e| CliError::run(e.0))
 }
 
 #[cfg(test)]

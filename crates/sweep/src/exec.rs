@@ -277,23 +277,10 @@ impl Progress {
 
 /// A temporary file in `dir`, readable by others like a normally created file (tempfile's
 /// default is 0600; the umask still applies).
-fn temp_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
-    let mut b = tempfile::Builder::new();
-    b.prefix(".pmsm-sweep-");
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        b.permissions(std::fs::Permissions::from_mode(0o644));
-    }
-    b.tempfile_in(dir)
-}
+use pmsm_output::temp_file_in as temp_in;
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut f = temp_in(dir).map_err(|e| SweepError::io(path.display(), e))?;
-    f.write_all(bytes).map_err(|e| SweepError::io(path.display(), e))?;
-    f.persist(path).map_err(|e| SweepError::io(path.display(), e.error))?;
-    Ok(())
+    pmsm_output::write_atomic(path, bytes).map_err(|e| SweepError::Io(e.0))
 }
 
 /// Rows per parallel block: results of a block are collected in order, then written. A

@@ -1,35 +1,22 @@
 //! Box plots (a metric per controller) and a scatter plot (a metric against a sampled
 //! parameter), as PNG and SVG.
 //!
-//! Text uses DejaVu Sans embedded from the CLI's asset file (`crates/cli/assets`, licence
-//! beside it), registered with plotters' `ab_glyph` backend under the same family name as
-//! the CLI's figures, so no system font is needed.
+//! Text uses the embedded DejaVu Sans of [`pmsm_output`] (the same font and family name as
+//! the CLI's figures), so no system font is needed.
 //!
 //! Box: 25–75 % quantiles with the median; whiskers: 5 % and 95 % (the summary's
 //! quantiles, type 7); cross: the worst case. When the positive values of a plot span more
 //! than a factor 100, the axis shows log₁₀ of the value (the label says so).
-
-use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::summary::quantile;
 
-static FONT: &[u8] = include_bytes!("../../cli/assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
+const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<(), String> {
-    static ONCE: Once = Once::new();
-    let mut ok = true;
-    ONCE.call_once(|| {
-        ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok();
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err("the embedded plot font could not be loaded".into())
-    }
+    pmsm_output::register_font().map_err(|e| e.0)
 }
 
 /// Okabe–Ito colour-blind-safe palette.
@@ -70,14 +57,7 @@ fn render(size: (u32, u32), draw: DrawPng<'_>, draw_svg: DrawSvg<'_>) -> Result<
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         draw(root)?;
     }
-    let mut png_bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(err)?;
-        wr.write_image_data(&buf).map_err(err)?;
-    }
+    let png_bytes = pmsm_output::png_from_rgb(&buf, w, h).map_err(|e| e.0)?;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();

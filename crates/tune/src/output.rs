@@ -1,7 +1,6 @@
 //! Result files: atomic writes, the history CSV, the comparison table (Markdown + JSON).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
@@ -9,29 +8,10 @@ use serde::Serialize;
 use crate::error::TuneError;
 use crate::objective::{Cost, Outcome};
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
-/// then renamed over the target (a reader never sees a half-written file).
+/// Writes `bytes` to `path` atomically ([`pmsm_output::write_atomic`]: a temporary file in
+/// the same directory, synced, then renamed over the target).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TuneError> {
-    let fail = |what: &str, e: &dyn std::fmt::Display| {
-        TuneError::run(format!("cannot write {}: {what}: {e}", path.display()))
-    };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".pmsm-tune-tmp-");
-    // tempfile creates 0600 files; results are ordinary files (0644 before the umask).
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o644));
-    }
-    let mut tmp = builder.tempfile_in(dir).map_err(|e| fail("creating a temporary file", &e))?;
-    tmp.write_all(bytes).map_err(|e| fail("writing", &e))?;
-    tmp.as_file().sync_all().map_err(|e| fail("syncing", &e))?;
-    tmp.persist(path).map_err(|e| fail("renaming into place", &e.error))?;
-    Ok(())
+    pmsm_output::write_atomic(path, bytes).map_err(|e| TuneError::run(e.0))
 }
 
 /// Shortest round-trip formatting of a float (`{}` of f64 round-trips in Rust).

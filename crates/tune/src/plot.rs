@@ -1,27 +1,17 @@
 //! Plots (PNG and SVG) with plotters: a column of line-chart panels.
 //!
-//! Text uses the DejaVu Sans file the CLI bundles (`crates/cli/assets/DejaVuSans.ttf`,
-//! licence beside it), included from that same path: one font file in the repository. PNG
-//! is rendered into an RGB buffer and encoded in memory, so it can be written atomically.
-
-use std::sync::Once;
+//! Text uses the embedded DejaVu Sans of [`pmsm_output`] (one font file in the repository,
+//! licence beside it). PNG is rendered into an RGB buffer and encoded in memory, so it can be
+//! written atomically.
 
 use plotters::prelude::*;
 
 use crate::error::TuneError;
 
-static FONT: &[u8] = include_bytes!("../../cli/assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
+const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<(), TuneError> {
-    static ONCE: Once = Once::new();
-    let mut ok = true;
-    ONCE.call_once(|| ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
-    if ok {
-        Ok(())
-    } else {
-        Err(TuneError::run("the embedded plot font could not be loaded"))
-    }
+    pmsm_output::register_font().map_err(|e| TuneError::run(e.0))
 }
 
 /// Okabe–Ito colours.
@@ -172,15 +162,6 @@ pub fn render(
     draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), title, panels)?;
     let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
     draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), title, panels)?;
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, size.0, size.1);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let e = |e: png::EncodingError| TuneError::run(format!("encoding a PNG failed: {e}"));
-        let mut w = enc.write_header().map_err(e)?;
-        w.write_image_data(&rgb).map_err(e)?;
-        w.finish().map_err(e)?;
-    }
+    let out = pmsm_output::png_from_rgb(&rgb, size.0, size.1).map_err(|e| TuneError::run(e.0))?;
     Ok((svg, out))
 }

@@ -1,0 +1,151 @@
+//! Output plumbing shared by the `pmsm` command, `pmsm-sweep` and `pmsm-tune`, so that each
+//! concept exists once:
+//!
+//! - [`write_atomic`]: a file is written to a temporary file in its own directory and renamed
+//!   into place, so a failed or interrupted command never leaves a half-written output;
+//! - [`register_font`] / [`FONT_FAMILY`]: the plot font (DejaVu Sans, Bitstream Vera licence,
+//!   `assets/DejaVuSans-LICENSE.txt`) is compiled into the binary, so no system font package
+//!   is needed;
+//! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into.
+
+use std::fmt;
+use std::io::Write as _;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// An output could not be produced; the message says which file or step and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutputError(pub String);
+
+impl fmt::Display for OutputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for OutputError {}
+
+/// A named temporary file in `dir` (prefix `.pmsm-tmp-`), mode 0644 before the umask (plain
+/// `tempfile` files are 0600), to be filled and then persisted with a rename.
+pub fn temp_file_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".pmsm-tmp-");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    builder.tempfile_in(dir)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed to
+/// disk, then renamed over `path`. On any error nothing is left at `path` that was not there
+/// before (an existing file is untouched) and the temporary file is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let fail = |what: &str, e: &dyn fmt::Display| {
+        OutputError(format!("cannot write {}: {what}: {e}", path.display()))
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", &e))?;
+    tmp.write_all(bytes).map_err(|e| fail("writing", &e))?;
+    tmp.as_file().sync_all().map_err(|e| fail("syncing", &e))?;
+    tmp.persist(path).map_err(|e| fail("renaming into place", &e.error))?;
+    Ok(())
+}
+
+/// The embedded font file.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// The family name the embedded font is registered under; use it in every text style.
+pub const FONT_FAMILY: &str = "sans-serif";
+
+/// Registers the embedded font with plotters (once per process; later calls return the
+/// first result).
+pub fn register_font() -> Result<(), OutputError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(FONT_FAMILY, plotters::style::FontStyle::Normal, FONT)
+            .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(OutputError("the embedded plot font could not be loaded".into()))
+    }
+}
+
+/// Encodes an 8-bit RGB buffer of `width` × `height` pixels (row-major, as plotters'
+/// `BitMapBackend::with_buffer` fills it) as a PNG file.
+pub fn png_from_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, OutputError> {
+    let mut out = Vec::with_capacity(rgb.len() / 8);
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Balanced);
+        let e = |e: png::EncodingError| OutputError(format!("encoding a PNG failed: {e}"));
+        let mut writer = enc.write_header().map_err(e)?;
+        writer.write_image_data(rgb).map_err(e)?;
+        writer.finish().map_err(e)?;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.txt");
+        write_atomic(&target, b"first").unwrap();
+        write_atomic(&target, b"second, longer").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"second, longer");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap()).collect();
+        assert_eq!(names.len(), 1, "a temporary file was left behind");
+    }
+
+    #[test]
+    fn failed_rename_leaves_nothing_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        // The target is an existing non-empty directory: the rename must fail.
+        let target = dir.path().join("occupied");
+        std::fs::create_dir(&target).unwrap();
+        std::fs::write(target.join("x"), b"x").unwrap();
+        let err = write_atomic(&target, b"data").unwrap_err();
+        assert!(err.0.contains("occupied"), "{err}");
+        let names: Vec<_> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("occupied")], "temporary file left behind");
+    }
+
+    #[test]
+    fn missing_directory_is_an_error_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("no/such/dir/out.txt");
+        let e = write_atomic(&target, b"x").unwrap_err();
+        assert!(e.0.contains("out.txt") && e.0.contains("temporary"), "{e}");
+        assert!(!target.exists());
+    }
+
+    #[test]
+    fn png_has_signature_and_size() {
+        let (w, h) = (3u32, 2u32);
+        let png = png_from_rgb(&vec![200u8; (w * h * 3) as usize], w, h).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        // IHDR: width and height big-endian at bytes 16..24.
+        assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), w);
+        assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), h);
+        assert!(png_from_rgb(&[0u8; 5], w, h).is_err(), "a short buffer is refused");
+    }
+
+    #[test]
+    fn font_registers() {
+        register_font().unwrap();
+        register_font().unwrap();
+    }
+}
