@@ -1,15 +1,17 @@
 //! Sweep throughput and 1 → 2 thread scaling on the built-in `fig3-robust` sweep (Fig. 3
-//! paper mode: ideal current source, 4 s, T_s = 100 µs, 10 RK4 substeps; four controllers
-//! per run), with the scenario's stick–slip friction and with friction off.
+//! paper mode: ideal current source, 4 s, T_s = 100 µs; four controllers per run), as shipped
+//! (frictionless, exact zero-order-hold integrator) and with the paper's stick–slip friction
+//! (RK4, 10 substeps of 10 µs).
 //!
-//! Run: `cargo bench -p pmsm-sweep --bench sweep` (default 40 runs = 160 simulations per
-//! case; `SWEEP_BENCH_RUNS=10000` for the full issue-5 benchmark, which takes minutes).
-//! Reports, in the same run, the wall time with `--jobs 1` and `--jobs 2`, their ratio, the
-//! cost of one simulation, and the time 10 000 runs would take at the measured rate. The
-//! outputs of the two thread counts are also compared (they must be identical).
+//! Run: `cargo bench -p pmsm-sweep --bench sweep` (default 1000 runs = 4000 simulations for
+//! the shipped sweep, 40 runs for the RK4 variant; `SWEEP_BENCH_RUNS=10000` for the full
+//! issue-5 size of the shipped sweep). Reports, in the same run, the wall time with
+//! `--jobs 1` and `--jobs 2`, their ratio, the cost of one simulation, and the time 10 000
+//! runs take at the measured rate. The outputs of the two thread counts are also compared
+//! (they must be identical).
 //!
 //! A plain timed program (`harness = false`) rather than criterion: one sample of a sweep
-//! is already hundreds of simulations, and repeating it for statistics would multiply a
+//! is already thousands of simulations, and repeating it for statistics would multiply a
 //! minutes-long benchmark.
 
 use std::time::Instant;
@@ -18,19 +20,18 @@ use pmsm_sweep::{run, ProgressMode, SweepOptions};
 
 fn main() {
     let runs: u64 =
-        std::env::var("SWEEP_BENCH_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(40);
+        std::env::var("SWEEP_BENCH_RUNS").ok().and_then(|s| s.parse().ok()).unwrap_or(1000);
     let base = pmsm_sweep::builtin_sweep("fig3-robust").unwrap_or_default();
-    let no_friction = format!("{base}\n[set]\nfriction.kind = \"none\"\n");
-    println!("sweep bench: fig3-robust, {runs} runs x 4 controllers, paper mode (4 s, 10 RK4 substeps per 100 us)");
-    // A proxy for the cost of a plant update as cheap as the exact zero-order-hold solution
-    // of the linear mechanics: one RK4 step per sample instead of ten (not accurate enough to
-    // use, but about the arithmetic of the exact update). What remains is the floor set by the
-    // controller, the reference, the metrics and the loop.
-    let one_step = format!("{no_friction}\"timing.substeps\" = 1\n");
-    for (label, spec) in [
-        ("stick-slip friction (as fig3.toml)", base.to_string()),
-        ("friction off", no_friction),
-        ("friction off, 1 RK4 step (ZOH proxy)", one_step),
+    // Without its two [set] lines the sweep runs the paper's Fig. 3 plant as `pmsm paper`
+    // draws it: stick–slip friction, RK4 at 10 µs.
+    let friction = base
+        .replace("\"friction\" = { kind = \"none\" }\n", "")
+        .replace("\"timing.integrator\" = \"exact\"\n", "");
+    assert_ne!(friction, base, "fig3-robust no longer has the expected [set] lines");
+    println!("sweep bench: fig3-robust, 4 controllers per run, paper mode (4 s at 100 us)");
+    for (label, spec, runs) in [
+        ("as shipped: no friction, exact ZOH", base.to_string(), runs),
+        ("stick-slip friction, RK4 10 substeps", friction, 40),
     ] {
         let mut times = Vec::new();
         let mut outputs = Vec::new();
