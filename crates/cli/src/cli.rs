@@ -33,7 +33,7 @@ pub enum Command {
     /// Run one scenario file and write its traces, plots and metrics.
     ///
     /// Writes `<out>/<name>/<controller>.csv`, `<out>/<name>/<name>.png|.svg`,
-    /// `<out>/metrics.json` and `<out>/summary.md`, where <name> is the scenario's `name`.
+    /// `<out>/metrics.json` and `<out>/summary.md`, where `<name>` is the scenario's `name`.
     Run(RunArgs),
     /// Check a scenario file (syntax, unknown keys, types, ranges) without running it.
     ///
@@ -48,7 +48,7 @@ pub enum Command {
     /// writes, under --out: `runs.csv` (one row per run × grid point × controller: sampled
     /// plant values, status, metrics), `summary.md` and `summary.json` (per controller:
     /// median, 5/95 % quantiles, worst case, divergences, fraction passing the spec's
-    /// [pass] bounds), box and scatter plots (PNG + SVG), `sweep.html` (the section for a
+    /// `[pass]` bounds), box and scatter plots (PNG + SVG), `sweep.html` (the section for a
     /// report), `report.html` (that section as a page) and `sweep.json` (the manifest
     /// `merge` reads). The same seed gives the same files whatever --jobs. The summary is
     /// printed. Progress: a bar on a terminal, a line every 10 % otherwise.

@@ -3,7 +3,7 @@
 //!
 //! Runs (all from the embedded built-ins, with the user's `--set` applied to each):
 //! * `fig3` … `fig6` as written in `scenarios/` — **with** the paper's friction (eq. 12 as a
-//!   Karnopp stick–slip model). **[assumed]** The figures use these runs: §5 of the paper
+//!   Karnopp stick–slip model). **\[assumed\]** The figures use these runs: §5 of the paper
 //!   lists the friction parameters (f_e = 2, f_c = 0.95, ω_s = 0.1) among the simulation
 //!   parameters, so we take them to be part of the simulated plant.
 //! * `fig3-nofriction` … `fig6-nofriction`: the same with `friction = { kind = "none" }`.
@@ -663,7 +663,7 @@ fn notes(r: &Results<'_>) -> Vec<String> {
     out
 }
 
-/// Every assumption behind the runs (SPEC §§1–4 [assumed], and the CLI's own).
+/// Every assumption behind the runs (SPEC §§1–4 \[assumed\], and the CLI's own).
 pub fn assumptions() -> Vec<String> {
     [
         "Controller sampled at T_s = 100 µs with zero-order hold; plant integrated by fixed-step RK4 at 10 µs; run length 4 s (the paper gives none of these).",

@@ -12,9 +12,9 @@
 //!   ([`Document::deserialize`]; paths are completed inside internally tagged tables);
 //! * [`LocatedError`]: the one error about a document value, shown as
 //!   `FILE:LINE:COL: `key.path`: message` and a source snippet;
-//! * [`builtin`]: the built-in scenarios, sweeps and tuning specs (`scenarios/**/*.toml`,
+//! * [`builtin`](mod@builtin): the built-in scenarios, sweeps and tuning specs (`scenarios/**/*.toml`,
 //!   embedded), and [`open`] for a name that is a built-in or a file;
-//! * [`load`]: a scenario text and overrides → a validated [`pmsm_sim::Simulation`], with
+//! * [`load`](mod@load): a scenario text and overrides → a validated [`pmsm_sim::Simulation`], with
 //!   the simulator's error paths located in the document.
 
 #![forbid(unsafe_code)]

@@ -237,7 +237,7 @@ fn flatten_set(
 ///
 /// * `spec_name` names the spec in messages; `spec_path` (if the spec is a file) is where a
 ///   `base` given as a path is resolved from; a `base` that is not a path (no `/`, not
-///   ending in `.toml`) is a built-in scenario ([`pmsm_scenario::builtin`]);
+///   ending in `.toml`) is a built-in scenario ([`pmsm_scenario::builtin()`]);
 /// * `runs`, `seed` override the spec's values (command-line options).
 pub fn load(
     spec_source: &str,

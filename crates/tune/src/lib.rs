@@ -109,7 +109,7 @@ pub struct TuneReport {
 ///
 /// * `spec_text`, `spec_path`: the spec file's text and path (the path names it in messages
 ///   and anchors a relative `scenario = "file.toml"`);
-/// * the spec's `scenario` is a built-in scenario name ([`pmsm_scenario::builtin`]) or a
+/// * the spec's `scenario` is a built-in scenario name ([`pmsm_scenario::builtin()`]) or a
 ///   file path;
 /// * `opts`: threads, seed and budget overrides, progress on/off.
 ///
