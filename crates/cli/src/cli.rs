@@ -78,7 +78,7 @@ pub enum Command {
 pub struct SetArgs {
     /// Override one scenario value: KEY.PATH=VALUE, VALUE in TOML syntax (a bare word is
     /// taken as a string). Applied to the file before it is checked, exactly like the file.
-    /// Array elements are addressed by index, e.g. `controllers.0.gains.c=50`. Repeatable.
+    /// Array elements are addressed by index, e.g. `controllers.3.k=10`. Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }

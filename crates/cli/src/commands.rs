@@ -183,9 +183,13 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
     let cfg = loaded.config();
     let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
     print(&format!(
-        "ok: {} — `{}`: {} controller(s) ({}), {} s at T_s = {} s, {} event(s)\n",
+        "ok: {} — {}: {} controller(s) ({}), {} s at T_s = {} s, {} event(s)\n",
         args.scenario.display(),
-        cfg.name,
+        if cfg.name.is_empty() {
+            "(unnamed scenario)".to_string()
+        } else {
+            format!("`{}`", cfg.name)
+        },
         names.len(),
         names.join(", "),
         cfg.timing.duration,

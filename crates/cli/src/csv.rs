@@ -20,7 +20,7 @@ pub struct Column<'a> {
     pub values: Option<&'a [f64]>,
 }
 
-/// Renders the columns as CSV text. The row count is the longest column's length; a column
+/// Renders the columns as CSV text; the first column is time (written in f64). The row count is the longest column's length; a column
 /// shorter than that is padded with empty cells (the simulator's columns are all equal
 /// length, so this only guards against a malformed trace).
 pub fn to_csv(columns: &[Column<'_>]) -> String {
@@ -38,9 +38,15 @@ pub fn to_csv(columns: &[Column<'_>]) -> String {
                 out.push(',');
             }
             if let Some(v) = c.values.and_then(|v| v.get(r)).copied() {
-                let v = v as f32;
-                if v.is_finite() {
+                // Values are written with f32 precision (≤ 9 significant digits, half the
+                // file size), except the time column, which keeps f64 so that t = k·T_s
+                // stays exact over long runs, and finite values beyond the f32 range,
+                // which would otherwise read back as empty ("not applicable").
+                let narrow = v as f32;
+                if i == 0 || (v.is_finite() && !narrow.is_finite()) {
                     out.push_str(buf.format_finite(v));
+                } else if narrow.is_finite() {
+                    out.push_str(buf.format_finite(narrow));
                 }
             }
         }
@@ -72,11 +78,29 @@ mod tests {
     fn values_read_back_within_f32_precision() {
         let v: Vec<f64> =
             (0..100).map(|k| (k as f64 * 0.731).sin() * 10f64.powi(k % 7 - 3)).collect();
-        let text = to_csv(&[Column { name: "x", values: Some(&v) }]);
+        let t = vec![0.0; v.len()];
+        let text = to_csv(&[
+            Column { name: "t", values: Some(&t) },
+            Column { name: "x", values: Some(&v) },
+        ]);
         for (line, &x) in text.lines().skip(1).zip(&v) {
-            let back: f64 = line.parse().unwrap();
+            let back: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
             assert!((back - x).abs() <= 1e-7 * x.abs(), "{line} vs {x}");
         }
+    }
+
+    #[test]
+    fn time_keeps_f64_and_values_beyond_f32_are_not_emptied() {
+        // k·T_s after ~28 h at 100 µs: f32 would round it to a multiple of 8 ms.
+        let t = [1_000_000.0 * 1e-4 + 1e-4 * 123_456.0];
+        let big = [1e300];
+        let text = to_csv(&[
+            Column { name: "t", values: Some(&t) },
+            Column { name: "x", values: Some(&big) },
+        ]);
+        let row: Vec<f64> =
+            text.lines().nth(1).unwrap().split(',').map(|c| c.parse().unwrap()).collect();
+        assert_eq!(row, [t[0], 1e300]);
     }
 
     #[test]

@@ -21,33 +21,48 @@ pub fn builtin(name: &str) -> Result<&'static Builtin> {
 pub fn sim_error(doc: &Document, e: SimError) -> CliError {
     match e {
         SimError::Invalid { .. } => doc.sim_error(&e).into(),
-        d @ SimError::Diverged { .. } => CliError::run(format!("{}: {d}", doc.name())),
+        // Divergence, a controller fault, ...: the run failed (exit 1).
+        other => CliError::run(format!("{}: {other}", doc.name())),
     }
 }
 
 /// Reads and loads a scenario file. A missing or unreadable file is an input error.
 pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded> {
     let text = pmsm_scenario::read_file(path).map_err(CliError::input)?;
-    Ok(pmsm_scenario::load(&path.display().to_string(), &text, sets)?)
+    let loaded = pmsm_scenario::load(&path.display().to_string(), &text, sets)?;
+    check_trace_size(&loaded)?;
+    Ok(loaded)
 }
 
-/// A file-name-safe form of a controller or scenario name: lower case, runs of characters
-/// other than ASCII letters, digits, `-` and `_` replaced by one `-`.
+/// A file-name-safe form of a controller or scenario name ([`pmsm_sim::file_stem`]).
 pub fn slug(name: &str) -> String {
-    let mut out = String::new();
-    for c in name.chars() {
-        if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-            out.push(c.to_ascii_lowercase());
-        } else if !out.ends_with('-') {
-            out.push('-');
-        }
+    pmsm_sim::file_stem(name)
+}
+
+/// Traces are kept in memory (≈ 240 B per row and controller) until they are written: a
+/// scenario whose traces would exceed this many rows per controller is refused, naming
+/// `output.decimation`, instead of exhausting memory.
+pub const MAX_TRACE_ROWS: u64 = 10_000_000;
+
+/// Refuses a scenario whose full traces would not fit [`MAX_TRACE_ROWS`].
+pub fn check_trace_size(loaded: &Loaded) -> Result<()> {
+    let cfg = loaded.config();
+    let dec = u64::from(cfg.output.decimation.max(1));
+    let rows = cfg.n_ticks().div_ceil(dec);
+    if rows > MAX_TRACE_ROWS {
+        let need = cfg.n_ticks().div_ceil(MAX_TRACE_ROWS);
+        return Err(loaded
+            .doc
+            .error_at_dotted(
+                "output.decimation",
+                &format!(
+                    "the trace would hold {rows} rows per controller (more than {MAX_TRACE_ROWS}); \
+                     set output.decimation >= {need} or shorten timing.duration"
+                ),
+            )
+            .into());
     }
-    let out = out.trim_matches('-').to_string();
-    if out.is_empty() {
-        "unnamed".into()
-    } else {
-        out
-    }
+    Ok(())
 }
 
 #[cfg(test)]

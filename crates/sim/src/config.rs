@@ -287,9 +287,17 @@ impl SimConfig {
     /// metrics); the error names the dotted key path of the first bad one.
     pub fn validate(&self) -> Result<(), SimError> {
         let t = &self.timing;
-        check::in_range("timing.ts", t.ts, f64::MIN_POSITIVE, 1.0)?;
-        if t.substeps == 0 {
-            return Err(SimError::invalid("timing.substeps", "must be an integer >= 1, got 0"));
+        if !(t.ts > 0.0 && t.ts <= 1.0) {
+            return Err(SimError::invalid(
+                "timing.ts",
+                format!("must be in (0, 1] s, got {}", t.ts),
+            ));
+        }
+        if t.substeps == 0 || t.substeps > 100_000 {
+            return Err(SimError::invalid(
+                "timing.substeps",
+                format!("must be an integer in [1, 100000], got {}", t.substeps),
+            ));
         }
         check::positive("timing.duration", t.duration)?;
         if self.n_ticks() == 0 {
@@ -370,14 +378,19 @@ impl SimConfig {
         check::non_negative("noise.current", self.noise.current)?;
         pmsm_control::ReferenceGenerator::new(self.reference)
             .map_err(|e| SimError::from_control("reference", e))?;
-        let mut names = std::collections::HashSet::new();
+        let mut names = std::collections::HashMap::new();
         for (i, c) in self.controllers.iter().enumerate() {
             let prefix = format!("controllers[{i}]");
             c.build(t.ts, &prefix)?;
-            if !names.insert(c.name.as_str()) {
+            let stem = crate::controller::file_stem(&c.name);
+            if let Some(j) = names.insert(stem.clone(), i) {
                 return Err(SimError::invalid(
                     format!("{prefix}.name"),
-                    format!("duplicate controller name `{}`", c.name),
+                    format!(
+                        "`{}` names the same output file `{stem}` as controllers[{j}] `{}` \
+                         (names must differ in more than case and punctuation)",
+                        c.name, self.controllers[j].name
+                    ),
                 ));
             }
         }

@@ -62,6 +62,27 @@ pub struct ControllerConfig {
     pub law: ControllerLaw,
 }
 
+/// A file-name-safe form of a controller or scenario name, as output files are named: lower
+/// case, runs of characters other than ASCII letters, digits, `-` and `_` replaced by one `-`,
+/// `unnamed` if nothing is left. Controller names must be unique under this mapping (checked
+/// by [`crate::SimConfig::validate`]), so two controllers never write the same file.
+pub fn file_stem(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('-') {
+            out.push('-');
+        }
+    }
+    let out = out.trim_matches('-').to_string();
+    if out.is_empty() {
+        "unnamed".into()
+    } else {
+        out
+    }
+}
+
 impl ControllerConfig {
     /// A named controller.
     pub fn new(name: impl Into<String>, law: ControllerLaw) -> Self {
@@ -249,5 +270,34 @@ mod tests {
         let bad: ControllerConfig = toml::from_str("kind = \"pid\"\nkp = -1.0\n").unwrap();
         let e = bad.build(1e-4, "controllers[2]").unwrap_err();
         assert_eq!(e.path(), Some("controllers[2].kp"), "{e}");
+    }
+
+    #[test]
+    fn file_stems_and_names_that_collide_only_in_case_or_punctuation() {
+        assert_eq!(file_stem("P-PI"), "p-pi");
+        assert_eq!(file_stem("adaptive two-phase (K3=5)"), "adaptive-two-phase-k3-5");
+        assert_eq!(file_stem("¿?"), "unnamed");
+        let cfg = crate::SimConfig {
+            controllers: vec![
+                ControllerConfig::new("A b", ControllerLaw::Pid(PidConfig::default())),
+                ControllerConfig::new("a-B", ControllerLaw::Pid(PidConfig::default())),
+            ],
+            ..crate::SimConfig::default()
+        };
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.path(), Some("controllers[1].name"), "{e}");
+        assert!(e.to_string().contains("same output file `a-b`"), "{e}");
+    }
+
+    #[test]
+    fn sample_period_and_substeps_errors_are_readable() {
+        let mut cfg = crate::SimConfig::default();
+        cfg.timing.ts = 0.0;
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("(0, 1] s, got 0") && e.len() < 200, "{e}");
+        let mut cfg = crate::SimConfig::default();
+        cfg.timing.substeps = 4_000_000_000;
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.path(), Some("timing.substeps"), "{e}");
     }
 }

@@ -79,7 +79,7 @@ pub use config::{
     CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Integrator, Load, Noise, Output,
     RunawayLimits, Sensors, SimConfig, Timing,
 };
-pub use controller::{AnyController, ControllerConfig, ControllerLaw};
+pub use controller::{file_stem, AnyController, ControllerConfig, ControllerLaw};
 pub use error::SimError;
 pub use events::{Action, Event, Param};
 pub use friction::{Friction, StickSlip, Stribeck};

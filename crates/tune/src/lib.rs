@@ -274,7 +274,7 @@ pub fn tune(
 
     // comparison
     let notes = vec![
-        format!("Objective: {:?}, aggregated ({:?}) over {} plant sample(s); metrics are of the nominal scenario.", problem.spec.objective.tracking, problem.aggregate, problem.samples.len()),
+        format!("Objective: {}, aggregated by {} over {} plant sample(s); metrics are of the nominal scenario.", format!("{:?}", problem.spec.objective.tracking).to_uppercase(), format!("{:?}", problem.aggregate).to_lowercase(), problem.samples.len()),
         format!("Search: {} evaluations, {} generations, {:.2} s, stopped by {}.", history.len(), result.generations, search_seconds, if result.stop == Stop::Time { "time" } else { "evaluation budget" }),
     ];
     let summary = markdown(

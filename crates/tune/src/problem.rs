@@ -178,12 +178,25 @@ impl Problem {
                     &format!("`{}` is not a key path (e.g. `controllers[{controller}].k`)", g.path),
                 )
             })?;
-            if let [Seg::Key(k), Seg::Index(j), ..] = path.as_slice() {
-                if k == "controllers" && *j != controller {
+            // A gain is a key of the tuned controller: tuning plant or reference values would
+            // make the before/after comparison meaningless (sweeps vary the plant).
+            match path.as_slice() {
+                [Seg::Key(k), Seg::Index(j), _, ..] if k == "controllers" && *j == controller => {}
+                [Seg::Key(k), Seg::Index(j), ..] if k == "controllers" => {
                     return Err(at(&p("path"), &format!(
                         "`{}` belongs to controller {j}, but the tuned controller `{}` is controllers[{controller}]",
                         g.path, spec.controller
                     )));
+                }
+                _ => {
+                    return Err(at(
+                        &p("path"),
+                        &format!(
+                            "`{}` is not a gain of the tuned controller: gain paths start with \
+                         `controllers[{controller}].` (e.g. `controllers[{controller}].k`)",
+                            g.path
+                        ),
+                    ));
                 }
             }
             let label = format_path(&path);

@@ -235,7 +235,11 @@ fn spec_errors_name_the_key_line_and_column_and_write_nothing() {
         ),
         (
             spec("").replace("controllers[1].k", "friction.fc"),
-            "`gains[0].path`: `friction` is not in the scenario",
+            "`gains[0].path`: `friction.fc` is not a gain of the tuned controller",
+        ),
+        (
+            spec("").replace("controllers[1].k", "motor.j"),
+            "spec.toml:6:1: `gains[0].path`: `motor.j` is not a gain of the tuned controller",
         ),
         (
             spec("").replace("controller = \"smc\"", "controller = \"x\""),
