@@ -64,6 +64,8 @@ pub struct Encoder {
     last_raw: u32,
     count: i64,
     primed: bool,
+    /// `2π / counts_per_rev`, rad per count, computed once (no division per sample).
+    rad_per_count: f64,
 }
 
 impl Encoder {
@@ -84,7 +86,16 @@ impl Encoder {
             });
         }
         let mask = u32::MAX >> (32 - u32::from(cfg.counter_bits));
-        Ok(Self { cfg, mask, half: (mask >> 1) + 1, last_raw: 0, count: 0, primed: false })
+        let rad_per_count = core::f64::consts::TAU / f64::from(cfg.counts_per_rev);
+        Ok(Self {
+            cfg,
+            mask,
+            half: (mask >> 1) + 1,
+            last_raw: 0,
+            count: 0,
+            primed: false,
+            rad_per_count,
+        })
     }
 
     /// The configuration.
@@ -126,9 +137,18 @@ impl Encoder {
     }
 
     /// Position of an accumulated count, rad: `2π c / counts_per_rev`.
+    ///
+    /// Computed in `T`: for `f32` (a Cortex-M4F has a single-precision FPU only) the count is
+    /// converted to `f32` and multiplied in `f32` by the step precomputed at construction;
+    /// the only double-precision operation left per sample is the f64 → f32 conversion of
+    /// that stored step (no f64 multiply or division). `f32` is exact to 2²⁴ counts (4096 revolutions of a
+    /// 4096-count encoder); beyond that the angle is rounded to the `f32` spacing (≈ 6e-8 of
+    /// its magnitude), as any `f32` angle is.
     #[inline]
     pub fn angle<T: Real>(&self, count: i64) -> T {
-        T::lit(count as f64 * (core::f64::consts::TAU / f64::from(self.cfg.counts_per_rev)))
+        // i64 → f32/f64 is always representable (rounded), so the fallback is never taken.
+        let c: T = num_traits::NumCast::from(count).unwrap_or_else(T::zero);
+        c * T::lit(self.rad_per_count)
     }
 
     /// Accumulated count.
