@@ -12,7 +12,7 @@
 //! derivative) is off in the paper's configuration.
 
 use crate::error::check;
-use crate::pid::{check_bounds, check_limit, Pi, PiGains};
+use crate::pid::{Pi, PiGains};
 use crate::{
     clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
     PositionController, Real, Reference, Telemetry,
@@ -89,8 +89,8 @@ impl<T: Real> Cascade<T> {
                 kind: crate::ConfigErrorKind::NotPositive,
             });
         }
-        check_limit(&cfg.limit)?;
-        check_bounds(&cfg.bounds)?;
+        cfg.limit.validate()?;
+        cfg.bounds.validate()?;
         let ts = check::sample_period(ts)?;
         Ok(Self {
             cfg,

@@ -58,7 +58,7 @@
 //! speed, so a drive should also disable its PWM on a fault.
 
 use crate::error::check;
-use crate::pid::{check_bounds, Pi, PiGains};
+use crate::pid::{Pi, PiGains};
 use crate::{ConfigError, ConfigErrorKind, Dq, Fault, InputBounds, Real};
 
 /// `1/√3` (written out: `f64::sqrt` is not available in `no_std`).
@@ -246,7 +246,7 @@ impl<T: Real> CurrentLoop<T> {
         check::non_negative("d.ki", cfg.d.ki)?;
         check::non_negative("q.kp", cfg.q.kp)?;
         check::non_negative("q.ki", cfg.q.ki)?;
-        check_bounds(&cfg.bounds)?;
+        cfg.bounds.validate()?;
         let ts = check::sample_period(ts)?;
         let two = T::lit(2.0);
         if cfg.d.kp * ts / cfg.ld >= two {

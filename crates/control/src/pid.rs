@@ -44,27 +44,6 @@ use crate::{
     PositionController, Real, Reference, Telemetry,
 };
 
-/// Validates an [`OutputLimit`] held in a config field named `limit` (`max > 0`, `∞` allowed).
-pub(crate) fn check_limit<T: Real>(limit: &OutputLimit<T>) -> Result<(), ConfigError> {
-    if limit.max.is_nan() || limit.max <= T::zero() {
-        return Err(ConfigError {
-            field: "limit.max",
-            value: limit.max.to_f64_lossy(),
-            kind: crate::ConfigErrorKind::NotPositive,
-        });
-    }
-    Ok(())
-}
-
-/// Validates an [`InputBounds`] held in a config field named `bounds` (each finite, `> 0`).
-pub(crate) fn check_bounds<T: Real>(b: &InputBounds<T>) -> Result<(), ConfigError> {
-    check::positive("bounds.angle", b.angle)?;
-    check::positive("bounds.speed", b.speed)?;
-    check::positive("bounds.accel", b.accel)?;
-    check::positive("bounds.current", b.current)?;
-    Ok(())
-}
-
 /// Gains of a PI controller `u = K_p e + K_i ∫e dt` (units set by the owner: A/rad and
 /// A/(rad·s) in the speed loop, V/A and V/(A·s) in the current loop).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -258,8 +237,8 @@ impl<T: Real> Pid<T> {
         check::non_negative("ki", cfg.ki)?;
         check::non_negative("kd", cfg.kd)?;
         check::non_negative("tf", cfg.tf)?;
-        check_limit(&cfg.limit)?;
-        check_bounds(&cfg.bounds)?;
+        cfg.limit.validate()?;
+        cfg.bounds.validate()?;
         let ts = check::sample_period(ts)?;
         let den = cfg.tf + ts;
         Ok(Self {

@@ -183,6 +183,17 @@ impl<T: Real> Default for InputBounds<T> {
 }
 
 impl<T: Real> InputBounds<T> {
+    /// Checks every bound finite and `> 0`, for bounds held in a config field named `bounds`
+    /// (errors name `bounds.angle`, …).
+    pub fn validate(&self) -> Result<(), crate::ConfigError> {
+        use crate::error::check;
+        check::positive("bounds.angle", self.angle)?;
+        check::positive("bounds.speed", self.speed)?;
+        check::positive("bounds.accel", self.accel)?;
+        check::positive("bounds.current", self.current)?;
+        Ok(())
+    }
+
     /// Checks every field of `r` and `m`; returns the fault (empty if all are sane).
     ///
     /// Straight-line code: a fixed number of comparisons whatever the values.
@@ -241,14 +252,22 @@ impl<T: Real> OutputLimit<T> {
 
     /// Validates `max > 0` (∞ allowed).
     pub fn new(max: T) -> Result<Self, crate::ConfigError> {
-        if max.is_nan() || max <= T::zero() {
+        let limit = Self { max };
+        limit.validate()?;
+        Ok(limit)
+    }
+
+    /// Checks `max > 0` (∞ allowed) for a limit held in a config field named `limit`; the
+    /// error names `limit.max`.
+    pub fn validate(&self) -> Result<(), crate::ConfigError> {
+        if self.max.is_nan() || self.max <= T::zero() {
             return Err(crate::ConfigError {
-                field: "limit",
-                value: max.to_f64_lossy(),
+                field: "limit.max",
+                value: self.max.to_f64_lossy(),
                 kind: crate::ConfigErrorKind::NotPositive,
             });
         }
-        Ok(Self { max })
+        Ok(())
     }
 
     /// Applies the limit: returns the command and whether it was clipped. A non-finite `u`

@@ -275,17 +275,8 @@ pub(crate) fn validate_common<T: Real>(
 ) -> Result<(), ConfigError> {
     check::positive("c", c)?;
     model.validate()?;
-    if limit.max.is_nan() || limit.max <= T::zero() {
-        return Err(ConfigError {
-            field: "limit.max",
-            value: limit.max.to_f64_lossy(),
-            kind: ConfigErrorKind::NotPositive,
-        });
-    }
-    check::positive("bounds.angle", bounds.angle)?;
-    check::positive("bounds.speed", bounds.speed)?;
-    check::positive("bounds.accel", bounds.accel)?;
-    check::positive("bounds.current", bounds.current)?;
+    limit.validate()?;
+    bounds.validate()?;
     Ok(())
 }
 
