@@ -341,12 +341,20 @@ impl Document {
             if path.last() == Some(&key) {
                 return path;
             }
-            let found: Vec<Vec<Seg>> = self
-                .spans
-                .keys()
-                .filter(|k| k.len() > path.len() && k.starts_with(&path) && k.last() == Some(&key))
-                .cloned()
-                .collect();
+            // Keys written in the file (spans) and keys present in the data, which include
+            // those a `--set` added (they have no span).
+            let below = |k: &[Seg]| k.len() > path.len() && k.starts_with(&path);
+            let mut found: Vec<Vec<Seg>> =
+                self.spans.keys().filter(|k| below(k) && k.last() == Some(&key)).cloned().collect();
+            for (leaf, _) in &leaves {
+                for n in path.len() + 1..=leaf.len() {
+                    if let Some(pre) = leaf.get(..n) {
+                        if pre.last() == Some(&key) && !found.iter().any(|f| f == pre) {
+                            found.push(pre.to_vec());
+                        }
+                    }
+                }
+            }
             if let Some(p) = unique(found) {
                 return p;
             }
@@ -652,6 +660,17 @@ mod tests {
         let text = "[[c]]\nswitching = { kind = \"sgn\", q = 1.0 }\n";
         let e = Document::parse("t.toml", text).unwrap().deserialize::<D>().unwrap_err();
         assert_eq!(e.path, "c[0].switching.kind", "{e}");
+    }
+
+    #[test]
+    fn unknown_key_from_set_inside_a_tagged_table_names_the_set() {
+        let text = "[[controllers]]\nkind = \"sliding_mode\"\nc = 100.0\n\
+                    switching = { kind = \"adaptive\", gamma = 2000.0 }\n";
+        let mut d = Document::parse("s.toml", text).unwrap();
+        d.apply_set("controllers[0].switching.gama=1").unwrap();
+        let e = d.deserialize::<pmsm_sim::SimConfig>().unwrap_err();
+        assert_eq!(e.path, "controllers[0].switching.gama", "{e}");
+        assert!(e.snippet.contains("--set controllers[0].switching.gama=1"), "{e}");
     }
 
     #[test]
