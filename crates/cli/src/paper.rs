@@ -38,8 +38,9 @@ pub const K3_SWEEP: [f64; 4] = [2.5, 5.0, 10.0, 20.0];
 /// Suffix of the frictionless variants.
 pub const NOFRICTION: &str = "-nofriction";
 
-/// Claim 1 threshold: the adaptive controller is "as robust as CVSC" if after every
-/// disturbance event its peak deviation is at most this factor times CVSC's, plus
+/// Claim 1 threshold: the adaptive controller is "as robust as CVSC" if at every
+/// disturbance event the deviation the event causes (`max |e − e(t_event⁻)|`) is at most
+/// this factor times CVSC's, plus
 /// [`ROBUST_SLACK`].
 pub const ROBUST_FACTOR: f64 = 1.5;
 /// Claim 1 absolute slack, rad (1 mrad: well below any visible deviation on the paper's plots).
@@ -364,6 +365,12 @@ fn mean_settling(m: &Metrics) -> Option<f64> {
     mean_present(m.steps.iter().map(|s| s.settling_time)).0
 }
 
+/// Claim 1: per disturbance event, the deviation the event causes, `max |e − e(t_event⁻)|`
+/// over the event window ([`pmsm_sim::EventMetrics::peak_deviation`]), adaptive against
+/// CVSC. The steady error each controller holds under the new conditions (at the end of the
+/// event window) is reported beside it as a separate observation, with the error
+/// `T_L/(K_t·K₃·C)` that the adaptive law's K₃·s term needs to carry the load `T_L` alone
+/// (s = T_L/(K_t·K₃) on the surface s = C·e + ė with ė = 0); it does not decide the claim.
 fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
     let (Some(a), Some(c)) = (r.metrics(fig3, "adaptive"), r.metrics(fig3, "CVSC")) else {
         return Verdict { values: format!("{fig3}: adaptive or CVSC missing"), holds: None };
@@ -377,7 +384,7 @@ fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
         let ok = ea.peak_deviation <= ROBUST_FACTOR * ec.peak_deviation + ROBUST_SLACK;
         holds &= ok;
         parts.push(format!(
-            "event at {} s: peak |e| adaptive {} vs CVSC {}, recovery {} vs {}",
+            "event at {} s: deviation caused adaptive {} vs CVSC {}, recovery {} vs {}",
             num(ea.time),
             mrad(ea.peak_deviation),
             mrad(ec.peak_deviation),
@@ -385,7 +392,43 @@ fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
             ms(ec.recovery_time)
         ));
     }
+    let held: Vec<String> = a
+        .events
+        .iter()
+        .zip(&c.events)
+        .map(|(ea, ec)| {
+            format!(
+                "after the {} s event adaptive {} vs CVSC {}",
+                num(ea.time),
+                mrad(ea.steady_error.abs()),
+                mrad(ec.steady_error.abs())
+            )
+        })
+        .collect();
+    let mut note = format!(
+        "separately, not part of the criterion: steady |e| at the end of each event window: {}",
+        held.join(", ")
+    );
+    if let Some(expected) = k3_load_error(r, fig3) {
+        note.push_str(&format!(
+            " (the adaptive law keeps K₃·s carrying the load: T_L/(K_t·K₃·C) = {})",
+            mrad(expected)
+        ));
+    }
+    parts.push(note);
     Verdict { values: parts.join("; "), holds: Some(holds) }
+}
+
+/// `T_L/(K_t·K₃·C)`, rad: the error at which the adaptive controller's K₃·s term alone
+/// carries the largest load torque of the run (true K_t of the plant, K₃ and C of the
+/// controller). `None` without a load or an adaptive sliding-mode controller.
+fn k3_load_error(r: &Results<'_>, id: &str) -> Option<f64> {
+    let s = r.scenario(id)?;
+    let run = s.get("adaptive")?;
+    let law = &s.config.controllers.iter().find(|c| c.name == "adaptive")?.law;
+    let ControllerLaw::SlidingMode(cfg) = law else { return None };
+    let tl = run.trace.load_torque.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+    (tl > 0.0).then(|| tl / (s.config.motor.kt() * cfg.k * cfg.c))
 }
 
 fn chatter(m: &Metrics) -> Option<f64> {
@@ -499,7 +542,7 @@ fn claim5(r: &Results<'_>, fig6: &str) -> Verdict {
     };
     Verdict {
         values: format!(
-            "IAE adaptive {} vs PID {} rad·s; peak |e| after the 1.5 s change {} vs {}; ITAE {} vs {} rad·s²",
+            "IAE adaptive {} vs PID {} rad·s; deviation caused by the 1.5 s change {} vs {}; ITAE {} vs {} rad·s²",
             num(a.iae),
             num(p.iae),
             mrad(pa),
@@ -519,7 +562,7 @@ pub fn claims(r: &Results<'_>) -> Vec<Claim> {
             number: 1,
             text: "The adaptive two-phase VSC is as robust as CVSC to the load step and the parameter change (Fig. 3)",
             test: format!(
-                "Fig. 3, each disturbance event (T_L = 2 N·m at 0.5 s, B → 5B at 2.5 s): peak |e| in the event window; holds if adaptive ≤ {ROBUST_FACTOR} × CVSC + {} mrad",
+                "Fig. 3, each disturbance event (T_L = 2 N·m at 0.5 s, B → 5B at 2.5 s): deviation the event causes, max |e − e(t_event⁻)| over the event window (to the next step or event), e(t_event⁻) the error at the last sample before it; holds if adaptive ≤ {ROBUST_FACTOR} × CVSC + {} mrad for every event",
                 ROBUST_SLACK * 1e3
             ),
             with_friction: claim1(r, "fig3"),
@@ -556,7 +599,7 @@ pub fn claims(r: &Results<'_>) -> Vec<Claim> {
         Claim {
             number: 5,
             text: "It beats PID when the nominal case changes to the disturbed case at 1.5 s (Fig. 6)",
-            test: "Fig. 6: IAE over the run and peak |e| after the 1.5 s change; holds if adaptive < PID on both".into(),
+            test: "Fig. 6: IAE over the run and the deviation caused by the 1.5 s change, max |e − e(1.5 s⁻)| over its window; holds if adaptive < PID on both".into(),
             with_friction: claim5(r, "fig6"),
             without_friction: claim5(r, &nf("fig6")),
         },
@@ -721,6 +764,9 @@ fn build_report(
     files.extend(["metrics.json".to_string(), "summary.md".into(), "report.html".into()]);
     let holds =
         |f: fn(&Claim) -> Option<bool>| claims.iter().filter(|c| f(c) == Some(true)).count();
+    let band = r.scenario("fig3").map_or(pmsm_sim::MetricsConfig::default().recovery_band, |s| {
+        s.config.metrics.recovery_band
+    });
     Report {
         title: "Reproduction of Sayed Ahmed, Zhang & Wu (2008): adaptive two-phase sliding-mode position control of a PMSM".into(),
         sections: vec![
@@ -759,7 +805,7 @@ fn build_report(
                 heading: "Metric definitions".into(),
                 blocks: vec![Block::List(vec![
                     "e = θ_d − θ (rad); IAE = ∫|e| dt; rise time 10–90 % and 2 % settling per reference step; overshoot in % of the step.".into(),
-                    "Peak |e| and recovery (|e| back within 0.01 rad) per disturbance event, over the event's window (to the next step or event).".into(),
+                    format!("Per disturbance event, over its window (from the event to the next step or event): deviation caused = max |e − e(t_event⁻)|, with e(t_event⁻) the error at the last sample before the event; recovery time = from the event until |e − e(t_event⁻)| stays within {} (the recovery band; – if it is still outside at the window's end); steady error = e at the window's last sample; peak |e| in the window (includes any error held before the event).", mrad(band)),
                     "Command u = i_q* (A). TV(u)/s steady: Σ|Δu| per second over the quiet rows (≥ 0.3 s after the start, any step and any event). HF RMS: RMS of u after a 100 Hz first-order high-pass over the quiet rows.".into(),
                     "Position ripple (derived): RMS over the quiet rows of e after the same 100 Hz high-pass.".into(),
                     "Shares (derived): ∫|term| dt of each term of u = u_eq + u_sw + K s, with u_sw from the trace (Ê sgn(s) or Q sgn(s)) and u_eq = u − u_sw − K s.".into(),

@@ -563,3 +563,27 @@ fn golden_adaptive_gain_integrates_eq_35_from_the_trace() {
     assert_close("Ê end from eq. 35", last_e_hat, integral - last_s_term, 0.01);
     assert_close("metrics e_hat_end", m("fig3", "adaptive", "e_hat_end"), last_e_hat, 1e-4);
 }
+
+#[test]
+fn golden_load_step_deviation_is_what_k3_s_needs_to_carry_the_load() {
+    // Fig. 3 without friction, adaptive: settled at 0.5 s (e decays with 1/C = 10 ms after the
+    // step at 0), so e(0.5 s⁻) ≈ 0. The 2 N·m load needs i_q = T_L/K_t = 2.971 A; on the
+    // surface (ė = 0, u_eq = 0 at rest) K₃·C·e + Ê = T_L/K_t, so the error the load causes is
+    // (T_L/K_t − Ê)/(K₃·C), between (2.971 − Ê_max)/500 and 2.971/500 = 5.94 mrad, and the
+    // error does not come back within 1 mrad of its pre-event value: no recovery time.
+    let ev = &metrics()["fig3-nofriction"]["adaptive"]["events"];
+    let f = |i: usize, k: &str| ev[i][k].as_f64().unwrap_or_else(|| panic!("events[{i}].{k}"));
+    let i_load = 2.0 / 0.6732;
+    let e_hat_max = m("fig3-nofriction", "adaptive", "e_hat_max");
+    let (lo, hi) = ((i_load - e_hat_max) / 500.0, i_load / 500.0);
+    assert!(f(0, "error_before").abs() < 1e-6);
+    for k in ["peak_deviation", "steady_error"] {
+        assert!(f(0, k) >= lo && f(0, k) <= hi * 1.001, "{k} {} not in [{lo}, {hi}]", f(0, k));
+    }
+    assert!(ev[0]["recovery_time"].is_null());
+    // B → 5B at 2.5 s hits a rotor at rest (ω ≈ 0, so B ω ≈ 0): almost no deviation, though
+    // the absolute error in that window is the load's ≈ 5 mrad.
+    assert!(f(1, "peak_deviation") < 0.5e-3, "{}", f(1, "peak_deviation"));
+    assert!(f(1, "peak_abs_error") > lo);
+    assert_eq!(f(1, "recovery_time"), 0.0);
+}

@@ -16,6 +16,12 @@
 //!   reference, or θ_0) to `to = θ_d,k`.
 //! * **Windows:** a step's window runs from its row to the row before the next step or event
 //!   (or the end); an event's window from its row to the row before the next event or step.
+//! * **Event effect:** an event is measured against the error just before it,
+//!   `e(t_event⁻)` = e at the last row before the event's row (the event acts from its row
+//!   on, so that row's error is the last one it cannot have changed). A rotor that already
+//!   holds a steady error when the event hits (a stiction-held rotor, a proportional term
+//!   carrying a load) therefore shows no deviation unless the event moves it. For an event on
+//!   row 0 there is no earlier row; `e(t_event⁻)` is then the error of row 0.
 //! * **Quiet rows** (for the "steady" chattering figures): rows at least `quiet_after`
 //!   seconds after the last step, event or the start of the run.
 
@@ -32,7 +38,11 @@ pub struct MetricsConfig {
     pub band: f64,
     /// Smallest unexplained reference jump counted as a step, rad (> 0). Default 1e-3 rad.
     pub step_threshold: f64,
-    /// Error band for "recovered" after an event, rad (> 0). Default 0.01 rad.
+    /// Band for "recovered" after an event, rad (> 0): the error is back within this distance
+    /// of its value just before the event, `|e − e(t_event⁻)| ≤ recovery_band`. Default
+    /// 1e-3 rad (1 mrad: well below the ≈ 6 mrad steady error T_L/(K_t·K₃·C) that K₃·s
+    /// needs to carry Fig. 3's 2 N·m load, so an event that shifts the steady error counts
+    /// as not recovered).
     pub recovery_band: f64,
     /// Cut-off of the high-pass filter for the high-frequency RMS of u, Hz (> 0, below the
     /// Nyquist frequency 1/(2T_s)). Default 100 Hz.
@@ -49,7 +59,7 @@ impl Default for MetricsConfig {
         Self {
             band: 0.02,
             step_threshold: 1e-3,
-            recovery_band: 0.01,
+            recovery_band: 1e-3,
             hp_cutoff: 100.0,
             quiet_after: 0.3,
             final_window: 0.2,
@@ -102,16 +112,26 @@ pub struct StepMetrics {
     pub steady_state_error: f64,
 }
 
-/// Response to one scheduled event (window: see the module docs).
+/// Response to one scheduled event. Window: from the event's row to the row before the next
+/// step or event (or the end of the run); `e(t_event⁻)`: see the module docs.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EventMetrics {
     /// Time of the row where the event took effect, s.
     pub time: f64,
-    /// Peak deviation: `max |e|` over the window, rad.
+    /// Error just before the event, `e(t_event⁻)` (signed), rad.
+    pub error_before: f64,
+    /// Peak deviation caused by the event: `max |e − e(t_event⁻)|` over the window, rad.
     pub peak_deviation: f64,
-    /// Recovery time: from the event to the end of the last row with
-    /// `|e| > recovery_band`, s (0 if none); `None` if the window's last row is outside.
+    /// Recovery time: from the event to the end of the last row of the window with
+    /// `|e − e(t_event⁻)| > recovery_band`, s (0 if no row is outside); `None` if the
+    /// window's last row is outside (the error did not return to its pre-event value within
+    /// the band before the window closed).
     pub recovery_time: Option<f64>,
+    /// Peak absolute error `max |e|` over the window, rad (includes any error held before
+    /// the event).
+    pub peak_abs_error: f64,
+    /// Steady error under the new conditions: `e` (signed) at the window's last row, rad.
+    pub steady_error: f64,
 }
 
 /// The metrics of one run (SPEC §5). Units: rad, s, A, J.
@@ -182,9 +202,12 @@ struct StepAcc {
 #[derive(Clone, Debug)]
 struct EventAcc {
     t0: f64,
-    peak: f64,
+    e_before: f64,
+    peak_dev: f64,
+    peak_abs: f64,
     last_outside_end: Option<f64>,
     last_inside: bool,
+    last_e: f64,
 }
 
 /// Streaming metrics: a [`Sink`] that keeps only running sums (flat memory apart from one
@@ -217,6 +240,7 @@ pub struct MetricsSink {
     steady_rows: u64,
     last_disturb: u64,
     prev: Option<(f64, f64, f64)>, // (u, theta_ref, omega_ref) of the previous row
+    prev_e: Option<f64>,           // e of the previous row
     e_hat_end: Option<f64>,
     e_hat_max: Option<f64>,
     e_hat_final_start: Option<(f64, f64)>, // (t, Ê)
@@ -255,6 +279,7 @@ impl MetricsSink {
             steady_rows: 0,
             last_disturb: 0,
             prev: None,
+            prev_e: None,
             e_hat_end: None,
             e_hat_max: None,
             e_hat_final_start: None,
@@ -294,7 +319,14 @@ impl MetricsSink {
             } else {
                 None
             };
-            self.events.push(EventMetrics { time: ev.t0, peak_deviation: ev.peak, recovery_time });
+            self.events.push(EventMetrics {
+                time: ev.t0,
+                error_before: ev.e_before,
+                peak_deviation: ev.peak_dev,
+                recovery_time,
+                peak_abs_error: ev.peak_abs,
+                steady_error: ev.last_e,
+            });
         }
     }
 
@@ -396,8 +428,15 @@ impl Sink for MetricsSink {
             });
         }
         if r.event {
-            self.event =
-                Some(EventAcc { t0: r.t, peak: 0.0, last_outside_end: None, last_inside: false });
+            self.event = Some(EventAcc {
+                t0: r.t,
+                e_before: self.prev_e.unwrap_or(e),
+                peak_dev: 0.0,
+                peak_abs: 0.0,
+                last_outside_end: None,
+                last_inside: false,
+                last_e: e,
+            });
         }
         if let Some(s) = self.step.as_mut() {
             let span = s.to - s.from;
@@ -418,13 +457,18 @@ impl Sink for MetricsSink {
             s.last_e = e;
         }
         if let Some(ev) = self.event.as_mut() {
-            if ae > ev.peak {
-                ev.peak = ae;
+            let dev = (e - ev.e_before).abs();
+            if dev > ev.peak_dev || dev.is_nan() {
+                ev.peak_dev = dev;
             }
-            ev.last_inside = ae <= self.cfg.recovery_band;
+            if ae > ev.peak_abs || ae.is_nan() {
+                ev.peak_abs = ae;
+            }
+            ev.last_inside = dev <= self.cfg.recovery_band;
             if !ev.last_inside {
                 ev.last_outside_end = Some(r.t + ts);
             }
+            ev.last_e = e;
         }
 
         // Effort and chattering.
@@ -463,6 +507,7 @@ impl Sink for MetricsSink {
             self.fault_rows += 1;
         }
         self.prev = Some((u, r.theta_ref, r.omega_ref));
+        self.prev_e = Some(e);
     }
 }
 
@@ -584,6 +629,53 @@ mod tests {
         assert!((ev.peak_deviation - 0.05).abs() < 1e-12);
         // Outside the 0.01 band over [0.25, 0.3): recovered 0.05 s after the event.
         assert!((ev.recovery_time.unwrap() - 0.05).abs() < 1e-9, "{ev:?}");
+    }
+
+    #[test]
+    fn event_deviation_is_measured_from_the_error_just_before_it() {
+        // The rotor holds e = 10 mrad (θ = −0.01, θ_d = 0) from the start. Event 1 at row 400
+        // adds a triangular bump b_k = 4 mrad·(1 − |k − 450|/50) over rows 400…500; event 2 at
+        // row 700 shifts the error to 12 mrad for good. By hand, at ts = 1 ms:
+        // * event 1: e(t⁻) = 10 mrad, peak deviation 4 mrad (row 450), peak |e| 14 mrad;
+        //   |b_k| > 1 mrad ⇔ |k − 450| < 37.5 ⇔ rows 413…487, so the last row outside ends at
+        //   0.488 s: recovery 0.088 s; steady error (row 699) 10 mrad;
+        // * event 2: deviation 2 mrad > band on every row to the end: not recovered, peak |e|
+        //   12 mrad, steady error 12 mrad.
+        let ts = 1e-3;
+        let bump = |k: u64| {
+            let d = (k as f64 - 450.0).abs();
+            if d <= 50.0 {
+                4e-3 * (1.0 - d / 50.0)
+            } else {
+                0.0
+            }
+        };
+        let m = run(MetricsConfig::default(), ts, 1000, |k, _| {
+            let e = if k < 700 { 0.01 + bump(k) } else { 0.012 };
+            Row { theta_ref: 0.0, theta: -e, event: k == 400 || k == 700, ..row() }
+        });
+        assert_eq!(m.events.len(), 2);
+        let (e1, e2) = (&m.events[0], &m.events[1]);
+        assert_eq!(e1.time, 0.4);
+        assert!((e1.error_before - 0.01).abs() < 1e-15);
+        assert!((e1.peak_deviation - 4e-3).abs() < 1e-15, "{e1:?}");
+        assert!((e1.peak_abs_error - 0.014).abs() < 1e-15);
+        assert!((e1.recovery_time.unwrap() - 0.088).abs() < 1e-12, "{e1:?}");
+        assert!((e1.steady_error - 0.01).abs() < 1e-15);
+        assert!((e2.time - 0.7).abs() < 1e-12);
+        assert!((e2.error_before - 0.01).abs() < 1e-15);
+        assert!((e2.peak_deviation - 2e-3).abs() < 1e-15, "{e2:?}");
+        assert_eq!(e2.recovery_time, None);
+        assert!((e2.peak_abs_error - 0.012).abs() < 1e-15);
+        assert!((e2.steady_error - 0.012).abs() < 1e-15);
+        // A constant held error with no bump is no deviation at all, and recovered at once.
+        let m = run(MetricsConfig::default(), ts, 1000, |k, _| Row {
+            theta: -0.01,
+            event: k == 400,
+            ..row()
+        });
+        assert_eq!((m.events[0].peak_deviation, m.events[0].recovery_time), (0.0, Some(0.0)));
+        assert!((m.events[0].peak_abs_error - 0.01).abs() < 1e-15);
     }
 
     #[test]
