@@ -8,7 +8,8 @@
 //!   *true* plant state; integrals are rectangle sums `Σ f(t_k)·T_s` over `[0, T)`, with
 //!   `T = n·T_s` the run length.
 //! * Error: `e = θ_d − θ` (rad), the controller core's sign convention.
-//! * Command: `u = i_q*`, the controller output (A), before the drive's current limit.
+//! * Command: `u = i_q*` (A) as sent to the current source or loop, after the controller's
+//!   output limit and the drive's current limit ([`Row::iq_ref`]).
 //! * **Reference steps** are detected from the reference itself: row k is a step when
 //!   `|θ_d,k − θ_d,k−1 − θ̇_d,k−1·T_s| > step_threshold` (a jump its own derivative does not
 //!   explain, so sines and planner moves are not steps); row 0 is a step when
@@ -180,7 +181,8 @@ pub struct Metrics {
     /// Ê drift rate over the final window: (Ê_end − Ê at the window's first row) / its
     /// duration, A/s.
     pub e_hat_drift: Option<f64>,
-    /// Fraction of rows whose output was clipped by the controller's limit.
+    /// Fraction of rows whose command was clipped, by the controller's output limit or the
+    /// drive's current limit ([`Row::saturated`]).
     pub saturated_fraction: f64,
     /// Number of rows with a controller fault bit set.
     pub fault_rows: u64,

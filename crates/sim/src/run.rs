@@ -6,7 +6,8 @@
 //! 2. sample the plant through the sensors → measurement (θ, ω, and in dq mode i_d, i_q);
 //! 3. evaluate the reference θ_d(t), θ̇_d(t), θ̈_d(t);
 //! 4. the controller computes i_q*; the drive's current limit clips it;
-//! 5. the row is handed to the sink (plant state at t, command computed at t);
+//! 5. the row is handed to the sink (plant state at t, the command as sent to the current
+//!    source or current loop after both limits, [`Row::iq_ref`]);
 //! 6. integrate the plant over [t, t + T_s) with the command held (zero-order hold):
 //!    * ideal mode: `substeps` RK4 steps with i_q = i_q* held;
 //!    * dq mode: `rate_multiple` current-loop samples, each computing (u_d, u_q) from the
@@ -174,7 +175,7 @@ impl Simulation {
                         omega: x[1],
                         theta_meas: theta_m,
                         omega_meas: omega_m,
-                        iq_ref: cmd.iq_ref,
+                        iq_ref: iq,
                         iq,
                         id: 0.0,
                         ud: f64::NAN,
@@ -183,7 +184,7 @@ impl Simulation {
                         e_hat: tel.e_hat.unwrap_or(f64::NAN),
                         load_torque: p.load_torque,
                         p_copper: 1.5 * p.r * iq * iq,
-                        saturated: cmd.saturated,
+                        saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
                         fault: cmd.fault.0,
                         event,
                     });
@@ -246,7 +247,7 @@ impl Simulation {
                                 omega: x[1],
                                 theta_meas: theta_m,
                                 omega_meas: omega_m,
-                                iq_ref: cmd.iq_ref,
+                                iq_ref,
                                 iq: x[3],
                                 id: x[2],
                                 ud: u.d,
@@ -255,7 +256,7 @@ impl Simulation {
                                 e_hat: tel.e_hat.unwrap_or(f64::NAN),
                                 load_torque: p.load_torque,
                                 p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
-                                saturated: cmd.saturated,
+                                saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
                                 fault: cmd.fault.0,
                                 event,
                             });

@@ -23,7 +23,9 @@ pub struct Row {
     pub theta_meas: f64,
     /// Speed the controller saw (measured, estimated or noisy), rad/s.
     pub omega_meas: f64,
-    /// Controller output i_q* computed at t, A (before the drive's current limit).
+    /// Current command i_q* computed at t and sent to the current source (ideal mode) or the
+    /// current loop (dq mode), A: the controller's output after its own output limit and
+    /// after the drive's current limit `current.limit`.
     pub iq_ref: f64,
     /// True q-axis current at t, A (ideal mode: the applied, drive-limited i_q*).
     pub iq: f64,
@@ -41,7 +43,8 @@ pub struct Row {
     pub load_torque: f64,
     /// Copper loss power 1.5·R·(i_d² + i_q²) at t with the true R, W.
     pub p_copper: f64,
-    /// The controller's output was clipped by its limit.
+    /// The command was clipped at this sample: by the controller's own output limit or by the
+    /// drive's current limit (`|controller output| > current.limit`).
     pub saturated: bool,
     /// Fault bits the controller raised at this sample (`pmsm_control::Fault`).
     pub fault: u16,

@@ -126,7 +126,9 @@ fn dq_drive_current_follows_its_command_and_respects_the_limits() {
     let tr = pd_trace(cfg.clone());
     // The current limit clips i_q* at 11.1 A; the true current follows it within the
     // current-loop bandwidth (1 kHz): a few samples after the command settles.
-    assert!(tr.iq_ref[0] > 11.1, "the step asks for more than the limit");
+    // PD asks kp·1 rad = 30 A at t = 0: the row records the clipped command and the clip.
+    assert_eq!(tr.iq_ref[0], 11.1, "the row records the command sent to the current loop");
+    assert!(tr.saturated[0]);
     assert!(
         tr.iq.iter().all(|&i| i.abs() < 11.1 * 1.2),
         "max {}",
@@ -135,7 +137,7 @@ fn dq_drive_current_follows_its_command_and_respects_the_limits() {
     // 2 ms into the step: θ ≈ 0.01 rad, ω ≈ 11 rad/s, PD asks ≈ 19 A, clipped to 11.1 A since
     // t = 0; the current loop (1 kHz bandwidth, τ = 0.16 ms) has followed it.
     let k = 20;
-    assert!(tr.iq_ref[..=k].iter().all(|&i| i > 11.1));
+    assert!(tr.iq_ref[..=k].iter().all(|&i| i == 11.1) && tr.saturated[..=k].iter().all(|&s| s));
     assert!((tr.iq[k] - 11.1).abs() < 0.5, "iq {} at {}", tr.iq[k], tr.t[k]);
     // Voltage vector within V_dc/√3; with the one-sample delay the first applied voltage is 0.
     let vmax = 300.0 / 3f64.sqrt();
@@ -146,15 +148,70 @@ fn dq_drive_current_follows_its_command_and_respects_the_limits() {
     assert!(tr.theta_meas.iter().all(|&x| ((x / lsb) - (x / lsb).round()).abs() < 1e-6));
 }
 
+/// Commands `amp·sin(2π k/100)` at sample k and reports its own limit as active at every
+/// 100th sample (where the sine is 0, so the drive limit cannot be the reason).
+struct Sine {
+    k: u64,
+    amp: f64,
+}
+
+impl Sine {
+    fn at(&self, k: u64) -> f64 {
+        self.amp * (std::f64::consts::TAU * k as f64 / 100.0).sin()
+    }
+}
+
+impl PositionController<f64> for Sine {
+    fn update(&mut self, _: &Reference<f64>, _: &Measurement<f64>) -> Command<f64> {
+        let c =
+            Command { iq_ref: self.at(self.k), saturated: self.k % 100 == 0, fault: Fault::NONE };
+        self.k += 1;
+        c
+    }
+    fn reset(&mut self) {
+        self.k = 0;
+    }
+    fn telemetry(&self) -> Telemetry<f64> {
+        Telemetry::default()
+    }
+}
+
 #[test]
-fn ideal_mode_current_limit_clips_the_applied_current() {
-    let mut cfg = base();
-    cfg.timing.duration = 0.01;
-    cfg.current = CurrentMode::Ideal(IdealCurrent { limit: Some(3.0) });
-    let sim = Simulation::new(cfg).unwrap();
-    let mut tr = Trace::new(1);
-    sim.run_with_reference(&mut hold(0.0), &mut Constant(-50.0), &mut tr).unwrap();
-    assert!(tr.iq.iter().all(|&i| i == -3.0) && tr.iq_ref.iter().all(|&i| i == -50.0));
+fn the_row_records_the_command_after_the_drive_current_limit() {
+    // A controller asking up to 10 A through a 5 A drive limit, ideal and dq modes: each row's
+    // i_q* is the command actually sent, clamp(10 sin, ±5), and `saturated` is set where
+    // either limit clipped it (|10 sin| > 5, or the controller's own flag).
+    for current in [
+        CurrentMode::Ideal(IdealCurrent { limit: Some(5.0) }),
+        CurrentMode::Dq(DqCurrent { limit: Some(5.0), ..DqCurrent::default() }),
+    ] {
+        let mut cfg = base();
+        cfg.timing.duration = 0.1;
+        cfg.current = current;
+        let sim = Simulation::new(cfg.clone()).unwrap();
+        let mut sink = (Trace::new(1), MetricsSink::new(cfg.metrics.clone()));
+        let mut c = Sine { k: 0, amp: 10.0 };
+        sim.run_with_reference(&mut hold(0.0), &mut c, &mut sink).unwrap();
+        let (tr, m) = (sink.0, sink.1.finish());
+        assert_eq!(tr.len(), 1000);
+        let mut clipped = 0;
+        for k in 0..1000u64 {
+            let want = c.at(k);
+            let i = k as usize;
+            assert_eq!(tr.iq_ref[i], want.clamp(-5.0, 5.0), "row {k}");
+            assert!(tr.iq_ref[i].abs() <= 5.0);
+            let sat = want.abs() > 5.0 || k % 100 == 0;
+            assert_eq!(tr.saturated[i], sat, "row {k}");
+            clipped += sat as u64;
+        }
+        // |sin| > 1/2 on 2/3 of a period: rows 9…41 and 59…91 of each 100 (66 rows) plus row 0.
+        assert_eq!(clipped, 10 * 67);
+        assert_eq!(m.peak_command, 5.0);
+        assert!((m.saturated_fraction - 0.67).abs() < 1e-12);
+        if matches!(cfg.current, CurrentMode::Ideal(_)) {
+            assert_eq!(tr.iq, tr.iq_ref, "ideal mode: the current is the command sent");
+        }
+    }
 }
 
 #[test]
