@@ -189,7 +189,11 @@ impl PlantParams {
         let z = self.b * inv_j * h;
         // φ = h·g1(z), (h − φ)/β = h²·g2(z), g1 = (1 − e^{−z})/z, g2 = (z − 1 + e^{−z})/z².
         let (g1, g2) = if z < 1e-4 {
-            // Taylor series to O(z³): error below 1e-17 relative for z < 1e-4.
+            // Taylor series through z², truncation error O(z³): z³/24 ≈ 4.2e-14 relative for
+            // g1 and (z³/120)/g2 ≈ 1.7e-14 for g2 at the switch z = 1e-4, smaller below it
+            // (checked against 50-digit arithmetic). The closed form above the switch loses
+            // ≈ 2ε/z ≈ 1e-12 of g2 to cancellation in z − (1 − e^{−z}) at z = 1e-4, so the
+            // switch costs no accuracy there.
             (1.0 - z / 2.0 + z * z / 6.0, 0.5 - z / 6.0 + z * z / 24.0)
         } else {
             let em1 = -(-z).exp_m1(); // 1 − e^{−z}
