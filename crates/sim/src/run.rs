@@ -26,7 +26,8 @@ use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use crate::trace::Trace;
 use pmsm_control::{
-    clamp_or, CurrentLoop, Dq, Measurement, PositionController, Reference, ReferenceGenerator,
+    clamp_or, Command, CurrentLoop, Dq, Measurement, PositionController, Reference,
+    ReferenceGenerator, Telemetry,
 };
 
 /// A source of the position reference at time t (s).
@@ -160,34 +161,12 @@ impl Simulation {
                     }
                     let (theta_m, omega_m) = sensors.position(x[0], x[1]);
                     let r = reference.at(t);
-                    let cmd = controller.update(
-                        &r,
-                        &Measurement { theta: theta_m, omega: omega_m, currents: None },
-                    );
-                    let iq = clamp_or(cmd.iq_ref, -imax, imax, 0.0);
+                    let meas = Measurement { theta: theta_m, omega: omega_m, currents: None };
+                    let sent = Sent::new(&controller.update(&r, &meas), imax);
+                    let iq = sent.iq_ref;
+                    let at = At { k, t, event, r: &r, m: &meas };
                     let tel = controller.telemetry();
-                    sink.record(&Row {
-                        k,
-                        t,
-                        theta_ref: r.theta,
-                        omega_ref: r.omega,
-                        theta: x[0],
-                        omega: x[1],
-                        theta_meas: theta_m,
-                        omega_meas: omega_m,
-                        iq_ref: iq,
-                        iq,
-                        id: 0.0,
-                        ud: f64::NAN,
-                        uq: f64::NAN,
-                        s: tel.s.unwrap_or(f64::NAN),
-                        e_hat: tel.e_hat.unwrap_or(f64::NAN),
-                        load_torque: p.load_torque,
-                        p_copper: 1.5 * p.r * iq * iq,
-                        saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
-                        fault: cmd.fault.0,
-                        event,
-                    });
+                    sink.record(&row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, &p));
                     if exact {
                         if event {
                             zoh = p.zoh(ts); // J or B may have changed
@@ -223,12 +202,9 @@ impl Simulation {
                     let (theta_m, omega_m) = sensors.position(x[0], x[1]);
                     let mut i_m = sensors.currents(x[2], x[3]);
                     let r = reference.at(t);
-                    let cmd = controller.update(
-                        &r,
-                        &Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) },
-                    );
-                    let iq_ref = clamp_or(cmd.iq_ref, -imax, imax, 0.0);
-                    let i_ref = Dq { d: 0.0, q: iq_ref };
+                    let meas = Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) };
+                    let sent = Sent::new(&controller.update(&r, &meas), imax);
+                    let i_ref = Dq { d: 0.0, q: sent.iq_ref };
                     for j in 0..m {
                         if j > 0 {
                             i_m = sensors.currents(x[2], x[3]);
@@ -237,29 +213,9 @@ impl Simulation {
                         let v = inverter(v, vmax);
                         let u = if dq.delay { std::mem::replace(&mut pending, v) } else { v };
                         if j == 0 {
+                            let at = At { k, t, event, r: &r, m: &meas };
                             let tel = controller.telemetry();
-                            sink.record(&Row {
-                                k,
-                                t,
-                                theta_ref: r.theta,
-                                omega_ref: r.omega,
-                                theta: x[0],
-                                omega: x[1],
-                                theta_meas: theta_m,
-                                omega_meas: omega_m,
-                                iq_ref,
-                                iq: x[3],
-                                id: x[2],
-                                ud: u.d,
-                                uq: u.q,
-                                s: tel.s.unwrap_or(f64::NAN),
-                                e_hat: tel.e_hat.unwrap_or(f64::NAN),
-                                load_torque: p.load_torque,
-                                p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
-                                saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
-                                fault: cmd.fault.0,
-                                event,
-                            });
+                            sink.record(&row(&at, &sent, &tel, x, u, &p));
                         }
                         p.step_dq(&mut x, u, h, sub);
                     }
@@ -298,6 +254,77 @@ impl Simulation {
         let mut sink = MetricsSink::new(self.cfg.metrics.clone());
         self.run_with_reference(reference, &mut c, &mut sink)?;
         Ok(sink.finish())
+    }
+}
+
+/// The voltages of an ideal-mode row: not applicable.
+const NO_VOLTAGE: Dq<f64> = Dq { d: f64::NAN, q: f64::NAN };
+
+/// The command as sent to the current source or current loop: the controller's output after
+/// the drive's current limit `imax` (A; ∞ without one).
+#[derive(Clone, Copy, Debug)]
+struct Sent {
+    /// Sent command, A (NaN → 0).
+    iq_ref: f64,
+    /// Clipped by the controller's own limit or by the drive's.
+    saturated: bool,
+    /// The controller's fault bits.
+    fault: u16,
+}
+
+impl Sent {
+    #[inline(always)]
+    fn new(cmd: &Command<f64>, imax: f64) -> Self {
+        Sent {
+            iq_ref: clamp_or(cmd.iq_ref, -imax, imax, 0.0),
+            saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
+            fault: cmd.fault.0,
+        }
+    }
+}
+
+/// Where the loop is at a sample: index, time, events, and what the controller saw.
+struct At<'a> {
+    k: u64,
+    t: f64,
+    event: bool,
+    r: &'a Reference<f64>,
+    m: &'a Measurement<f64>,
+}
+
+/// The one place a [`Row`] is built (both current modes): the true state
+/// `x` = (θ, ω, i_d, i_q) at t (ideal mode: i_d = 0, i_q = the sent command), the voltages
+/// `u` applied from t (NaN in ideal mode), the plant's parameters in force.
+#[inline(always)]
+fn row(
+    at: &At<'_>,
+    sent: &Sent,
+    tel: &Telemetry<f64>,
+    x: [f64; 4],
+    u: Dq<f64>,
+    p: &PlantParams,
+) -> Row {
+    Row {
+        k: at.k,
+        t: at.t,
+        theta_ref: at.r.theta,
+        omega_ref: at.r.omega,
+        theta: x[0],
+        omega: x[1],
+        theta_meas: at.m.theta,
+        omega_meas: at.m.omega,
+        iq_ref: sent.iq_ref,
+        iq: x[3],
+        id: x[2],
+        ud: u.d,
+        uq: u.q,
+        s: tel.s.unwrap_or(f64::NAN),
+        e_hat: tel.e_hat.unwrap_or(f64::NAN),
+        load_torque: p.load_torque,
+        p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
+        saturated: sent.saturated,
+        fault: sent.fault,
+        event: at.event,
     }
 }
 
