@@ -587,3 +587,18 @@ fn golden_load_step_deviation_is_what_k3_s_needs_to_carry_the_load() {
     assert!(f(1, "peak_abs_error") > lo);
     assert_eq!(f(1, "recovery_time"), 0.0);
 }
+
+#[test]
+fn controller_fault_exits_1_and_writes_nothing() {
+    // A 1e300 rad reference is beyond every controller's input bounds (1e6 rad): each faults
+    // at the first sample and outputs 0 A. That is a failed run, not a result.
+    let text = fig3_text().replace("high = 4.0\n", "high = 1e300\n");
+    assert!(text.contains("high = 1e300"));
+    let (dir, path) = write_scenario(&text);
+    let out = dir.path().join("out");
+    pmsm().arg("run").arg(&path).arg("--out").arg(&out).assert().code(1).stderr(
+        predicate::str::contains("controller fault at t = 0.000000 s")
+            .and(predicate::str::contains("input beyond bounds")),
+    );
+    assert!(!out.exists());
+}

@@ -31,11 +31,11 @@ impl Loaded {
 
 impl Document {
     /// A simulator error about this document: a validation error located at its path; a
-    /// divergence as an error about the whole document.
+    /// divergence or a controller fault as an error about the whole document.
     pub fn sim_error(&self, e: &SimError) -> LocatedError {
         match e {
             SimError::Invalid { path, message } => self.error_at_dotted(path, message),
-            d @ SimError::Diverged { .. } => LocatedError::whole(self.name(), d.to_string()),
+            other => LocatedError::whole(self.name(), other.to_string()),
         }
     }
 }

@@ -1,5 +1,6 @@
 //! The one error type of the simulator: a bad configuration (naming the dotted key path of
-//! the scenario file) or a run that diverged (naming the simulated time).
+//! the scenario file), a run that diverged or a run whose controller faulted (both naming
+//! the simulated time).
 
 use std::fmt;
 
@@ -24,6 +25,45 @@ pub enum SimError {
         /// Which quantity and its value, e.g. `"|omega| = 3.2e5 rad/s > 1e4"`.
         message: String,
     },
+    /// The run stopped at the first sample where the controller raised a fault
+    /// (`pmsm_control::Fault`: a non-finite or out-of-bounds reference or measurement, a
+    /// non-finite internal state, a supervisor trip). A faulted controller outputs the safe
+    /// command (0 A), so a run that carried on would silently measure a dead drive.
+    ControllerFault {
+        /// Time of the faulted sample, s (its row, with the fault bits and the 0 A safe
+        /// command, is the last one the sink received).
+        time: f64,
+        /// The fault bits (`pmsm_control::Fault.0`).
+        fault: u16,
+        /// The fault bits in words, comma separated, e.g. `"input beyond bounds"`.
+        message: String,
+    },
+}
+
+/// The names of the bits of a `pmsm_control::Fault` set, comma separated (unknown bits as
+/// `bit N`); `"none"` for an empty set.
+pub(crate) fn fault_names(fault: u16) -> String {
+    use pmsm_control::Fault;
+    const NAMES: [(Fault, &str); 6] = [
+        (Fault::NON_FINITE_INPUT, "non-finite input"),
+        (Fault::ABSURD_INPUT, "input beyond bounds"),
+        (Fault::NON_FINITE_STATE, "non-finite internal state"),
+        (Fault::FOLLOWING_ERROR, "following error beyond its bound"),
+        (Fault::OVERSPEED, "overspeed"),
+        (Fault::STALE_MEASUREMENT, "stale measurement"),
+    ];
+    let known = NAMES.iter().fold(0u16, |a, (f, _)| a | f.0);
+    let mut parts: Vec<String> = NAMES
+        .iter()
+        .filter(|(f, _)| Fault(fault).contains(*f))
+        .map(|(_, n)| n.to_string())
+        .collect();
+    parts.extend((0..16).filter(|b| fault & !known & (1 << b) != 0).map(|b| format!("bit {b}")));
+    if parts.is_empty() {
+        "none".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 impl SimError {
@@ -41,11 +81,16 @@ impl SimError {
         SimError::Invalid { path, message: e.to_string() }
     }
 
-    /// The dotted key path for [`SimError::Invalid`], `None` for a divergence.
+    /// A [`SimError::ControllerFault`] at `time` for the fault bits `fault`.
+    pub fn controller_fault(time: f64, fault: u16) -> Self {
+        SimError::ControllerFault { time, fault, message: fault_names(fault) }
+    }
+
+    /// The dotted key path for [`SimError::Invalid`], `None` for a run failure.
     pub fn path(&self) -> Option<&str> {
         match self {
             SimError::Invalid { path, .. } => Some(path),
-            SimError::Diverged { .. } => None,
+            SimError::Diverged { .. } | SimError::ControllerFault { .. } => None,
         }
     }
 }
@@ -56,6 +101,12 @@ impl fmt::Display for SimError {
             SimError::Invalid { path, message } => write!(f, "invalid `{path}`: {message}"),
             SimError::Diverged { time, message } => {
                 write!(f, "simulation diverged at t = {time:.6} s: {message}")
+            }
+            SimError::ControllerFault { time, fault, message } => {
+                write!(
+                    f,
+                    "controller fault at t = {time:.6} s: {message} (fault bits {fault:#06x})"
+                )
             }
         }
     }
@@ -100,5 +151,21 @@ pub(crate) mod check {
         } else {
             Err(SimError::invalid(path, format!("must be in [{lo}, {hi}], got {v}")))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fault_names_name_every_bit() {
+        assert_eq!(fault_names(0), "none");
+        assert_eq!(fault_names(1 << 1), "input beyond bounds");
+        // Bits 0, 2 and 10 are named; bit 5 is unknown to this version.
+        assert_eq!(
+            fault_names(1 | 1 << 2 | 1 << 5 | 1 << 10),
+            "non-finite input, non-finite internal state, stale measurement, bit 5"
+        );
     }
 }

@@ -184,7 +184,8 @@ pub struct Metrics {
     /// Fraction of rows whose command was clipped, by the controller's output limit or the
     /// drive's current limit ([`Row::saturated`]).
     pub saturated_fraction: f64,
-    /// Number of rows with a controller fault bit set.
+    /// Number of rows with a controller fault bit set (0 for a run that finished: the loop
+    /// stops at the first faulted sample; at most 1 for the rows of a faulted run).
     pub fault_rows: u64,
 }
 

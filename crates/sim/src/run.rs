@@ -7,7 +7,9 @@
 //! 3. evaluate the reference θ_d(t), θ̇_d(t), θ̈_d(t);
 //! 4. the controller computes i_q*; the drive's current limit clips it;
 //! 5. the row is handed to the sink (plant state at t, the command as sent to the current
-//!    source or current loop after both limits, [`Row::iq_ref`]);
+//!    source or current loop after both limits, [`Row::iq_ref`]); if the controller raised
+//!    a fault at this sample the run stops here with [`SimError::ControllerFault`] at t
+//!    (the faulted row is the last one the sink sees);
 //! 6. integrate the plant over [t, t + T_s) with the command held (zero-order hold):
 //!    * ideal mode: `substeps` RK4 steps with i_q = i_q* held;
 //!    * dq mode: `rate_multiple` current-loop samples, each computing (u_d, u_q) from the
@@ -167,6 +169,9 @@ impl Simulation {
                     let at = At { k, t, event, r: &r, m: &meas };
                     let tel = controller.telemetry();
                     sink.record(&row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, &p));
+                    if sent.fault != 0 {
+                        return Err(faulted(t, sent.fault));
+                    }
                     if exact {
                         if event {
                             zoh = p.zoh(ts); // J or B may have changed
@@ -216,6 +221,9 @@ impl Simulation {
                             let at = At { k, t, event, r: &r, m: &meas };
                             let tel = controller.telemetry();
                             sink.record(&row(&at, &sent, &tel, x, u, &p));
+                            if sent.fault != 0 {
+                                return Err(faulted(t, sent.fault));
+                            }
                         }
                         p.step_dq(&mut x, u, h, sub);
                     }
@@ -326,6 +334,13 @@ fn row(
         fault: sent.fault,
         event: at.event,
     }
+}
+
+/// The error that stops a run at the first faulted sample (off the hot path).
+#[cold]
+#[inline(never)]
+fn faulted(t: f64, fault: u16) -> SimError {
+    SimError::controller_fault(t, fault)
 }
 
 /// Average-value inverter: the applied vector is the commanded one scaled into the circle

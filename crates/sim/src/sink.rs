@@ -46,7 +46,8 @@ pub struct Row {
     /// The command was clipped at this sample: by the controller's own output limit or by the
     /// drive's current limit (`|controller output| > current.limit`).
     pub saturated: bool,
-    /// Fault bits the controller raised at this sample (`pmsm_control::Fault`).
+    /// Fault bits the controller raised at this sample (`pmsm_control::Fault`). Non-zero only
+    /// on the last row of a run: the loop stops there with `SimError::ControllerFault`.
     pub fault: u16,
     /// At least one scheduled event took effect at this sample.
     pub event: bool,

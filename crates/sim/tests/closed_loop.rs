@@ -76,6 +76,59 @@ fn a_runaway_stops_with_the_time_it_happened() {
     assert!(matches!(err, SimError::Diverged { time, .. } if (time - 1e-4).abs() < 1e-15), "{err}");
 }
 
+#[test]
+fn a_controller_fault_stops_the_run_at_that_sample() {
+    // The adaptive controller checks |θ_d| ≤ bounds.angle = 1e6 rad: a 2e6 rad reference
+    // faults it at the first sample. The run stops at t = 0 with the fault named, in both
+    // current modes; the sink saw exactly the faulted row (zero command, fault bit set).
+    for current in
+        [CurrentMode::Ideal(IdealCurrent::default()), CurrentMode::Dq(DqCurrent::default())]
+    {
+        let mut cfg = base();
+        cfg.current = current;
+        cfg.reference = ReferenceConfig::Step { amplitude: 2e6, time: 0.0 };
+        let sim = Simulation::new(cfg).unwrap();
+        let mut c = sim.controller(0).unwrap();
+        let mut tr = Trace::new(1);
+        let err = sim.run(&mut c, &mut tr).unwrap_err();
+        match &err {
+            SimError::ControllerFault { time, fault, message } => {
+                assert_eq!(*time, 0.0);
+                assert_eq!(*fault, Fault::ABSURD_INPUT.0);
+                assert_eq!(message, "input beyond bounds");
+            }
+            e => panic!("expected a controller fault, got {e}"),
+        }
+        assert!(err.to_string().contains("controller fault at t = 0.000000 s"), "{err}");
+        assert_eq!(err.path(), None);
+        assert_eq!(tr.len(), 1);
+        assert_eq!((tr.iq_ref[0], tr.fault[0]), (0.0, Fault::ABSURD_INPUT.0));
+    }
+    // A fault later in the run stops it at that sample: a controller faulting at sample 250.
+    struct NanAt(u64);
+    impl PositionController<f64> for NanAt {
+        fn update(&mut self, _: &Reference<f64>, _: &Measurement<f64>) -> Command<f64> {
+            self.0 = self.0.saturating_sub(1);
+            if self.0 == 0 {
+                Command::safe(Fault::NON_FINITE_INPUT | Fault::OVERSPEED)
+            } else {
+                Command { iq_ref: 0.0, saturated: false, fault: Fault::NONE }
+            }
+        }
+        fn reset(&mut self) {}
+        fn telemetry(&self) -> Telemetry<f64> {
+            Telemetry::default()
+        }
+    }
+    let sim = Simulation::new(base()).unwrap();
+    let mut tr = Trace::new(1);
+    let err = sim.run_with_reference(&mut hold(0.0), &mut NanAt(251), &mut tr).unwrap_err();
+    let SimError::ControllerFault { time, message, .. } = err else { panic!("{err}") };
+    assert!((time - 250.0 * 1e-4).abs() < 1e-15, "{time}");
+    assert_eq!(message, "non-finite input, overspeed");
+    assert_eq!(tr.len(), 251);
+}
+
 /// A realistic drive scenario: dq currents, current loop with delay, current limit,
 /// encoder + PLL, noise on position and currents.
 fn noisy_drive(seed: u64) -> pmsm_sim::SimConfig {

@@ -168,8 +168,9 @@ fn group_labels(m: &Meta) -> Vec<String> {
     out
 }
 
-/// Runs one (run, grid point, controller). Never fails: a divergence or an invalid sampled
-/// plant is recorded in the row.
+/// Runs one (run, grid point, controller). Never fails: a divergence, a controller fault
+/// (status `diverged`, message `controller fault: …`) or an invalid sampled plant is
+/// recorded in the row.
 pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) -> Record {
     let nc = plan.controllers.len();
     let mut doc = plan.docs.get(grid * nc + controller).cloned().unwrap_or_default();
@@ -187,6 +188,10 @@ pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) ->
         Ok(cfg) => match Simulation::new(cfg).and_then(|sim| sim.run_metrics(0)) {
             Ok(m) => Ok(m),
             Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
+            // A controller fault stops the run like a divergence: recorded, not dropped.
+            Err(SimError::ControllerFault { time, message, .. }) => {
+                Err(Status::Diverged { time, message: format!("controller fault: {message}") })
+            }
             Err(e @ SimError::Invalid { .. }) => Err(Status::Invalid { message: e.to_string() }),
         },
     };

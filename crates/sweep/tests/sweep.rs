@@ -449,3 +449,40 @@ fn a_base_path_is_resolved_from_the_spec_file_directory() {
     let expect = FIG3.lines().position(|l| l.starts_with("j = 1.32e-3")).unwrap() + 1;
     assert_eq!(l.line, u32::try_from(expect).ok(), "{e}");
 }
+
+#[test]
+fn a_controller_fault_is_recorded_like_a_divergence() {
+    // The adaptive controller's input bounds default to |θ| ≤ 1e6 rad: a 2e6 rad reference
+    // faults the controller at the first sample, t = 0; a 4 rad one runs normally.
+    let spec = r#"
+name = "fault"
+base = "fig3"
+runs = 1
+seed = 1
+controllers = ["adaptive"]
+[set]
+"timing.duration" = 0.05
+"timing.substeps" = 2
+friction.kind = "none"
+[[grid]]
+path = "reference.high"
+values = [4.0, 2e6]
+"#;
+    let d = tmp();
+    let r = run(spec, "fault.toml", None, &opts(1), d.path()).unwrap();
+    assert_eq!(r.rows, 2, "the faulted run is recorded, not dropped");
+    let csv = read(&d.path().join("runs.csv"));
+    let (st, div, t, msg, iae) = (
+        col(&csv, "status"),
+        col(&csv, "diverged"),
+        col(&csv, "divergence_time"),
+        col(&csv, "message"),
+        col(&csv, "iae"),
+    );
+    let rs = rows(&csv);
+    assert_eq!(rs[0][st], "ok", "{:?}", rs[0]);
+    assert_eq!((rs[1][st].as_str(), rs[1][div].as_str()), ("diverged", "true"), "{:?}", rs[1]);
+    assert_eq!(rs[1][t].parse::<f64>().unwrap(), 0.0);
+    assert!(rs[1][msg].contains("controller fault") && rs[1][msg].contains("input beyond bounds"));
+    assert!(rs[1][iae].is_empty());
+}

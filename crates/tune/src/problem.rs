@@ -466,9 +466,16 @@ impl Problem {
             Ok(_) => {
                 Outcome::Finished { metrics: Box::new(sink.0.finish()), peak_current: sink.1 .0 }
             }
+            // A controller fault stops the run like a divergence and is penalised the same
+            // way (a gain that makes the controller fault is as bad as one that diverges).
             Err(SimError::Diverged { time, message }) => {
                 Outcome::Diverged { time, duration: sim.config().timing.duration, message }
             }
+            Err(e @ SimError::ControllerFault { time, .. }) => Outcome::Diverged {
+                time,
+                duration: sim.config().timing.duration,
+                message: e.to_string(),
+            },
             Err(e) => Outcome::Invalid { message: e.to_string() },
         }
     }
