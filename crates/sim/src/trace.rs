@@ -24,7 +24,8 @@ pub struct Trace {
     pub theta_meas: Vec<f64>,
     /// ω seen by the controller, rad/s.
     pub omega_meas: Vec<f64>,
-    /// i_q* (controller output), A.
+    /// i_q* sent to the current source / current loop, after the controller's limit and the
+    /// drive's `current.limit`, A.
     pub iq_ref: Vec<f64>,
     /// i_q (true), A.
     pub iq: Vec<f64>,
@@ -42,7 +43,7 @@ pub struct Trace {
     pub load_torque: Vec<f64>,
     /// Copper loss power, W.
     pub p_copper: Vec<f64>,
-    /// Output clipped by the controller's limit.
+    /// Command clipped by the controller's limit or the drive's current limit.
     pub saturated: Vec<bool>,
     /// Controller fault bits.
     pub fault: Vec<u16>,

@@ -15,8 +15,8 @@ use pmsm_sim::Metrics;
 /// | `settling_time` | max over steps of the 2 % settling time; empty if a step never settles or there is no step | s |
 /// | `rise_time` | max over steps of the 10–90 % rise time; empty if a step never reaches 90 % | s |
 /// | `overshoot` | max over steps | % |
-/// | `peak_deviation` | max over events of the peak \|e\| after the event; empty without events | rad |
-/// | `recovery_time` | max over events of the recovery time; empty if one never recovers | s |
+/// | `peak_deviation` | max over events of the deviation the event causes, max \|e − e(t_event⁻)\| over its window; empty without events | rad |
+/// | `recovery_time` | max over events of the time until \|e − e(t_event⁻)\| stays within `metrics.recovery_band`; empty if one never recovers | s |
 /// | `peak_command` | max \|i_q*\| | A |
 /// | `rms_command` | RMS of i_q* | A |
 /// | `copper_loss` | ∫1.5 R (i_d² + i_q²) dt | J |
