@@ -722,7 +722,7 @@ pub fn assumptions() -> Vec<String> {
         "The figures use the runs WITH friction, because §5 lists the friction parameters among the simulation parameters; every figure is also run without friction and both are reported.",
         "Events take effect at the first sample at or after their time (here exactly on a sample).",
         "The claims are qualitative in the paper; the metrics and thresholds that test them (in the claims table) are this project's.",
-        "fig3-drive (SPEC §4): dq model with PI current loops at 20 kHz, V_dc = 300 V (|u| ≤ V_dc/√3), one-sample computation delay, current limit 3× rated = 11.1 A (also the controllers' output limit), 4096-count encoder with a 100 Hz PLL speed estimator, seeded noise (θ 0.2 mrad, currents 20 mA), trapezoidal moves (40 rad/s, 2000 rad/s²) instead of steps, adaptive safeguards on (dead zone 0.5 rad/s, leakage 0.1 1/s, Ê ∈ [0, 10] A, frozen while clipped).",
+        "fig3-drive (SPEC §4): dq model with PI current loops at 20 kHz, V_dc = 300 V (|u| ≤ V_dc/√3), one-sample computation delay, current limit 3× rated = 11.1 A (also the controllers' output limit), 4096-count encoder with a 100 Hz PLL speed estimator, seeded noise (θ 0.2 mrad, currents 20 mA), trapezoidal moves (40 rad/s, 2000 rad/s²) instead of steps, adaptive safeguards on (dead zone 0.5 rad/s, leakage 0.1 1/s, Ê ∈ [0, 10] A, frozen while clipped), and the drive's supervisor (following error ≤ 2π rad, |ω| ≤ 200 rad/s, watchdog 1 ms; a trip would stop the run).",
     ]
     .iter()
     .map(|s| s.to_string())

@@ -11,7 +11,7 @@ use crate::events::Event;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
-use pmsm_control::{CurrentLoopConfig, ReferenceConfig, VelocityEstimatorConfig};
+use pmsm_control::{CurrentLoopConfig, ReferenceConfig, SupervisorConfig, VelocityEstimatorConfig};
 use serde::{Deserialize, Serialize};
 
 /// A complete scenario: plant, drive, sensors, reference, controllers, events, metrics.
@@ -50,6 +50,12 @@ pub struct SimConfig {
     pub metrics: MetricsConfig,
     /// Runaway bounds that stop a diverging run.
     pub limits: RunawayLimits,
+    /// The drive's supervisor beside the controller ([`pmsm_control::Supervisor`]: following
+    /// error, overspeed, stale-input watchdog), fed the same measurement as the controller
+    /// every sample. A trip forces the safe command and stops the run with
+    /// [`SimError::ControllerFault`] naming the fault. TOML table `[supervisor]`; absent =
+    /// no supervisor (paper mode).
+    pub supervisor: Option<SupervisorConfig<f64>>,
     /// Trace output options.
     pub output: Output,
 }
@@ -72,6 +78,7 @@ impl Default for SimConfig {
             events: Vec::new(),
             metrics: MetricsConfig::default(),
             limits: RunawayLimits::default(),
+            supervisor: None,
             output: Output::default(),
         }
     }
@@ -378,6 +385,10 @@ impl SimConfig {
         check::non_negative("noise.current", self.noise.current)?;
         pmsm_control::ReferenceGenerator::new(self.reference)
             .map_err(|e| SimError::from_control("reference", e))?;
+        if let Some(sc) = self.supervisor {
+            pmsm_control::Supervisor::new(sc, t.ts)
+                .map_err(|e| SimError::from_control("supervisor", e))?;
+        }
         let mut names = std::collections::HashMap::new();
         for (i, c) in self.controllers.iter().enumerate() {
             let prefix = format!("controllers[{i}]");

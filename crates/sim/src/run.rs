@@ -147,6 +147,13 @@ impl Simulation {
         let nsub = cfg.timing.substeps;
         let h = ts / nsub as f64;
         let lim = &cfg.limits;
+        let mut supervisor = match cfg.supervisor {
+            Some(sc) => Some(
+                pmsm_control::Supervisor::new(sc, ts)
+                    .map_err(|e| SimError::from_control("supervisor", e))?,
+            ),
+            None => None,
+        };
 
         match &cfg.current {
             CurrentMode::Ideal(ideal) => {
@@ -164,7 +171,8 @@ impl Simulation {
                     let (theta_m, omega_m) = sensors.position(x[0], x[1]);
                     let r = reference.at(t);
                     let meas = Measurement { theta: theta_m, omega: omega_m, currents: None };
-                    let sent = Sent::new(&controller.update(&r, &meas), imax);
+                    let cmd = supervise(&mut supervisor, &r, &meas, controller.update(&r, &meas));
+                    let sent = Sent::new(&cmd, imax);
                     let iq = sent.iq_ref;
                     let at = At { k, t, event, r: &r, m: &meas };
                     let tel = controller.telemetry();
@@ -208,7 +216,8 @@ impl Simulation {
                     let mut i_m = sensors.currents(x[2], x[3]);
                     let r = reference.at(t);
                     let meas = Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) };
-                    let sent = Sent::new(&controller.update(&r, &meas), imax);
+                    let cmd = supervise(&mut supervisor, &r, &meas, controller.update(&r, &meas));
+                    let sent = Sent::new(&cmd, imax);
                     let i_ref = Dq { d: 0.0, q: sent.iq_ref };
                     for j in 0..m {
                         if j > 0 {
@@ -333,6 +342,25 @@ fn row(
         saturated: sent.saturated,
         fault: sent.fault,
         event: at.event,
+    }
+}
+
+/// Passes the controller's command through the drive's supervisor, if there is one: a trip
+/// (latched) forces the safe command and sets its fault bits, which stop the run.
+#[inline(always)]
+fn supervise(
+    supervisor: &mut Option<pmsm_control::Supervisor<f64>>,
+    r: &pmsm_control::Reference<f64>,
+    m: &Measurement<f64>,
+    cmd: pmsm_control::Command<f64>,
+) -> pmsm_control::Command<f64> {
+    match supervisor {
+        None => cmd,
+        Some(s) => {
+            // The simulated drive delivers a fresh measurement every sample.
+            s.check(r, m, true);
+            s.gate(cmd)
+        }
     }
 }
 
