@@ -1,6 +1,8 @@
 //! Sliding-mode family: hand-computed outputs, sgn(0) = 0, f32/f64 agreement, and closed-loop
 //! behaviour on a double integrator written here (exact zero-order-hold integration).
 
+mod common;
+use common::to_f32;
 use pmsm_control::{
     AdaptiveConfig, Measurement, NominalModel, OutputLimit, PositionController, Reference,
     SlidingMode, SlidingModeConfig, SuperTwisting, SuperTwistingConfig, Switching,
@@ -189,25 +191,6 @@ fn switchings_f64() -> [(Switching<f64>, f64); 5] {
         (Switching::PowerRate { q: 5.0, alpha: 0.6 }, 0.5),
         (Switching::Adaptive(a), 5.0),
     ]
-}
-
-fn to_f32(sw: Switching<f64>) -> Switching<f32> {
-    match sw {
-        Switching::Sign { q } => Switching::Sign { q: q as f32 },
-        Switching::Saturation { q, phi } => Switching::Saturation { q: q as f32, phi: phi as f32 },
-        Switching::PowerRate { q, alpha } => {
-            Switching::PowerRate { q: q as f32, alpha: alpha as f32 }
-        }
-        Switching::Adaptive(a) => Switching::Adaptive(AdaptiveConfig {
-            gamma: a.gamma as f32,
-            e_hat0: a.e_hat0 as f32,
-            dead_zone: a.dead_zone.map(|x| x as f32),
-            leakage: a.leakage.map(|x| x as f32),
-            e_hat_min: a.e_hat_min.map(|x| x as f32),
-            e_hat_max: a.e_hat_max.map(|x| x as f32),
-            freeze_on_saturation: a.freeze_on_saturation,
-        }),
-    }
 }
 
 /// The same configuration in f32 and f64 gives the same commands (relative 1e-4) over a
