@@ -688,8 +688,20 @@ fn notes(r: &Results<'_>) -> Vec<String> {
             .runs
             .iter()
             .map(|run| {
+                let moves = &run.metrics.moves;
+                let settling = if moves.is_empty() {
+                    "no planned moves".to_string()
+                } else {
+                    let (mean, settled, total) =
+                        mean_present(moves.iter().map(|m| m.settling_after_end));
+                    format!(
+                        "2 % settling after the planned move ends {} ms (mean over the {settled} of {total} moves that settle), peak error during moves {}",
+                        mean.map_or("–".into(), |t| num(1e3 * t)),
+                        mrad(moves.iter().map(|m| m.peak_error).fold(0.0, f64::max))
+                    )
+                };
                 format!(
-                    "{}: IAE {} rad·s, max |e| {}, clipped {} % of samples, steady TV(u)/s {} A/s",
+                    "{}: IAE {} rad·s, max |e| {}, {settling}, clipped {} % of samples, steady TV(u)/s {} A/s",
                     run.name,
                     num(run.metrics.iae),
                     mrad(run.metrics.max_abs_error),
@@ -850,6 +862,7 @@ mod tests {
                 })
                 .collect(),
             events: vec![],
+            moves: vec![],
             peak_command: 0.0,
             rms_command: 0.0,
             copper_loss: 0.0,

@@ -23,6 +23,11 @@
 //!   holds a steady error when the event hits (a stiction-held rotor, a proportional term
 //!   carrying a load) therefore shows no deviation unless the event moves it. For an event on
 //!   row 0 there is no earlier row; `e(t_event⁻)` is then the error of row 0.
+//! * **Planned moves** (planner-shaped references, e.g. `planned_square`): a move starts at
+//!   the first row with `θ̇_d ≠ 0` after rows with `θ̇_d = 0` and ends at the first row where
+//!   `θ̇_d = 0` again; it goes from θ_d at its start to θ_d at its end. Its settling window
+//!   runs from its end to the row before the next move, step or event (or the end of the run).
+//!   Moves are measured from their end, since the planner sets the travel time.
 //! * **Quiet rows** (for the "steady" chattering figures): rows at least `quiet_after`
 //!   seconds after the last step, event or the start of the run.
 
@@ -135,6 +140,29 @@ pub struct EventMetrics {
     pub steady_error: f64,
 }
 
+/// Response to one planned move (see the module docs): how well the servo follows the
+/// planner and how fast it settles once the planner has arrived.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MoveMetrics {
+    /// First row of the move (θ̇_d ≠ 0), s.
+    pub start: f64,
+    /// First row after it with θ̇_d = 0, s.
+    pub end: f64,
+    /// θ_d at the start, rad.
+    pub from: f64,
+    /// θ_d at the end, rad.
+    pub to: f64,
+    /// Peak tracking error while the reference moves, `max |e|` over [start, end), rad.
+    pub peak_error: f64,
+    /// Settling after the move: from `end` to the end of the last row of the window outside
+    /// `|θ − to| ≤ band·|to − from|`, s (0 if none is outside); `None` if the window's last
+    /// row is outside.
+    pub settling_after_end: Option<f64>,
+    /// Overshoot past `to` after the end, `max(0, (θ − from)/(to − from) − 1)·100`, % of the
+    /// move.
+    pub overshoot: f64,
+}
+
 /// The metrics of one run (SPEC §5). Units: rad, s, A, J.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
@@ -154,6 +182,8 @@ pub struct Metrics {
     pub steps: Vec<StepMetrics>,
     /// One entry per row where an event took effect.
     pub events: Vec<EventMetrics>,
+    /// One entry per planned move that ended (planner-shaped references only).
+    pub moves: Vec<MoveMetrics>,
     /// Peak command max |u|, A.
     pub peak_command: f64,
     /// RMS command √(∫u² dt / T), A.
@@ -213,6 +243,18 @@ struct EventAcc {
     last_e: f64,
 }
 
+#[derive(Clone, Debug)]
+struct MoveAcc {
+    start: f64,
+    from: f64,
+    peak_error: f64,
+    /// `Some((end, to))` once the reference has stopped: the settling phase.
+    end: Option<(f64, f64)>,
+    max_progress: f64,
+    last_outside_end: Option<f64>,
+    last_inside: bool,
+}
+
 /// Streaming metrics: a [`Sink`] that keeps only running sums (flat memory apart from one
 /// entry per step and per event). Call [`MetricsSink::finish`] after the run.
 #[derive(Clone, Debug)]
@@ -230,8 +272,10 @@ pub struct MetricsSink {
     final_rows: u64,
     steps: Vec<StepMetrics>,
     events: Vec<EventMetrics>,
+    moves: Vec<MoveMetrics>,
     step: Option<StepAcc>,
     event: Option<EventAcc>,
+    mv: Option<MoveAcc>,
     peak_u: f64,
     sum_u2: f64,
     copper: f64,
@@ -269,8 +313,10 @@ impl MetricsSink {
             final_rows: 0,
             steps: Vec::new(),
             events: Vec::new(),
+            moves: Vec::new(),
             step: None,
             event: None,
+            mv: None,
             peak_u: 0.0,
             sum_u2: 0.0,
             copper: 0.0,
@@ -315,6 +361,69 @@ impl MetricsSink {
         }
     }
 
+    /// Records the current move if it has ended (a move cut short by a step, an event or the
+    /// end of the run before its reference stopped is not a completed move).
+    fn close_move(&mut self) {
+        if let Some(m) = self.mv.take() {
+            if let Some((end, to)) = m.end {
+                let settling_after_end = if m.last_inside {
+                    Some(m.last_outside_end.map_or(0.0, |t| t - end))
+                } else {
+                    None
+                };
+                self.moves.push(MoveMetrics {
+                    start: m.start,
+                    end,
+                    from: m.from,
+                    to,
+                    peak_error: m.peak_error,
+                    settling_after_end,
+                    overshoot: 100.0 * (m.max_progress - 1.0).max(0.0),
+                });
+            }
+        }
+    }
+
+    /// Planned-move bookkeeping for one row (see the module docs).
+    #[inline]
+    fn track_move(&mut self, r: &Row, ae: f64, disturbed: bool) {
+        if disturbed {
+            self.close_move();
+        }
+        let moving = r.omega_ref != 0.0;
+        let was_moving = self.prev.is_some_and(|(_, _, om)| om != 0.0);
+        if moving && !was_moving {
+            self.close_move();
+            let from = self.prev.map_or(r.theta_ref, |(_, th, _)| th);
+            self.mv = Some(MoveAcc {
+                start: r.t,
+                from,
+                peak_error: ae,
+                end: None,
+                max_progress: f64::NEG_INFINITY,
+                last_outside_end: None,
+                last_inside: false,
+            });
+            return;
+        }
+        let (ts, band) = (self.ts, self.cfg.band);
+        if let Some(m) = self.mv.as_mut() {
+            if moving {
+                m.peak_error = m.peak_error.max(ae);
+                return;
+            }
+            let (_, to) = *m.end.get_or_insert((r.t, r.theta_ref));
+            let span = to - m.from;
+            if span != 0.0 {
+                m.max_progress = m.max_progress.max((r.theta - m.from) / span);
+            }
+            m.last_inside = (r.theta - to).abs() <= band * span.abs();
+            if !m.last_inside {
+                m.last_outside_end = Some(r.t + ts);
+            }
+        }
+    }
+
     fn close_event(&mut self) {
         if let Some(ev) = self.event.take() {
             let recovery_time = if ev.last_inside {
@@ -337,6 +446,7 @@ impl MetricsSink {
     pub fn finish(mut self) -> Metrics {
         self.close_step();
         self.close_event();
+        self.close_move();
         let n = self.rows.max(1) as f64;
         let duration = self.rows as f64 * self.ts;
         let steady_time = self.steady_rows as f64 * self.ts;
@@ -357,6 +467,7 @@ impl MetricsSink {
             },
             steps: self.steps,
             events: self.events,
+            moves: self.moves,
             peak_command: self.peak_u,
             rms_command: (self.sum_u2 / n).sqrt(),
             copper_loss: self.copper,
@@ -416,6 +527,7 @@ impl Sink for MetricsSink {
             self.close_event();
             self.last_disturb = r.k;
         }
+        self.track_move(r, ae, is_step || r.event);
         if is_step {
             let from = self.prev.map_or(r.theta, |(_, th, _)| th);
             self.step = Some(StepAcc {
@@ -550,6 +662,42 @@ mod tests {
 
     fn row() -> Row {
         Row { s: f64::NAN, e_hat: f64::NAN, ud: f64::NAN, uq: f64::NAN, ..Row::default() }
+    }
+
+    #[test]
+    fn planned_move_by_hand() {
+        // Reference: rest at 0 for 10 rows, a ramp of 1 rad/s for rows 10..20 (0.1 rad per
+        // row at ts = 0.1 s, θ_d,k = θ_d,k−1 + θ̇_d,k−1·ts as a planner's is), then rest at
+        // 1 rad. The plant lags the reference by 0.05 rad
+        // while it moves, overshoots to 1.03 rad at row 21, reaches 1.015 at row 22 and is
+        // at 1.01 (inside the 2 % band: |θ − 1| ≤ 0.02) from row 23 on.
+        let ts = 0.1;
+        let m = run(MetricsConfig::default(), ts, 40, |k, _| {
+            let (theta_ref, omega_ref) = match k {
+                0..=9 => (0.0, 0.0),
+                10..=19 => (0.1 * (k - 10) as f64, 1.0),
+                _ => (1.0, 0.0),
+            };
+            let theta = match k {
+                0..=9 => 0.0,
+                10..=19 => theta_ref - 0.05,
+                20 => 0.99,
+                21 => 1.03,
+                22 => 1.015,
+                _ => 1.01,
+            };
+            Row { theta_ref, omega_ref, theta, ..row() }
+        });
+        assert_eq!(m.moves.len(), 1, "{:?}", m.moves);
+        let mv = &m.moves[0];
+        assert!((mv.start - 1.0).abs() < 1e-12 && (mv.end - 2.0).abs() < 1e-12, "{mv:?}");
+        assert_eq!((mv.from, mv.to), (0.0, 1.0));
+        assert!((mv.peak_error - 0.05).abs() < 1e-12, "{mv:?}");
+        // Last row outside the band: row 21 (1.03); its end is t = 2.2 s, 0.2 s after the end.
+        assert!((mv.settling_after_end.unwrap() - 0.2).abs() < 1e-12, "{mv:?}");
+        assert!((mv.overshoot - 3.0).abs() < 1e-9, "{mv:?}");
+        // A ramp is not a step: no step metrics for it.
+        assert!(m.steps.is_empty(), "{:?}", m.steps);
     }
 
     #[test]
