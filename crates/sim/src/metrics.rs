@@ -497,6 +497,7 @@ impl Sink for MetricsSink {
         self.hp_a = tau / (tau + info.ts);
     }
 
+    #[inline(always)]
     fn record(&mut self, r: &Row) {
         let ts = self.ts;
         let e = r.theta_ref - r.theta;
