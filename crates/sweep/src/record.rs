@@ -17,6 +17,8 @@ use pmsm_sim::Metrics;
 /// | `overshoot` | max over steps | % |
 /// | `peak_deviation` | max over events of the deviation the event causes, max \|e − e(t_event⁻)\| over its window; empty without events | rad |
 /// | `recovery_time` | max over events of the time until \|e − e(t_event⁻)\| stays within `metrics.recovery_band`; empty if one never recovers | s |
+/// | `move_peak_error` | max over planned moves of the peak \|e\| while the reference moves; empty without moves | rad |
+/// | `move_settling_time` | max over planned moves of the 2 % settling time after the move ends; empty if one never settles or there is no move | s |
 /// | `peak_command` | max \|i_q*\| | A |
 /// | `rms_command` | RMS of i_q* | A |
 /// | `copper_loss` | ∫1.5 R (i_d² + i_q²) dt | J |
@@ -24,7 +26,7 @@ use pmsm_sim::Metrics;
 /// | `hf_rms`, `hf_rms_steady` | RMS of the high-passed i_q* (whole run / quiet rows) | A |
 /// | `e_hat_end`, `e_hat_max`, `e_hat_drift` | adaptive gain Ê at the end, its maximum, drift rate | A, A, A/s |
 /// | `saturated_fraction` | fraction of samples with the output clipped | – |
-pub const METRICS: [&str; 21] = [
+pub const METRICS: [&str; 23] = [
     "iae",
     "ise",
     "itae",
@@ -35,6 +37,8 @@ pub const METRICS: [&str; 21] = [
     "overshoot",
     "peak_deviation",
     "recovery_time",
+    "move_peak_error",
+    "move_settling_time",
     "peak_command",
     "rms_command",
     "copper_loss",
@@ -82,6 +86,8 @@ pub fn metric_values(m: &Metrics) -> [Option<f64>; NM] {
         Some(m.steps.iter().map(|s| s.overshoot).fold(0.0, f64::max)),
         max_or_none(&mut m.events.iter().map(|e| e.peak_deviation)),
         worst(m.events.iter().map(|e| e.recovery_time)),
+        max_or_none(&mut m.moves.iter().map(|v| v.peak_error)),
+        worst(m.moves.iter().map(|v| v.settling_after_end)),
         Some(m.peak_command),
         Some(m.rms_command),
         Some(m.copper_loss),
@@ -333,6 +339,35 @@ pub fn split_csv(line: &str) -> Result<Vec<String>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn planned_moves_fill_the_move_columns_and_steps_leave_them_empty() {
+        // Ideal current, frictionless, exact integrator, planned square 0 → 1 rad (moves of
+        // 1 rad at 40 rad/s, 2000 rad/s²), the paper's adaptive controller, 1 s.
+        let text = "[timing]\nduration = 1.0\nintegrator = \"exact\"\n\
+                    [reference]\nkind = \"planned_square\"\nlow = 0.0\nhigh = 1.0\n\
+                    period = 1.0\nv_max = 40.0\na_max = 2000.0\n\
+                    [[controllers]]\nkind = \"sliding_mode\"\nc = 100.0\nk = 5.0\n\
+                    switching = { kind = \"adaptive\", gamma = 2000.0 }\n";
+        let cfg: pmsm_sim::SimConfig = toml::from_str(text).unwrap();
+        let sim = pmsm_sim::Simulation::new(cfg).unwrap();
+        let m = sim.run_metrics(0).unwrap();
+        let v = metric_values(&m);
+        let col = |n: &str| v[metric_index(n).unwrap()];
+        assert_eq!(m.moves.len(), 2, "{:?}", m.moves);
+        let peak = m.moves.iter().map(|x| x.peak_error).fold(0.0, f64::max);
+        assert_eq!(col("move_peak_error"), Some(peak));
+        assert!(col("move_settling_time").is_some_and(|t| t >= 0.0 && t < 0.1), "{v:?}");
+        assert_eq!(col("settling_time"), None, "a planned move is not a step");
+        // A square wave of steps has no moves.
+        let steps =
+            text.replace("planned_square", "square").replace("v_max = 40.0\na_max = 2000.0\n", "");
+        let cfg: pmsm_sim::SimConfig = toml::from_str(&steps).unwrap();
+        let m = pmsm_sim::Simulation::new(cfg).unwrap().run_metrics(0).unwrap();
+        let v = metric_values(&m);
+        assert_eq!(v[metric_index("move_peak_error").unwrap()], None);
+        assert!(v[metric_index("settling_time").unwrap()].is_some());
+    }
 
     #[test]
     fn a_line_round_trips() {
