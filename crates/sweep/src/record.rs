@@ -357,7 +357,7 @@ mod tests {
         assert_eq!(m.moves.len(), 2, "{:?}", m.moves);
         let peak = m.moves.iter().map(|x| x.peak_error).fold(0.0, f64::max);
         assert_eq!(col("move_peak_error"), Some(peak));
-        assert!(col("move_settling_time").is_some_and(|t| t >= 0.0 && t < 0.1), "{v:?}");
+        assert!(col("move_settling_time").is_some_and(|t| (0.0..0.1).contains(&t)), "{v:?}");
         assert_eq!(col("settling_time"), None, "a planned move is not a step");
         // A square wave of steps has no moves.
         let steps =
