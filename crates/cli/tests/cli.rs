@@ -21,6 +21,17 @@ fn scenario(name: &str) -> PathBuf {
     repo().join("scenarios").join(format!("{name}.toml"))
 }
 
+/// `pmsm run FILE --out OUT --set timing.duration=SECONDS` (shortened to keep tests fast).
+fn run_short(file: &Path, out: &Path, seconds: f64) -> assert_cmd::assert::Assert {
+    pmsm()
+        .arg("run")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .args(["--set", &format!("timing.duration={seconds}")])
+        .assert()
+}
+
 /// Writes `text` to a scenario file in a fresh temporary directory.
 fn write_scenario(text: &str) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
@@ -162,14 +173,7 @@ fn scenario_show_round_trips_through_validate_and_run_for_every_builtin() {
             .stdout(predicate::str::starts_with("ok: "));
         // `run` accepts it unchanged (shortened with --set to keep the test fast).
         let out = dir.path().join("out");
-        pmsm()
-            .arg("run")
-            .arg(&path)
-            .arg("--out")
-            .arg(&out)
-            .args(["--set", "timing.duration=0.05"])
-            .assert()
-            .success();
+        run_short(&path, &out, 0.05).success();
         assert!(out.join("metrics.json").is_file(), "{name}: no metrics.json");
     }
 }
@@ -342,13 +346,7 @@ fn divergence_exits_1_and_writes_nothing() {
 fn run_writes_the_contract_files() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    pmsm()
-        .arg("run")
-        .arg(scenario("fig3"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--set", "timing.duration=1.0"])
-        .assert()
+    run_short(&scenario("fig3"), &out, 1.0)
         .success()
         .stdout(predicate::str::contains("| fig3 | adaptive |"));
     for ctl in ["p-pi", "cvsc", "two-phase", "adaptive"] {
@@ -383,14 +381,7 @@ fn run_writes_the_contract_files() {
 fn drive_csv_has_the_drive_columns() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    pmsm()
-        .arg("run")
-        .arg(scenario("fig3-drive"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--set", "timing.duration=0.2"])
-        .assert()
-        .success();
+    run_short(&scenario("fig3-drive"), &out, 0.2).success();
     let csv = std::fs::read_to_string(out.join("fig3-drive/adaptive.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
