@@ -137,6 +137,12 @@ pub struct Telemetry<T> {
     pub e_hat: Option<T>,
     /// Equivalent control u_eq (eq. 39), A.
     pub u_eq: Option<T>,
+    /// Switching term of a sliding-mode law, A: Q sgn(s) (eqs. 40–41), Q sat(s/φ) (eq. 28),
+    /// Q |s|^α sgn(s) (eq. 29) or Ê sgn(s) (eq. 42); for super-twisting k₁|s|^½ sgn(s) + v.
+    pub u_sw: Option<T>,
+    /// Proportional reaching term K·s of a sliding-mode law (eqs. 23, 41–42), A.
+    /// `u_eq + u_sw + u_ks` is the command before the output limit.
+    pub u_ks: Option<T>,
     /// Proportional part of a PID/PI output, A.
     pub p: Option<T>,
     /// Integral part, A.

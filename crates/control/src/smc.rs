@@ -243,9 +243,11 @@ struct Adapt<T> {
 struct State<T> {
     /// Adaptive gain Ê for the next sample, A (unused by the fixed laws).
     e_hat: T,
-    /// Telemetry of the last healthy sample: s (rad/s), u_eq (A), Ê used (A).
+    /// Telemetry of the last healthy sample: s (rad/s), u_eq, u_sw, K·s and Ê used (A).
     s: T,
     u_eq: T,
+    u_sw: T,
+    u_ks: T,
     e_hat_used: T,
     /// False until the first healthy update after construction/reset.
     valid: bool,
@@ -403,7 +405,8 @@ impl<T: Real> SlidingMode<T> {
 
 impl<T: Real> State<T> {
     fn initial(e_hat: T) -> Self {
-        Self { e_hat, s: T::zero(), u_eq: T::zero(), e_hat_used: e_hat, valid: false }
+        let z = T::zero();
+        Self { e_hat, s: z, u_eq: z, u_sw: z, u_ks: z, e_hat_used: e_hat, valid: false }
     }
 }
 
@@ -428,7 +431,8 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
             Law::PowerRate { q, alpha } => q * s.abs().powf(alpha) * sgn(s),
             Law::Adaptive(_) => e_hat * sgn(s),
         };
-        let u = u_eq + u_sw + self.cfg.k * s;
+        let u_ks = self.cfg.k * s;
+        let u = u_eq + u_sw + u_ks;
         if !u.is_finite() {
             return Command::safe(Fault::NON_FINITE_STATE);
         }
@@ -447,6 +451,8 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
         }
         self.state.s = s;
         self.state.u_eq = u_eq;
+        self.state.u_sw = u_sw;
+        self.state.u_ks = u_ks;
         self.state.e_hat_used = e_hat;
         self.state.valid = true;
         cmd
@@ -461,7 +467,8 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
         self.state = State::initial(e0);
     }
 
-    /// `s` (rad/s) and `u_eq` (A) of the last healthy sample, and for the adaptive law the
+    /// `s` (rad/s), `u_eq`, `u_sw` and `u_ks` = K·s (A; their sum is the command before the
+    /// limit) of the last healthy sample, and for the adaptive law the
     /// Ê (A) that sample used; all `None` before the first healthy sample.
     fn telemetry(&self) -> Telemetry<T> {
         if !self.state.valid {
@@ -474,6 +481,8 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
                 _ => None,
             },
             u_eq: Some(self.state.u_eq),
+            u_sw: Some(self.state.u_sw),
+            u_ks: Some(self.state.u_ks),
             ..Telemetry::default()
         }
     }

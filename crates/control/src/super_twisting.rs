@@ -104,12 +104,15 @@ struct State<T> {
     /// Telemetry of the last healthy sample.
     s: T,
     u_eq: T,
+    /// Switching part k₁|s|^½ sgn(s) + v, A.
+    u_sw: T,
     valid: bool,
 }
 
 impl<T: Real> State<T> {
     fn initial() -> Self {
-        Self { v: T::zero(), s: T::zero(), u_eq: T::zero(), valid: false }
+        let z = T::zero();
+        Self { v: z, s: z, u_eq: z, u_sw: z, valid: false }
     }
 }
 
@@ -175,7 +178,8 @@ impl<T: Real> PositionController<T> for SuperTwisting<T> {
         let u_eq = self.ueq.eval(r, m);
         let sg = sgn(s);
         let v = self.state.v;
-        let u = u_eq + self.cfg.k1 * s.abs().sqrt() * sg + v;
+        let u_sw = self.cfg.k1 * s.abs().sqrt() * sg + v;
+        let u = u_eq + u_sw;
         if !u.is_finite() {
             return Command::safe(Fault::NON_FINITE_STATE);
         }
@@ -187,6 +191,7 @@ impl<T: Real> PositionController<T> for SuperTwisting<T> {
         self.state.v = clamp_or(next, -max, max, v);
         self.state.s = s;
         self.state.u_eq = u_eq;
+        self.state.u_sw = u_sw;
         self.state.valid = true;
         self.cfg.limit.apply(u)
     }
@@ -196,12 +201,19 @@ impl<T: Real> PositionController<T> for SuperTwisting<T> {
         self.state = State::initial();
     }
 
-    /// `s` (rad/s) and `u_eq` (A) of the last healthy sample (`None` before the first).
+    /// `s` (rad/s), `u_eq` and `u_sw` = k₁|s|^½ sgn(s) + v (A; `u_ks` = 0, super-twisting
+    /// has no K·s term) of the last healthy sample (`None` before the first).
     fn telemetry(&self) -> Telemetry<T> {
         if !self.state.valid {
             return Telemetry::default();
         }
-        Telemetry { s: Some(self.state.s), u_eq: Some(self.state.u_eq), ..Telemetry::default() }
+        Telemetry {
+            s: Some(self.state.s),
+            u_eq: Some(self.state.u_eq),
+            u_sw: Some(self.state.u_sw),
+            u_ks: Some(T::zero()),
+            ..Telemetry::default()
+        }
     }
 }
 

@@ -567,3 +567,52 @@ fn super_twisting_converges_under_a_bounded_disturbance() {
     assert!(worst_v < 0.05, "|v − d| after 1 s: {worst_v}"); // d ≈ 0.3 .. 1.2 A
     assert!((p.theta - 0.5).abs() < 1e-3, "{}", p.theta);
 }
+
+// ---------------------------------------------------------------------------------------
+// Per-term telemetry: u_eq + u_sw + K·s is the command before the limit
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn per_term_telemetry_by_hand_and_sums_to_the_unclipped_command() {
+    // Two-phase at R, M: u_eq = 215.2, u_sw = 3·sgn(50.5) = 3, K·s = 0.2·50.5 = 10.1.
+    let mut c = SlidingMode::new(hand_cfg(Switching::Sign { q: 3.0 }, 0.2), TS).unwrap();
+    let u = c.update(&R, &M);
+    let t = c.telemetry();
+    assert!(close(t.u_eq.unwrap(), 215.2, 1e-12), "{t:?}");
+    assert!(close(t.u_sw.unwrap(), 3.0, 1e-12), "{t:?}");
+    assert!(close(t.u_ks.unwrap(), 10.1, 1e-12), "{t:?}");
+    assert!(close(u.iq_ref, 228.3, 1e-12));
+
+    // With a 100 A limit the command is clipped, the terms still sum to 228.3.
+    let mut cfg = hand_cfg(Switching::Sign { q: 3.0 }, 0.2);
+    cfg.limit = OutputLimit { max: 100.0 };
+    let mut c = SlidingMode::new(cfg, TS).unwrap();
+    let u = c.update(&R, &M);
+    let t = c.telemetry();
+    assert!(u.saturated && u.iq_ref == 100.0, "{u:?}");
+    assert!(close(t.u_eq.unwrap() + t.u_sw.unwrap() + t.u_ks.unwrap(), 228.3, 1e-12));
+
+    // Adaptive, Ê(0) = 2: u_sw = Ê·sgn(s) = 2 at the first sample (the Ê it used).
+    let mut a = AdaptiveConfig::new(2000.0);
+    a.e_hat0 = 2.0;
+    let mut c = SlidingMode::new(hand_cfg(Switching::Adaptive(a), 0.2), TS).unwrap();
+    let u = c.update(&R, &M);
+    let t = c.telemetry();
+    assert!(close(t.u_sw.unwrap(), 2.0, 1e-12) && close(t.e_hat.unwrap(), 2.0, 1e-12), "{t:?}");
+    assert!(close(u.iq_ref, 215.2 + 2.0 + 10.1, 1e-12));
+
+    // Super-twisting: no K·s term; u_eq + u_sw is the command (v(0) = 0, so
+    // u_sw = k₁·sqrt(50.5)).
+    let cfg = SuperTwistingConfig {
+        model: hand_model(),
+        c: 100.0,
+        ..SuperTwistingConfig::paper_comparison()
+    };
+    let k1 = cfg.k1;
+    let mut st = SuperTwisting::new(cfg, TS).unwrap();
+    let u = st.update(&R, &M);
+    let t = st.telemetry();
+    assert_eq!(t.u_ks, Some(0.0));
+    assert!(close(t.u_sw.unwrap(), k1 * 50.5_f64.sqrt(), 1e-12), "{t:?}");
+    assert!(close(t.u_eq.unwrap() + t.u_sw.unwrap(), u.iq_ref, 1e-12));
+}
