@@ -1,16 +1,3 @@
-//! P-position / PI-speed cascade, the paper's Fig. 3 baseline (§5, SPEC §2).
-//!
-//! ```text
-//! ω*  = K_pθ e  (+ θ̇_d if speed_feedforward)      e = θ_d − θ, clamped to ±speed_limit
-//! i_q* = K_pω (ω* − ω) + K_iω ∫(ω* − ω) dt
-//! ```
-//!
-//! Paper gains: `K_pθ = 10 s⁻¹`, `K_pω = 5 A·s/rad`, `K_iω = 50 A/rad`. The speed PI is the
-//! shared [`Pi`] block (rectangle-rule integral `I_k = I_{k−1} + K_iω T_s (ω* − ω)_k`,
-//! conditional-integration anti-windup against the output limit; see [`crate::pid`]).
-//! The speed feed-forward `θ̇_d` (velocity feed-forward from the reference's analytic
-//! derivative) is off in the paper's configuration.
-
 use crate::error::check;
 use crate::pid::{Pi, PiGains};
 use crate::{
@@ -67,6 +54,21 @@ impl<T: Real> Default for CascadeConfig<T> {
 }
 
 /// P-position / PI-speed cascade controller (paper Fig. 3 baseline).
+///
+/// # Design notes
+///
+/// P-position / PI-speed cascade, the paper's Fig. 3 baseline (§5, SPEC §2).
+///
+/// ```text
+/// ω*  = K_pθ e  (+ θ̇_d if speed_feedforward)      e = θ_d − θ, clamped to ±speed_limit
+/// i_q* = K_pω (ω* − ω) + K_iω ∫(ω* − ω) dt
+/// ```
+///
+/// Paper gains: `K_pθ = 10 s⁻¹`, `K_pω = 5 A·s/rad`, `K_iω = 50 A/rad`. The speed PI is the
+/// shared [`Pi`] block (rectangle-rule integral `I_k = I_{k−1} + K_iω T_s (ω* − ω)_k`,
+/// conditional-integration anti-windup against the output limit; see [`Pi`]).
+/// The speed feed-forward `θ̇_d` (velocity feed-forward from the reference's analytic
+/// derivative) is off in the paper's configuration.
 #[derive(Clone, Copy, Debug)]
 pub struct Cascade<T> {
     cfg: CascadeConfig<T>,

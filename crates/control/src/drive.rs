@@ -1,62 +1,3 @@
-//! Drive building blocks for the realistic drive (SPEC §4): Clarke/Park transforms and the
-//! d/q current loop with decoupling feed-forward, anti-windup and the inverter voltage limit.
-//!
-//! # Transforms (amplitude-invariant)
-//!
-//! Krause, Wasynczuk, Sudhoff, *Analysis of Electric Machinery and Drive Systems*, 2nd ed.
-//! (IEEE Press/Wiley, 2002), §3.3–3.4, with the 2/3 scaling that keeps the amplitude:
-//!
-//! ```text
-//! Clarke:          i_α = (2/3)(i_a − i_b/2 − i_c/2),   i_β = (i_b − i_c)/√3
-//! inverse Clarke:  i_a = i_α,  i_b = −i_α/2 + (√3/2) i_β,  i_c = −i_α/2 − (√3/2) i_β
-//! Park:            i_d =  i_α cos θ_e + i_β sin θ_e,   i_q = −i_α sin θ_e + i_β cos θ_e
-//! inverse Park:    i_α = i_d cos θ_e − i_q sin θ_e,    i_β = i_d sin θ_e + i_q cos θ_e
-//! ```
-//!
-//! `θ_e = P θ` is the electrical angle (rad). A balanced set `i_a = I cos θ_e`,
-//! `i_b = I cos(θ_e − 2π/3)`, `i_c = I cos(θ_e + 2π/3)` maps to the constant `(i_d, i_q) = (I, 0)`.
-//!
-//! # Current loop
-//!
-//! From the rotor-frame voltage equations (paper eqs. 1–2, with `ψ_d = L_d i_d + λ_af`,
-//! `ψ_q = L_q i_q`, eqs. 3–4, and `ω_e = P ω_r`, eq. 5):
-//!
-//! ```text
-//! u_d = R i_d + L_d di_d/dt − ω_e L_q i_q        (eq. 2)
-//! u_q = R i_q + L_q di_q/dt + ω_e (L_d i_d + λ_af) (eq. 1)
-//! ```
-//!
-//! each axis is a PI on its current error plus a decoupling feed-forward that cancels the
-//! speed-dependent terms, using the measured currents:
-//! `u_d = PI_d(i_d* − i_d) − ω_e L_q i_q`, `u_q = PI_q(i_q* − i_q) + ω_e (L_d i_d + λ_af)`.
-//! What remains per axis is the RL load `R + sL`.
-//!
-//! **Gains by the bandwidth rule** ([`bandwidth_gains`]): `K_p = ω_c L`, `K_i = ω_c R`. The PI
-//! zero `K_i/K_p = R/L` cancels the RL pole, the open loop becomes `ω_c/s` and the closed
-//! loop `1/(1 + s/ω_c)`: first order with time constant `1/ω_c`. This is the internal-model
-//! control (IMC) design of L. Harnefors, H.-P. Nee, "Model-based current control of AC
-//! machines using the internal model control method", IEEE Trans. Ind. Appl. 34(1), 1998,
-//! 133–141 (also known as the pole–zero-cancellation / "technical optimum" tuning).
-//!
-//! **Voltage limit:** the largest voltage vector a two-level inverter with space-vector
-//! modulation makes in the linear range has magnitude `V_dc/√3` (Holmes & Lipo, *Pulse Width
-//! Modulation for Power Converters*, IEEE Press, 2003, §6.4). The limit is circular with
-//! **d-axis priority**: `u_d` is limited to `±V_max` first, then `u_q` to
-//! `±√(V_max² − u_d²)`. d priority keeps the flux-axis current (and thus `i_d = 0` or
-//! field weakening) under control when the voltage runs out, at the expense of torque; it
-//! also tells each axis's integrator its own bound, so the shared [`Pi`] anti-windup
-//! (conditional integration against the axis bound) applies unchanged. A final rescale
-//! guards against rounding so `|u| ≤ V_max` (to within one rounding of the magnitude).
-//!
-//! **Discretisation:** each PI is the rectangle-rule PI of [`crate::pid`] at the current-loop
-//! period `ts`; validation requires `K_p ts / L < 2` on each axis (beyond this the sampled
-//! proportional loop on the RL load is unstable even without computation delay).
-//!
-//! **Fault:** a non-finite or out-of-bounds current, reference or speed gives the zero
-//! voltage vector with the fault bit and leaves the integrators untouched. Zero voltage is
-//! the average-model equivalent of an active short circuit: torque is bounded but not zero at
-//! speed, so a drive should also disable its PWM on a fault.
-
 use crate::error::check;
 use crate::pid::{Pi, PiGains};
 use crate::{ConfigError, ConfigErrorKind, Dq, Fault, InputBounds, Real};
@@ -86,7 +27,7 @@ pub struct Abc<T> {
     pub c: T,
 }
 
-/// Amplitude-invariant Clarke transform (see the [module docs](self)).
+/// Amplitude-invariant Clarke transform (see [`CurrentLoop`]).
 #[inline]
 pub fn clarke<T: Real>(x: Abc<T>) -> AlphaBeta<T> {
     let two_thirds = T::lit(2.0 / 3.0);
@@ -215,7 +156,68 @@ pub struct VoltageCommand<T> {
 }
 
 /// d/q current controller with decoupling feed-forward, anti-windup and the circular
-/// voltage limit (see the [module docs](self)).
+/// voltage limit.
+///
+/// # Design notes
+///
+/// Drive building blocks for the realistic drive (SPEC §4): Clarke/Park transforms and the
+/// d/q current loop with decoupling feed-forward, anti-windup and the inverter voltage limit.
+///
+/// # Transforms (amplitude-invariant)
+///
+/// Krause, Wasynczuk, Sudhoff, *Analysis of Electric Machinery and Drive Systems*, 2nd ed.
+/// (IEEE Press/Wiley, 2002), §3.3–3.4, with the 2/3 scaling that keeps the amplitude:
+///
+/// ```text
+/// Clarke:          i_α = (2/3)(i_a − i_b/2 − i_c/2),   i_β = (i_b − i_c)/√3
+/// inverse Clarke:  i_a = i_α,  i_b = −i_α/2 + (√3/2) i_β,  i_c = −i_α/2 − (√3/2) i_β
+/// Park:            i_d =  i_α cos θ_e + i_β sin θ_e,   i_q = −i_α sin θ_e + i_β cos θ_e
+/// inverse Park:    i_α = i_d cos θ_e − i_q sin θ_e,    i_β = i_d sin θ_e + i_q cos θ_e
+/// ```
+///
+/// `θ_e = P θ` is the electrical angle (rad). A balanced set `i_a = I cos θ_e`,
+/// `i_b = I cos(θ_e − 2π/3)`, `i_c = I cos(θ_e + 2π/3)` maps to the constant `(i_d, i_q) = (I, 0)`.
+///
+/// # Current loop
+///
+/// From the rotor-frame voltage equations (paper eqs. 1–2, with `ψ_d = L_d i_d + λ_af`,
+/// `ψ_q = L_q i_q`, eqs. 3–4, and `ω_e = P ω_r`, eq. 5):
+///
+/// ```text
+/// u_d = R i_d + L_d di_d/dt − ω_e L_q i_q        (eq. 2)
+/// u_q = R i_q + L_q di_q/dt + ω_e (L_d i_d + λ_af) (eq. 1)
+/// ```
+///
+/// each axis is a PI on its current error plus a decoupling feed-forward that cancels the
+/// speed-dependent terms, using the measured currents:
+/// `u_d = PI_d(i_d* − i_d) − ω_e L_q i_q`, `u_q = PI_q(i_q* − i_q) + ω_e (L_d i_d + λ_af)`.
+/// What remains per axis is the RL load `R + sL`.
+///
+/// **Gains by the bandwidth rule** ([`bandwidth_gains`]): `K_p = ω_c L`, `K_i = ω_c R`. The PI
+/// zero `K_i/K_p = R/L` cancels the RL pole, the open loop becomes `ω_c/s` and the closed
+/// loop `1/(1 + s/ω_c)`: first order with time constant `1/ω_c`. This is the internal-model
+/// control (IMC) design of L. Harnefors, H.-P. Nee, "Model-based current control of AC
+/// machines using the internal model control method", IEEE Trans. Ind. Appl. 34(1), 1998,
+/// 133–141 (also known as the pole–zero-cancellation / "technical optimum" tuning).
+///
+/// **Voltage limit:** the largest voltage vector a two-level inverter with space-vector
+/// modulation makes in the linear range has magnitude `V_dc/√3` (Holmes & Lipo, *Pulse Width
+/// Modulation for Power Converters*, IEEE Press, 2003, §6.4). The limit is circular with
+/// **d-axis priority**: `u_d` is limited to `±V_max` first, then `u_q` to
+/// `±√(V_max² − u_d²)`. d priority keeps the flux-axis current (and thus `i_d = 0` or
+/// field weakening) under control when the voltage runs out, at the expense of torque; it
+/// also tells each axis's integrator its own bound, so the shared [`Pi`] anti-windup
+/// (conditional integration against the axis bound) applies unchanged. A final rescale
+/// guards against rounding so `|u| ≤ V_max` (to within one rounding of the magnitude).
+///
+/// **Discretisation:** each PI is the rectangle-rule PI of [`Pi`] at the current-loop
+/// period `ts`; validation requires `K_p ts / L < 2` on each axis (beyond this the sampled
+/// proportional loop on the RL load is unstable even without computation delay).
+///
+/// **Fault:** a non-finite or out-of-bounds current, reference or speed gives the zero
+/// voltage vector with the fault bit and leaves the integrators untouched. Zero voltage is
+/// the average-model equivalent of an active short circuit: torque is bounded but not zero at
+/// speed, so a drive should also disable its PWM on a fault.
 #[derive(Clone, Copy, Debug)]
 pub struct CurrentLoop<T> {
     cfg: CurrentLoopConfig<T>,

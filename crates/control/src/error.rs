@@ -1,5 +1,3 @@
-//! Configuration errors: returned once, at construction, naming the bad field.
-
 use core::fmt;
 
 /// What is wrong with a configuration value.
@@ -24,6 +22,10 @@ pub enum ConfigErrorKind {
 
 /// A configuration error: which field (dotted path, e.g. `"adaptation.gamma"`), its value,
 /// and what was expected.
+///
+/// # Design notes
+///
+/// Configuration errors: returned once, at construction, naming the bad field.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConfigError {
     /// Field name, as written in the config struct (dotted for nested structs).

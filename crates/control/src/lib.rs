@@ -9,7 +9,7 @@
 //! Int. J. Automation and Computing 5(4), 2008, 406–412, plus the baselines and the drive
 //! building blocks a real drive needs.
 //!
-//! **Sign convention:** `e = θ_d − θ` everywhere (see [`signals`]).
+//! **Sign convention:** `e = θ_d − θ` everywhere (see [`PositionController`]).
 //!
 //! Configuration is immutable and validated once, with the sample period, at construction
 //! (`new(config, ts) -> Result<_, ConfigError>`, the error naming the field); dynamic state
@@ -19,15 +19,15 @@
 //!
 //! | paper | what | where |
 //! |---|---|---|
-//! | eq. 38 | sliding surface `s = C e + ė` | [`model::surface`] |
-//! | eq. 39 | equivalent control `u_eq` from the nominal model (Ĵ, B̂, K̂_t, T̂_L) | [`model::NominalModel::u_eq`], [`model::EquivalentControl`] |
-//! | eq. 35, `\|CB\|` | `K̂_t/Ĵ`, control-to-`ṡ` gain | [`model::NominalModel::cb`] |
-//! | eqs. 24–26, 40 | constant rate `ṡ = −Q sgn(s)`; CVSC `u = u_eq + Q₁ sgn(s)` | [`smc::Switching::Sign`], [`smc::SlidingModeConfig::paper_cvsc`] |
-//! | eqs. 27–28 | saturation / boundary layer `sat(s/φ)` | [`smc::Switching::Saturation`], [`sat`] |
-//! | eq. 29 | power rate `ṡ = −k\|s\|^α sgn(s)` | [`smc::Switching::PowerRate`] |
-//! | eqs. 23, 41 | constant plus proportional; two-phase `u = u_eq + Q₂ sgn(s) + K₂ s` | [`smc::SlidingModeConfig::k`], [`smc::SlidingModeConfig::paper_two_phase`] |
-//! | eqs. 35–37, 42 | adaptive two-phase `u = u_eq + Ê sgn(s) + K₃ s`, `dÊ/dt = (1/γ)\|s·CB\|` | [`smc::Switching::Adaptive`], [`smc::AdaptiveConfig`], [`smc::SlidingModeConfig::paper_adaptive`] |
-//! | ref. \[9\] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`super_twisting::SuperTwisting`] |
+//! | eq. 38 | sliding surface `s = C e + ė` | [`surface`] |
+//! | eq. 39 | equivalent control `u_eq` from the nominal model (Ĵ, B̂, K̂_t, T̂_L) | [`NominalModel::u_eq`], [`EquivalentControl`] |
+//! | eq. 35, `\|CB\|` | `K̂_t/Ĵ`, control-to-`ṡ` gain | [`NominalModel::cb`] |
+//! | eqs. 24–26, 40 | constant rate `ṡ = −Q sgn(s)`; CVSC `u = u_eq + Q₁ sgn(s)` | [`Switching::Sign`], [`SlidingModeConfig::paper_cvsc`] |
+//! | eqs. 27–28 | saturation / boundary layer `sat(s/φ)` | [`Switching::Saturation`], [`sat`] |
+//! | eq. 29 | power rate `ṡ = −k\|s\|^α sgn(s)` | [`Switching::PowerRate`] |
+//! | eqs. 23, 41 | constant plus proportional; two-phase `u = u_eq + Q₂ sgn(s) + K₂ s` | [`SlidingModeConfig::k`], [`SlidingModeConfig::paper_two_phase`] |
+//! | eqs. 35–37, 42 | adaptive two-phase `u = u_eq + Ê sgn(s) + K₃ s`, `dÊ/dt = (1/γ)\|s·CB\|` | [`Switching::Adaptive`], [`AdaptiveConfig`], [`SlidingModeConfig::paper_adaptive`] |
+//! | ref. \[9\] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`SuperTwisting`] |
 //!
 //! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate
 //! and adaptive two-phase VSC.
@@ -37,17 +37,17 @@
 //!
 //! | source | what | where |
 //! |---|---|---|
-//! | §5, Fig. 6 | PID `i_q* = K_P e + K_I ∫e + K_D ė` (200, 10, 10); backward-Euler filtered derivative, derivative on measurement, conditional-integration anti-windup (Åström & Hägglund 2006, §3.5) | [`pid::Pid`], [`pid::PidConfig`], [`pid::DerivativeOn`] |
-//! | §5, Fig. 3 | P-position / PI-speed cascade `ω* = K_pθ e`, `i_q* = K_pω(ω*−ω) + K_iω∫(ω*−ω)` (10; 5, 50) | [`cascade::Cascade`], [`cascade::CascadeConfig`] |
-//! | — | PI block shared by the cascade, PID and current loop | [`pid::Pi`], [`pid::PiGains`] |
-//! | Krause et al. 2002, §3.3 | amplitude-invariant Clarke / Park and inverses | [`drive::clarke`], [`drive::inverse_clarke`], [`drive::park`], [`drive::inverse_park`] |
-//! | eqs. 1–5 | d/q current PI with decoupling `u_d −= ω_e L_q i_q`, `u_q += ω_e(L_d i_d + λ_af)` | [`drive::CurrentLoop`], [`drive::CurrentLoopConfig`] |
-//! | Harnefors & Nee 1998 (IMC) | bandwidth rule `K_p = ω_c L`, `K_i = ω_c R` | [`drive::bandwidth_gains`], [`drive::CurrentLoopConfig::with_bandwidth`] |
-//! | Holmes & Lipo 2003, §6.4 | voltage vector limit `\|u\| ≤ V_dc/√3`, d-axis priority | [`drive::CurrentLoop::update`] |
-//! | — | encoder counter with wrap (`wrapping_sub` + sign extension) | [`velocity::Encoder`] |
-//! | Lorenz & Van Patten 1991 | 2nd-order tracking PLL `k_p = 2ω_o`, `k_i = ω_o²`; filtered difference | [`velocity::VelocityEstimator`], [`velocity::VelocityEstimatorConfig`] |
-//! | §5, Figs. 3–5; Biagiotti & Melchiorri 2008, §3.2 | step, square, sine, trapezoidal move, planner-shaped square | [`reference::ReferenceGenerator`], [`reference::ReferenceConfig`], [`reference::TrapezoidalMove`] |
-//! | ODrive error bits (spirit) | following error, overspeed, stale-measurement watchdog, latched | [`supervisor::Supervisor`] |
+//! | §5, Fig. 6 | PID `i_q* = K_P e + K_I ∫e + K_D ė` (200, 10, 10); backward-Euler filtered derivative, derivative on measurement, conditional-integration anti-windup (Åström & Hägglund 2006, §3.5) | [`Pid`], [`PidConfig`], [`DerivativeOn`] |
+//! | §5, Fig. 3 | P-position / PI-speed cascade `ω* = K_pθ e`, `i_q* = K_pω(ω*−ω) + K_iω∫(ω*−ω)` (10; 5, 50) | [`Cascade`], [`CascadeConfig`] |
+//! | — | PI block shared by the cascade, PID and current loop | [`Pi`], [`PiGains`] |
+//! | Krause et al. 2002, §3.3 | amplitude-invariant Clarke / Park and inverses | [`clarke`], [`inverse_clarke`], [`park`], [`inverse_park`] |
+//! | eqs. 1–5 | d/q current PI with decoupling `u_d −= ω_e L_q i_q`, `u_q += ω_e(L_d i_d + λ_af)` | [`CurrentLoop`], [`CurrentLoopConfig`] |
+//! | Harnefors & Nee 1998 (IMC) | bandwidth rule `K_p = ω_c L`, `K_i = ω_c R` | [`bandwidth_gains`], [`CurrentLoopConfig::with_bandwidth`] |
+//! | Holmes & Lipo 2003, §6.4 | voltage vector limit `\|u\| ≤ V_dc/√3`, d-axis priority | [`CurrentLoop::update`] |
+//! | — | encoder counter with wrap (`wrapping_sub` + sign extension) | [`Encoder`] |
+//! | Lorenz & Van Patten 1991 | 2nd-order tracking PLL `k_p = 2ω_o`, `k_i = ω_o²`; filtered difference | [`VelocityEstimator`], [`VelocityEstimatorConfig`] |
+//! | §5, Figs. 3–5; Biagiotti & Melchiorri 2008, §3.2 | step, square, sine, trapezoidal move, planner-shaped square | [`ReferenceGenerator`], [`ReferenceConfig`], [`TrapezoidalMove`] |
+//! | ODrive error bits (spirit) | following error, overspeed, stale-measurement watchdog, latched | [`Supervisor`] |
 #![no_std]
 #![forbid(unsafe_code)]
 // The update paths must not panic: these lints are denied in library code (tests may unwrap).
@@ -67,23 +67,29 @@
 #[cfg(test)]
 extern crate std;
 
-pub mod cascade;
-pub mod drive;
-pub mod error;
-pub mod model;
-pub mod pid;
-pub mod real;
-pub mod reference;
-pub mod signals;
-pub mod smc;
-pub mod super_twisting;
-pub mod supervisor;
-pub mod velocity;
+// One path per item: the modules are private and every public item is re-exported here, so
+// `pmsm_control::SlidingMode` is the only name (as in embedded-hal and idsp).
+
+mod cascade;
+mod drive;
+mod error;
+mod model;
+mod pid;
+mod real;
+mod reference;
+mod signals;
+mod smc;
+mod super_twisting;
+mod supervisor;
+mod velocity;
 
 pub use cascade::{Cascade, CascadeConfig};
-pub use drive::{CurrentLoop, CurrentLoopConfig, VoltageCommand};
+pub use drive::{
+    bandwidth_gains, clarke, inverse_clarke, inverse_park, park, Abc, AlphaBeta, CurrentLoop,
+    CurrentLoopConfig, VoltageCommand,
+};
 pub use error::{ConfigError, ConfigErrorKind};
-pub use model::NominalModel;
+pub use model::{surface, EquivalentControl, NominalModel};
 pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use real::{clamp_or, sat, sgn, Real};
 pub use reference::{

@@ -1,24 +1,3 @@
-//! The sliding-mode controllers' own nominal plant model, the sliding surface (eq. 38) and the
-//! equivalent control (eq. 39).
-//!
-//! The controller never sees the plant's true parameters: `u_eq` is computed from the
-//! *nominal* values `Ĵ, B̂, K̂_t, T̂_L` held here, and any mismatch is left to the switching
-//! term (the paper's uncertainty `r(t)`, eq. 31). Shared by [`crate::smc`] and
-//! [`crate::super_twisting`].
-//!
-//! ## Error dynamics used throughout
-//!
-//! With `e = θ_d − θ` and the mechanical model `J ω̇ = K_t u − B ω − T_L` (eqs. 7, 8 with
-//! i_q = u), the sliding variable `s = C e + ė` (eq. 38) obeys
-//!
-//! ```text
-//! ṡ = C(θ̇_d − ω) + θ̈_d − ω̇ = −(K_t/J) (u − u_eq)     (exact when the model is exact)
-//! ```
-//!
-//! so a switching *current* `Q` (A) produces a reaching *rate* `η = (K̂_t/Ĵ) Q` (rad/s²) in
-//! `ṡ`. This is the mapping between the reaching laws of §3 (stated on `ṡ`) and the control
-//! terms of §5 (stated on `u`), and `|CB| = K̂_t/Ĵ` in eq. 35.
-
 use crate::error::check;
 use crate::{ConfigError, ConfigErrorKind, Measurement, Real, Reference};
 
@@ -30,6 +9,29 @@ use crate::{ConfigError, ConfigErrorKind, Measurement, Real, Reference};
 /// | `b`  | B̂    | N·m·s/rad  | 0.093e-3 |
 /// | `kt` | K̂_t  | N·m/A      | 0.6732 |
 /// | `tl` | T̂_L  | N·m        | 0 **\[assumed\]**: the load is the unknown disturbance |
+///
+/// # Design notes
+///
+/// The sliding-mode controllers' own nominal plant model, the sliding surface (eq. 38) and the
+/// equivalent control (eq. 39).
+///
+/// The controller never sees the plant's true parameters: `u_eq` is computed from the
+/// *nominal* values `Ĵ, B̂, K̂_t, T̂_L` held here, and any mismatch is left to the switching
+/// term (the paper's uncertainty `r(t)`, eq. 31). Shared by [`SlidingMode`](crate::SlidingMode) and
+/// [`SuperTwisting`](crate::SuperTwisting).
+///
+/// ## Error dynamics used throughout
+///
+/// With `e = θ_d − θ` and the mechanical model `J ω̇ = K_t u − B ω − T_L` (eqs. 7, 8 with
+/// i_q = u), the sliding variable `s = C e + ė` (eq. 38) obeys
+///
+/// ```text
+/// ṡ = C(θ̇_d − ω) + θ̈_d − ω̇ = −(K_t/J) (u − u_eq)     (exact when the model is exact)
+/// ```
+///
+/// so a switching *current* `Q` (A) produces a reaching *rate* `η = (K̂_t/Ĵ) Q` (rad/s²) in
+/// `ṡ`. This is the mapping between the reaching laws of §3 (stated on `ṡ`) and the control
+/// terms of §5 (stated on `u`), and `|CB| = K̂_t/Ĵ` in eq. 35.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]

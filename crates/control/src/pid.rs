@@ -1,43 +1,3 @@
-//! PID position controller (the paper's Fig. 6 baseline) and the PI block it shares with the
-//! P/PI cascade ([`crate::cascade`]) and the d/q current loop ([`crate::drive`]).
-//!
-//! # The law (paper §5, Fig. 6; SPEC §2)
-//!
-//! `i_q* = K_P e + K_I ∫e dt + K_D ė`, with `e = θ_d − θ`, paper gains `K_P = 200 A/rad`,
-//! `K_I = 10 A/(rad·s)`, `K_D = 10 A·s/rad`.
-//!
-//! # Discretisation (sample period `T_s`)
-//!
-//! * Integral, rectangle rule including the current sample (backward Euler):
-//!   `I_k = I_{k−1} + K_I T_s e_k`.
-//! * Derivative through a first-order filter `D(s) = K_D s / (T_f s + 1)`, discretised by
-//!   backward Euler (`s → (1 − z⁻¹)/T_s`):
-//!   `d_k = a d_{k−1} + b (x_k − x_{k−1})`, `a = T_f/(T_f + T_s)`, `b = K_D/(T_f + T_s)`.
-//!   Backward Euler is used rather than Tustin because Tustin's pole `(2T_f − T_s)/(2T_f + T_s)`
-//!   is negative for `T_f < T_s/2` (the filtered derivative rings at Nyquist, and is marginal
-//!   at `T_f = 0`), while backward Euler's pole `a ∈ [0, 1)` never rings and `T_f = 0` is the
-//!   plain backward difference `K_D (x_k − x_{k−1})/T_s`. On the first sample after
-//!   construction or `reset()` the history is primed with `x_{k−1} = x_k`, so `d = 0` (no kick
-//!   from the initial error).
-//! * What is differentiated ([`DerivativeOn`]): the error `x = e`; or **derivative on
-//!   measurement** `x = −θ` (the standard trick against *derivative kick*: a step in `θ_d`
-//!   makes `ė` a Dirac impulse, while `−θ` is continuous; for a piecewise-constant reference
-//!   the two agree between steps because `θ̇_d = 0` there); or the rate `θ̇_d − ω` built from
-//!   the reference's analytic derivative and the measured/estimated speed (no differencing,
-//!   the same `ė` the sliding-mode controllers use), low-pass filtered by `1/(T_f s + 1)`:
-//!   `d_k = a d_{k−1} + K_D T_s/(T_f + T_s) · (θ̇_d − ω)_k`.
-//!
-//! # Anti-windup: clamping (conditional integration)
-//!
-//! Åström & Hägglund, *Advanced PID Control* (ISA, 2006), §3.5 "integrator windup",
-//! "conditional integration"; Visioli, *Practical PID Control* (Springer, 2006), ch. 3.
-//! With the candidate integrator `I' = I_{k−1} + K_I T_s e_k` and the total unlimited output
-//! `u' = p + I' + v` (`v` = the D part, or a feed-forward term for the current loop):
-//! if `u' > hi` and `e_k > 0`, or `u' < lo` and `e_k < 0`, integration stops (`I_k = I_{k−1}`),
-//! otherwise `I_k = I'`; in both cases `I_k` is then clamped into `[lo, hi]`, so the
-//! integrator can never hold more than the limit and recovery from saturation starts at once.
-//! Disabled (`anti_windup = false`) the integrator is the plain sum, for comparison.
-
 use crate::error::check;
 use crate::{
     clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
@@ -70,11 +30,11 @@ pub struct PiStep<T> {
     pub clamped: bool,
 }
 
-/// A PI block with conditional-integration anti-windup (see the [module docs](self)).
+/// A PI block with conditional-integration anti-windup (see [`Pid`]).
 ///
 /// The gains are fixed at construction; the only state is the integrator. Used by the speed
-/// loop of [`crate::cascade::Cascade`], by [`Pid`] (with the D part as offset) and by the
-/// current loop [`crate::drive::CurrentLoop`] (with the decoupling feed-forward as offset).
+/// loop of [`Cascade`](crate::Cascade), by [`Pid`] (with the D part as offset) and by the
+/// current loop [`CurrentLoop`](crate::CurrentLoop) (with the decoupling feed-forward as offset).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pi<T> {
     gains: PiGains<T>,
@@ -138,7 +98,7 @@ impl<T: Real> Pi<T> {
     }
 }
 
-/// What the derivative term of [`Pid`] differentiates (see the [module docs](self)).
+/// What the derivative term of [`Pid`] differentiates (see [`Pid`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
@@ -215,6 +175,48 @@ struct PidState<T> {
 
 /// PID position controller (paper Fig. 6 baseline), filtered derivative, optional derivative
 /// on measurement, conditional-integration anti-windup, output limit.
+///
+/// # Design notes
+///
+/// PID position controller (the paper's Fig. 6 baseline) and the PI block it shares with the
+/// P/PI cascade ([`Cascade`](crate::Cascade)) and the d/q current loop ([`CurrentLoop`](crate::CurrentLoop)).
+///
+/// # The law (paper §5, Fig. 6; SPEC §2)
+///
+/// `i_q* = K_P e + K_I ∫e dt + K_D ė`, with `e = θ_d − θ`, paper gains `K_P = 200 A/rad`,
+/// `K_I = 10 A/(rad·s)`, `K_D = 10 A·s/rad`.
+///
+/// # Discretisation (sample period `T_s`)
+///
+/// * Integral, rectangle rule including the current sample (backward Euler):
+///   `I_k = I_{k−1} + K_I T_s e_k`.
+/// * Derivative through a first-order filter `D(s) = K_D s / (T_f s + 1)`, discretised by
+///   backward Euler (`s → (1 − z⁻¹)/T_s`):
+///   `d_k = a d_{k−1} + b (x_k − x_{k−1})`, `a = T_f/(T_f + T_s)`, `b = K_D/(T_f + T_s)`.
+///   Backward Euler is used rather than Tustin because Tustin's pole `(2T_f − T_s)/(2T_f + T_s)`
+///   is negative for `T_f < T_s/2` (the filtered derivative rings at Nyquist, and is marginal
+///   at `T_f = 0`), while backward Euler's pole `a ∈ [0, 1)` never rings and `T_f = 0` is the
+///   plain backward difference `K_D (x_k − x_{k−1})/T_s`. On the first sample after
+///   construction or `reset()` the history is primed with `x_{k−1} = x_k`, so `d = 0` (no kick
+///   from the initial error).
+/// * What is differentiated ([`DerivativeOn`]): the error `x = e`; or **derivative on
+///   measurement** `x = −θ` (the standard trick against *derivative kick*: a step in `θ_d`
+///   makes `ė` a Dirac impulse, while `−θ` is continuous; for a piecewise-constant reference
+///   the two agree between steps because `θ̇_d = 0` there); or the rate `θ̇_d − ω` built from
+///   the reference's analytic derivative and the measured/estimated speed (no differencing,
+///   the same `ė` the sliding-mode controllers use), low-pass filtered by `1/(T_f s + 1)`:
+///   `d_k = a d_{k−1} + K_D T_s/(T_f + T_s) · (θ̇_d − ω)_k`.
+///
+/// # Anti-windup: clamping (conditional integration)
+///
+/// Åström & Hägglund, *Advanced PID Control* (ISA, 2006), §3.5 "integrator windup",
+/// "conditional integration"; Visioli, *Practical PID Control* (Springer, 2006), ch. 3.
+/// With the candidate integrator `I' = I_{k−1} + K_I T_s e_k` and the total unlimited output
+/// `u' = p + I' + v` (`v` = the D part, or a feed-forward term for the current loop):
+/// if `u' > hi` and `e_k > 0`, or `u' < lo` and `e_k < 0`, integration stops (`I_k = I_{k−1}`),
+/// otherwise `I_k = I'`; in both cases `I_k` is then clamped into `[lo, hi]`, so the
+/// integrator can never hold more than the limit and recovery from saturation starts at once.
+/// Disabled (`anti_windup = false`) the integrator is the plain sum, for comparison.
 #[derive(Clone, Copy, Debug)]
 pub struct Pid<T> {
     cfg: PidConfig<T>,

@@ -1,12 +1,14 @@
-//! The scalar type every controller is generic over: `f32` on a microcontroller with an FPU,
-//! `f64` in simulation.
-
 use num_traits::{Float, FloatConst};
 
 /// A floating-point scalar (`f32` or `f64`).
 ///
 /// `num_traits::Float` is implemented through `libm` here, so `sqrt`, `powf`, `exp`, `tanh`
 /// are available without `std`.
+///
+/// # Design notes
+///
+/// The scalar type every controller is generic over: `f32` on a microcontroller with an FPU,
+/// `f64` in simulation.
 pub trait Real: Float + FloatConst + Default + core::fmt::Debug + Send + Sync + 'static {
     /// Converts an `f64` constant (a literal or a validated parameter) into `Self`.
     fn lit(x: f64) -> Self;

@@ -1,31 +1,3 @@
-//! Position reference generators with analytic derivatives, evaluated at time `t` (s) in
-//! O(1): step, square wave, sine, a trapezoidal-velocity point-to-point move, and a square
-//! wave whose edges are shaped by that planner (SPEC §3, §4).
-//!
-//! * **Step:** `θ_d = amplitude` for `t ≥ time`, else 0; derivatives 0 (the step is a
-//!   Dirac in `θ̇_d`, which is not representable and is not reported).
-//! * **Square:** `θ_d = high` for `frac(t/period) < 1/2`, else `low` (it starts high at
-//!   `t = 0`, so the Fig. 3 wave "0 → 4 rad, period 2 s" is `low = 0, high = 4, period = 2`
-//!   starting from a rotor at 0); derivatives 0.
-//! * **Sine:** `θ_d = offset + A sin(2π f t + φ)`, `θ̇_d = 2π f A cos(·)`,
-//!   `θ̈_d = −(2π f)² A sin(·)` (Fig. 4: `A = 4 rad`, `f = 0.5 Hz`).
-//! * **Trapezoidal move** from `from` to `to` starting at `start`, with limits `v_max`,
-//!   `a_max` (e.g. Biagiotti & Melchiorri, *Trajectory Planning for Automatic Machines and
-//!   Robots*, Springer 2008, §3.2 "trajectory with trapezoidal velocity profile"). With
-//!   `d = |to − from|`: if `d ≥ v_max²/a_max` the profile is trapezoidal with accel time
-//!   `T_a = v_max/a_max`, cruise time `T_c = d/v_max − v_max/a_max` and total
-//!   `T = d/v_max + v_max/a_max`; otherwise it is triangular with peak speed `√(a_max d)`,
-//!   `T_a = √(d/a_max)`, `T_c = 0`, `T = 2√(d/a_max)`. Position is C¹ (continuous with
-//!   continuous speed), acceleration piecewise constant `±a_max` or 0; after `T` the
-//!   reference is exactly `to`.
-//! * **Planned square:** the square wave above, but each edge at `t_n = n·period/2` starts a
-//!   trapezoidal move between the two levels (`low → high` for even `n`). Validated so that
-//!   each move ends before the next edge (`T ≤ period/2`), hence O(1) evaluation: the
-//!   segment index is `floor(2t/period)` and the move is evaluated at `t − t_n`.
-//!   This is the realistic drive's version of the Fig. 3 wave (scenario `fig3-drive`).
-//!
-//! A non-finite `t` returns the reference at `t = 0`.
-
 use crate::error::check;
 use crate::{ConfigError, ConfigErrorKind, Real, Reference};
 
@@ -92,7 +64,7 @@ pub enum ReferenceConfig<T> {
         /// Acceleration limit, rad/s² (> 0).
         a_max: T,
     },
-    /// Square wave whose edges are trapezoidal moves (see the [module docs](self)).
+    /// Square wave whose edges are trapezoidal moves (see [`ReferenceGenerator`]).
     PlannedSquare {
         /// Lower level, rad.
         low: T,
@@ -228,6 +200,36 @@ enum Gen<T> {
 }
 
 /// A validated reference generator built from a [`ReferenceConfig`].
+///
+/// # Design notes
+///
+/// Position reference generators with analytic derivatives, evaluated at time `t` (s) in
+/// O(1): step, square wave, sine, a trapezoidal-velocity point-to-point move, and a square
+/// wave whose edges are shaped by that planner (SPEC §3, §4).
+///
+/// * **Step:** `θ_d = amplitude` for `t ≥ time`, else 0; derivatives 0 (the step is a
+///   Dirac in `θ̇_d`, which is not representable and is not reported).
+/// * **Square:** `θ_d = high` for `frac(t/period) < 1/2`, else `low` (it starts high at
+///   `t = 0`, so the Fig. 3 wave "0 → 4 rad, period 2 s" is `low = 0, high = 4, period = 2`
+///   starting from a rotor at 0); derivatives 0.
+/// * **Sine:** `θ_d = offset + A sin(2π f t + φ)`, `θ̇_d = 2π f A cos(·)`,
+///   `θ̈_d = −(2π f)² A sin(·)` (Fig. 4: `A = 4 rad`, `f = 0.5 Hz`).
+/// * **Trapezoidal move** from `from` to `to` starting at `start`, with limits `v_max`,
+///   `a_max` (e.g. Biagiotti & Melchiorri, *Trajectory Planning for Automatic Machines and
+///   Robots*, Springer 2008, §3.2 "trajectory with trapezoidal velocity profile"). With
+///   `d = |to − from|`: if `d ≥ v_max²/a_max` the profile is trapezoidal with accel time
+///   `T_a = v_max/a_max`, cruise time `T_c = d/v_max − v_max/a_max` and total
+///   `T = d/v_max + v_max/a_max`; otherwise it is triangular with peak speed `√(a_max d)`,
+///   `T_a = √(d/a_max)`, `T_c = 0`, `T = 2√(d/a_max)`. Position is C¹ (continuous with
+///   continuous speed), acceleration piecewise constant `±a_max` or 0; after `T` the
+///   reference is exactly `to`.
+/// * **Planned square:** the square wave above, but each edge at `t_n = n·period/2` starts a
+///   trapezoidal move between the two levels (`low → high` for even `n`). Validated so that
+///   each move ends before the next edge (`T ≤ period/2`), hence O(1) evaluation: the
+///   segment index is `floor(2t/period)` and the move is evaluated at `t − t_n`.
+///   This is the realistic drive's version of the Fig. 3 wave (scenario `fig3-drive`).
+///
+/// A non-finite `t` returns the reference at `t = 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReferenceGenerator<T> {
     cfg: ReferenceConfig<T>,

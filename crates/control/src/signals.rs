@@ -1,10 +1,3 @@
-//! Signals exchanged between a position controller and the drive, with their units, and
-//! the controller trait.
-//!
-//! **Sign convention (stated once, used everywhere):** the tracking error is
-//! `e = θ_d − θ` (reference minus measurement), so `ė = θ̇_d − ω` and a positive error asks
-//! for positive torque, i.e. a positive q-axis current command.
-
 use crate::Real;
 
 /// A pair of rotor-frame (d, q) quantities: currents in A or voltages in V.
@@ -55,7 +48,7 @@ impl<T: Real> Measurement<T> {
 /// Latched or per-sample fault bits, in the spirit of ODrive's error bits.
 ///
 /// A controller sets `NON_FINITE_INPUT` / `ABSURD_INPUT` / `NON_FINITE_STATE` for the
-/// sample where it happened; the [`crate::supervisor`] latches its own bits until cleared.
+/// sample where it happened; the [`Supervisor`](crate::Supervisor) latches its own bits until cleared.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Fault(pub u16);
 
@@ -155,6 +148,15 @@ pub struct Telemetry<T> {
 ///
 /// Implementations run in bounded time (no data-dependent loops), never allocate and never
 /// panic; a non-finite or absurd input yields [`Command::safe`] with a fault bit.
+///
+/// # Design notes
+///
+/// Signals exchanged between a position controller and the drive, with their units, and
+/// the controller trait.
+///
+/// **Sign convention (stated once, used everywhere):** the tracking error is
+/// `e = θ_d − θ` (reference minus measurement), so `ė = θ̇_d − ω` and a positive error asks
+/// for positive torque, i.e. a positive q-axis current command.
 pub trait PositionController<T: Real> {
     /// One sample: compute i_q* from the reference and the measurement.
     fn update(&mut self, reference: &Reference<T>, measurement: &Measurement<T>) -> Command<T>;

@@ -1,36 +1,3 @@
-//! The sliding-mode position controller of the paper (§§3–5, eqs. 24–29, 35–42): one type,
-//! [`SlidingMode`], whose configuration selects the reaching law.
-//!
-//! ```text
-//! s    = C e + ė                                   (eq. 38)   rad/s
-//! u    = u_eq + u_sw(s) + K s                      (eqs. 22, 40–42)   A
-//! u_eq = (Ĵ/K̂_t)[C(θ̇_d − ω) + θ̈_d + (B̂/Ĵ)ω + T̂_L/Ĵ]   (eq. 39, nominal model only)
-//! ```
-//!
-//! Since `ṡ = −(K_t/J)(u − u_eq)` for the nominal plant (see [`crate::model`]), a control
-//! term `u_sw` (A) produces the reaching rate `(K̂_t/Ĵ)·u_sw` (rad/s²) on `ṡ`:
-//!
-//! | [`Switching`] | `u_sw` (A) | reaching law on `ṡ` | paper |
-//! |---|---|---|---|
-//! | `Sign { q }` | `q sgn(s)` | `ṡ = −η sgn(s)`, `η = (K̂_t/Ĵ) q` | eqs. 24–26, 40 |
-//! | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
-//! | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
-//! | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
-//!
-//! and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
-//! "constant plus proportional rate" law). The paper's three controllers are presets:
-//! [`SlidingModeConfig::paper_cvsc`] (eq. 40), [`SlidingModeConfig::paper_two_phase`]
-//! (eq. 41), [`SlidingModeConfig::paper_adaptive`] (eq. 42).
-//!
-//! `sgn(0) = 0` ([`crate::sgn`]): exactly on the surface there is no switching term.
-//!
-//! **Sampled implementation.** `update` is called every `ts` seconds; the output is held
-//! (zero-order hold) until the next call. With the constant-rate law the sampled loop cannot
-//! stay exactly on `s = 0`: after reaching, `|s|` chatters in a band of order `η·ts`
-//! (quasi-sliding mode). The boundary layer of width φ removes that chatter when
-//! `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
-//! band is again of order `η·ts`.
-
 use crate::error::check;
 use crate::model::{surface, EquivalentControl, NominalModel};
 use crate::{
@@ -40,7 +7,7 @@ use crate::{
 
 /// The switching term `u_sw(s)` of `u = u_eq + u_sw(s) + K s`, i.e. the reaching law
 /// (paper §3). Gains are currents in A; the resulting reaching rate on `ṡ` is
-/// `(K̂_t/Ĵ)` times the current (see the module docs).
+/// `(K̂_t/Ĵ)` times the current (see [`SlidingMode`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
@@ -254,7 +221,42 @@ struct State<T> {
 }
 
 /// Sliding-mode position controller: CVSC, two-phase, boundary-layer, power-rate and
-/// adaptive two-phase VSC as configurations of one type (see the module docs).
+/// adaptive two-phase VSC as configurations of one type.
+///
+/// # Design notes
+///
+/// The sliding-mode position controller of the paper (§§3–5, eqs. 24–29, 35–42): one type,
+/// [`SlidingMode`], whose configuration selects the reaching law.
+///
+/// ```text
+/// s    = C e + ė                                   (eq. 38)   rad/s
+/// u    = u_eq + u_sw(s) + K s                      (eqs. 22, 40–42)   A
+/// u_eq = (Ĵ/K̂_t)[C(θ̇_d − ω) + θ̈_d + (B̂/Ĵ)ω + T̂_L/Ĵ]   (eq. 39, nominal model only)
+/// ```
+///
+/// Since `ṡ = −(K_t/J)(u − u_eq)` for the nominal plant (see [`NominalModel`]), a control
+/// term `u_sw` (A) produces the reaching rate `(K̂_t/Ĵ)·u_sw` (rad/s²) on `ṡ`:
+///
+/// | [`Switching`] | `u_sw` (A) | reaching law on `ṡ` | paper |
+/// |---|---|---|---|
+/// | `Sign { q }` | `q sgn(s)` | `ṡ = −η sgn(s)`, `η = (K̂_t/Ĵ) q` | eqs. 24–26, 40 |
+/// | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
+/// | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
+/// | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
+///
+/// and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
+/// "constant plus proportional rate" law). The paper's three controllers are presets:
+/// [`SlidingModeConfig::paper_cvsc`] (eq. 40), [`SlidingModeConfig::paper_two_phase`]
+/// (eq. 41), [`SlidingModeConfig::paper_adaptive`] (eq. 42).
+///
+/// `sgn(0) = 0` ([`crate::sgn`]): exactly on the surface there is no switching term.
+///
+/// **Sampled implementation.** `update` is called every `ts` seconds; the output is held
+/// (zero-order hold) until the next call. With the constant-rate law the sampled loop cannot
+/// stay exactly on `s = 0`: after reaching, `|s|` chatters in a band of order `η·ts`
+/// (quasi-sliding mode). The boundary layer of width φ removes that chatter when
+/// `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
+/// band is again of order `η·ts`.
 #[derive(Clone, Debug)]
 pub struct SlidingMode<T> {
     cfg: SlidingModeConfig<T>,

@@ -1,43 +1,3 @@
-//! Super-twisting sliding-mode position controller (second-order sliding mode; the paper's
-//! ref. \[9\] line of work), as the modern comparison for the paper's controllers.
-//!
-//! Source: A. Levant, "Higher-order sliding modes, differentiation and output-feedback
-//! control", Int. J. Control 76(9–10), 2003, 924–941 (the super-twisting algorithm, first in
-//! A. Levant, "Sliding order and sliding accuracy in sliding mode control", Int. J. Control
-//! 58(6), 1993). On the surface of eq. 38, with `u_eq` of eq. 39:
-//!
-//! ```text
-//! u = u_eq + k₁ |s|^½ sgn(s) + v,      v̇ = k₂ sgn(s)                    A, A/s
-//! ```
-//!
-//! Substituting `ṡ = −(K_t/J)(u − u_eq − d)` (a matched disturbance `d` in A, e.g. a load
-//! torque `T_L/K_t`) gives the standard form `ṡ = −λ₁|s|^½ sgn(s) + z`,
-//! `ż = −λ₂ sgn(s) + (K_t/J) ḋ`, with `λ₁ = (K_t/J)k₁`, `λ₂ = (K_t/J)k₂`,
-//! `z = (K_t/J)(d − v)`: `s` and `ṡ` reach 0 in finite time and `v` converges to `d`,
-//! a *continuous* control that rejects the disturbance without chattering.
-//!
-//! **Default gains** ([`SuperTwistingConfig::levant`]): for a disturbance whose rate is
-//! bounded, `|ḋ| ≤ L_d` (A/s), the perturbation of `ż` is bounded by `L = (K̂_t/Ĵ) L_d`
-//! (rad/s³), and Levant's choice (Levant 1998, "Robust exact differentiation via sliding mode
-//! technique", Automatica 34(3), and Levant 2003, §"super-twisting") is `λ₁ = 1.5 √L`,
-//! `λ₂ = 1.1 L`. In current units:
-//!
-//! ```text
-//! k₁ = 1.5 √(L_d Ĵ/K̂_t)   A·(s/rad)^½        k₂ = 1.1 L_d   A/s
-//! ```
-//!
-//! so `v̇` outruns the disturbance rate by 10 % (`k₂ > L_d` is necessary). Sufficient
-//! conditions for other gain pairs are given by Lyapunov analysis in J. A. Moreno,
-//! M. Osorio, "Strict Lyapunov functions for the super-twisting algorithm", IEEE TAC 57(4),
-//! 2012.
-//!
-//! **Sampled implementation.** Forward Euler at `ts`: `v[k+1] = v[k] + ts·k₂·sgn(s[k])`,
-//! after `u[k]` has been computed with `v[k]`; `v` is clamped to `±limit.max` (anti-windup:
-//! the integral part alone never asks for more than the drive can give). With sampling, the
-//! STA keeps the second-order sliding accuracy `|s| ≤ μ₀ ts²`, `|ṡ| ≤ μ₁ ts` for constants
-//! μ₀, μ₁ depending on the gains and L (Levant 1993, 2003), against `|s| = O(ts)` for the
-//! first-order laws of [`crate::smc`].
-
 use crate::error::check;
 use crate::model::{surface, EquivalentControl, NominalModel};
 use crate::smc::validate_common;
@@ -78,7 +38,7 @@ pub struct SuperTwistingConfig<T> {
 
 impl<T: Real> SuperTwistingConfig<T> {
     /// Levant's gains for a matched disturbance with rate bound `disturbance_rate`
-    /// `|ḋ| ≤ L_d` (A/s): `k₁ = 1.5 √(L_d Ĵ/K̂_t)`, `k₂ = 1.1 L_d` (see the module docs).
+    /// `|ḋ| ≤ L_d` (A/s): `k₁ = 1.5 √(L_d Ĵ/K̂_t)`, `k₂ = 1.1 L_d` (see [`SuperTwisting`]).
     /// Unlimited output, default input bounds. A non-positive or non-finite `L_d` gives gains
     /// that [`SuperTwisting::new`] rejects (field `"k1"`).
     pub fn levant(c: T, model: NominalModel<T>, disturbance_rate: T) -> Self {
@@ -116,7 +76,49 @@ impl<T: Real> State<T> {
     }
 }
 
-/// Super-twisting sliding-mode position controller (Levant 2003), see the module docs.
+/// Super-twisting sliding-mode position controller (Levant 2003).
+///
+/// # Design notes
+///
+/// Super-twisting sliding-mode position controller (second-order sliding mode; the paper's
+/// ref. \[9\] line of work), as the modern comparison for the paper's controllers.
+///
+/// Source: A. Levant, "Higher-order sliding modes, differentiation and output-feedback
+/// control", Int. J. Control 76(9–10), 2003, 924–941 (the super-twisting algorithm, first in
+/// A. Levant, "Sliding order and sliding accuracy in sliding mode control", Int. J. Control
+/// 58(6), 1993). On the surface of eq. 38, with `u_eq` of eq. 39:
+///
+/// ```text
+/// u = u_eq + k₁ |s|^½ sgn(s) + v,      v̇ = k₂ sgn(s)                    A, A/s
+/// ```
+///
+/// Substituting `ṡ = −(K_t/J)(u − u_eq − d)` (a matched disturbance `d` in A, e.g. a load
+/// torque `T_L/K_t`) gives the standard form `ṡ = −λ₁|s|^½ sgn(s) + z`,
+/// `ż = −λ₂ sgn(s) + (K_t/J) ḋ`, with `λ₁ = (K_t/J)k₁`, `λ₂ = (K_t/J)k₂`,
+/// `z = (K_t/J)(d − v)`: `s` and `ṡ` reach 0 in finite time and `v` converges to `d`,
+/// a *continuous* control that rejects the disturbance without chattering.
+///
+/// **Default gains** ([`SuperTwistingConfig::levant`]): for a disturbance whose rate is
+/// bounded, `|ḋ| ≤ L_d` (A/s), the perturbation of `ż` is bounded by `L = (K̂_t/Ĵ) L_d`
+/// (rad/s³), and Levant's choice (Levant 1998, "Robust exact differentiation via sliding mode
+/// technique", Automatica 34(3), and Levant 2003, §"super-twisting") is `λ₁ = 1.5 √L`,
+/// `λ₂ = 1.1 L`. In current units:
+///
+/// ```text
+/// k₁ = 1.5 √(L_d Ĵ/K̂_t)   A·(s/rad)^½        k₂ = 1.1 L_d   A/s
+/// ```
+///
+/// so `v̇` outruns the disturbance rate by 10 % (`k₂ > L_d` is necessary). Sufficient
+/// conditions for other gain pairs are given by Lyapunov analysis in J. A. Moreno,
+/// M. Osorio, "Strict Lyapunov functions for the super-twisting algorithm", IEEE TAC 57(4),
+/// 2012.
+///
+/// **Sampled implementation.** Forward Euler at `ts`: `v[k+1] = v[k] + ts·k₂·sgn(s[k])`,
+/// after `u[k]` has been computed with `v[k]`; `v` is clamped to `±limit.max` (anti-windup:
+/// the integral part alone never asks for more than the drive can give). With sampling, the
+/// STA keeps the second-order sliding accuracy `|s| ≤ μ₀ ts²`, `|ṡ| ≤ μ₁ ts` for constants
+/// μ₀, μ₁ depending on the gains and L (Levant 1993, 2003), against `|s| = O(ts)` for the
+/// first-order laws of [`SlidingMode`](crate::SlidingMode).
 #[derive(Clone, Debug)]
 pub struct SuperTwisting<T> {
     cfg: SuperTwistingConfig<T>,

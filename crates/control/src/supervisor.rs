@@ -1,24 +1,3 @@
-//! A small supervisor that runs beside the position controller, in the spirit of ODrive's
-//! latched error bits (`axis.error`, `controller.error`): following-error bound, overspeed
-//! trip and a stale-measurement watchdog. Faults latch until an explicit [`Supervisor::clear`];
-//! while any is latched, [`Supervisor::gate`] replaces the controller's command by the safe
-//! output ([`Command::safe`], zero current).
-//!
-//! Per sample the drive calls [`Supervisor::check`] with the reference, the measurement and
-//! whether that measurement is fresh (a new encoder/ADC sample arrived since the last
-//! call), then passes the controller's command through [`Supervisor::gate`]:
-//!
-//! * `FOLLOWING_ERROR` when `|θ_d − θ| > max_following_error` (rad);
-//! * `OVERSPEED` when `|ω| > max_speed` (rad/s);
-//! * `STALE_MEASUREMENT` when more than `watchdog_timeout` (s) has passed without a fresh
-//!   measurement, counted in samples: the trip comes at the first sample with
-//!   `k · ts > watchdog_timeout`, `k` = samples since the last fresh one;
-//! * a non-finite θ, θ_d or ω latches `NON_FINITE_INPUT` (the comparisons above are false on
-//!   NaN and would otherwise let it through).
-//!
-//! Any bound may be `∞` to disable it. Integer sample counter with saturating add: no
-//! overflow, no loop.
-
 use crate::error::check;
 use crate::{Command, ConfigError, ConfigErrorKind, Fault, Measurement, Real, Reference};
 
@@ -55,7 +34,30 @@ impl<T: Real> Default for SupervisorConfig<T> {
     }
 }
 
-/// Latched-fault supervisor (see the [module docs](self)).
+/// Latched-fault supervisor.
+///
+/// # Design notes
+///
+/// A small supervisor that runs beside the position controller, in the spirit of ODrive's
+/// latched error bits (`axis.error`, `controller.error`): following-error bound, overspeed
+/// trip and a stale-measurement watchdog. Faults latch until an explicit [`Supervisor::clear`];
+/// while any is latched, [`Supervisor::gate`] replaces the controller's command by the safe
+/// output ([`Command::safe`], zero current).
+///
+/// Per sample the drive calls [`Supervisor::check`] with the reference, the measurement and
+/// whether that measurement is fresh (a new encoder/ADC sample arrived since the last
+/// call), then passes the controller's command through [`Supervisor::gate`]:
+///
+/// * `FOLLOWING_ERROR` when `|θ_d − θ| > max_following_error` (rad);
+/// * `OVERSPEED` when `|ω| > max_speed` (rad/s);
+/// * `STALE_MEASUREMENT` when more than `watchdog_timeout` (s) has passed without a fresh
+///   measurement, counted in samples: the trip comes at the first sample with
+///   `k · ts > watchdog_timeout`, `k` = samples since the last fresh one;
+/// * a non-finite θ, θ_d or ω latches `NON_FINITE_INPUT` (the comparisons above are false on
+///   NaN and would otherwise let it through).
+///
+/// Any bound may be `∞` to disable it. Integer sample counter with saturating add: no
+/// overflow, no loop.
 #[derive(Clone, Copy, Debug)]
 pub struct Supervisor<T> {
     cfg: SupervisorConfig<T>,

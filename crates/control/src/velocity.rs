@@ -1,39 +1,3 @@
-//! Encoder handling and speed estimation (SPEC §4).
-//!
-//! # Encoder counter
-//!
-//! A hardware counter of `counter_bits` bits wraps modulo `2^bits`. Each sample the new raw
-//! value is differenced with the previous one in modular arithmetic,
-//! `Δ = (raw_k − raw_{k−1}) mod 2^bits` (`u32::wrapping_sub` then a mask), and `Δ` is
-//! sign-extended from `bits` bits, so a step of fewer than `2^(bits−1)` counts per sample in
-//! either direction is recovered exactly across the wrap. The signed count is accumulated in
-//! an `i64` (wrapping add: no overflow panic, ~10¹⁴ turns at 2¹⁶ counts/rev before it
-//! wraps), and `θ = 2π · count / counts_per_rev` rad. The first sample takes the
-//! sign-extended raw value as the initial count (a counter reset to 0 at power-up starts at
-//! θ = 0). Raw bits above `counter_bits` are masked off.
-//!
-//! # Speed estimators
-//!
-//! **Tracking PLL observer (2nd order)**, e.g. R. D. Lorenz, K. W. Van Patten, "High-resolution
-//! velocity estimation for all-digital, ac servo drives", IEEE Trans. Ind. Appl. 27(4), 1991;
-//! the same predictor–corrector form as ODrive's encoder PLL. Continuous model
-//! `dθ̂/dt = ω̂ + k_p ε`, `dω̂/dt = k_i ε`, `ε = θ − θ̂`, with `k_p = 2 ω_o`, `k_i = ω_o²`
-//! (error dynamics `s² + k_p s + k_i = (s + ω_o)²`, critically damped, bandwidth `ω_o`).
-//! Per sample: `θ̂⁻ = θ̂ + T ω̂`, `ε = θ_k − θ̂⁻`, `θ̂ = θ̂⁻ + T k_p ε`, `ω̂ = ω̂ + T k_i ε`.
-//! Theory (final-value theorem on `ω − ω̂ = s(s + k_p)/(s² + k_p s + k_i) · ω`): zero
-//! steady-state error at constant speed; on a speed ramp of slope `α` a constant lag
-//! `k_p α / k_i = 2α/ω_o` (a type-2 loop has zero *position* lag for a speed step and a
-//! constant position lag `α/k_i` on a ramp; the integrator state ω̂ lags by `2α/ω_o`).
-//! Validated: `ω_o T ≤ 0.5` (the discrete loop is stable for `ω_o T < 0.83`, Jury test).
-//!
-//! **Filtered difference:** `ω_raw = (θ_k − θ_{k−1})/T`, then the backward-Euler first-order
-//! low-pass `ω_k = a ω_{k−1} + (1 − a) ω_raw`, `a = τ/(τ + T)`. At constant speed it is exact
-//! after the transient; on a speed ramp `α` the difference lags by `αT/2` (it is the mean
-//! speed over the last sample) and the filter by `ατ`: total lag `α(τ + T/2)`.
-//!
-//! Both run in bounded time. A non-finite position leaves the estimator untouched and returns
-//! the last estimate with [`Fault::NON_FINITE_INPUT`].
-
 use crate::error::check;
 use crate::{ConfigError, ConfigErrorKind, Fault, Real};
 
@@ -55,7 +19,7 @@ impl Default for EncoderConfig {
     }
 }
 
-/// Incremental encoder with counter wrap handled (see the [module docs](self)).
+/// Incremental encoder with counter wrap handled (see [`VelocityEstimator`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Encoder {
     cfg: EncoderConfig,
@@ -206,7 +170,45 @@ enum Kind<T> {
     Diff { a: T },
 }
 
-/// Speed estimator from a position signal (see the [module docs](self)).
+/// Speed estimator from a position signal.
+///
+/// # Design notes
+///
+/// Encoder handling and speed estimation (SPEC §4).
+///
+/// # Encoder counter
+///
+/// A hardware counter of `counter_bits` bits wraps modulo `2^bits`. Each sample the new raw
+/// value is differenced with the previous one in modular arithmetic,
+/// `Δ = (raw_k − raw_{k−1}) mod 2^bits` (`u32::wrapping_sub` then a mask), and `Δ` is
+/// sign-extended from `bits` bits, so a step of fewer than `2^(bits−1)` counts per sample in
+/// either direction is recovered exactly across the wrap. The signed count is accumulated in
+/// an `i64` (wrapping add: no overflow panic, ~10¹⁴ turns at 2¹⁶ counts/rev before it
+/// wraps), and `θ = 2π · count / counts_per_rev` rad. The first sample takes the
+/// sign-extended raw value as the initial count (a counter reset to 0 at power-up starts at
+/// θ = 0). Raw bits above `counter_bits` are masked off.
+///
+/// # Speed estimators
+///
+/// **Tracking PLL observer (2nd order)**, e.g. R. D. Lorenz, K. W. Van Patten, "High-resolution
+/// velocity estimation for all-digital, ac servo drives", IEEE Trans. Ind. Appl. 27(4), 1991;
+/// the same predictor–corrector form as ODrive's encoder PLL. Continuous model
+/// `dθ̂/dt = ω̂ + k_p ε`, `dω̂/dt = k_i ε`, `ε = θ − θ̂`, with `k_p = 2 ω_o`, `k_i = ω_o²`
+/// (error dynamics `s² + k_p s + k_i = (s + ω_o)²`, critically damped, bandwidth `ω_o`).
+/// Per sample: `θ̂⁻ = θ̂ + T ω̂`, `ε = θ_k − θ̂⁻`, `θ̂ = θ̂⁻ + T k_p ε`, `ω̂ = ω̂ + T k_i ε`.
+/// Theory (final-value theorem on `ω − ω̂ = s(s + k_p)/(s² + k_p s + k_i) · ω`): zero
+/// steady-state error at constant speed; on a speed ramp of slope `α` a constant lag
+/// `k_p α / k_i = 2α/ω_o` (a type-2 loop has zero *position* lag for a speed step and a
+/// constant position lag `α/k_i` on a ramp; the integrator state ω̂ lags by `2α/ω_o`).
+/// Validated: `ω_o T ≤ 0.5` (the discrete loop is stable for `ω_o T < 0.83`, Jury test).
+///
+/// **Filtered difference:** `ω_raw = (θ_k − θ_{k−1})/T`, then the backward-Euler first-order
+/// low-pass `ω_k = a ω_{k−1} + (1 − a) ω_raw`, `a = τ/(τ + T)`. At constant speed it is exact
+/// after the transient; on a speed ramp `α` the difference lags by `αT/2` (it is the mean
+/// speed over the last sample) and the filter by `ατ`: total lag `α(τ + T/2)`.
+///
+/// Both run in bounded time. A non-finite position leaves the estimator untouched and returns
+/// the last estimate with [`Fault::NON_FINITE_INPUT`].
 #[derive(Clone, Copy, Debug)]
 pub struct VelocityEstimator<T> {
     cfg: VelocityEstimatorConfig<T>,

@@ -1,7 +1,7 @@
 //! Drive building blocks against independent expectations: transform identities and known
 //! vectors, and the current loop on RL / dq plants written here (exact zero-order-hold
 //! discretisation of `L di/dt = u − R i`: `i_{k+1} = a i_k + (1 − a) u_k / R`, `a = e^{−R T/L}`).
-use pmsm_control::drive::{clarke, inverse_clarke, inverse_park, park, Abc, AlphaBeta};
+use pmsm_control::{clarke, inverse_clarke, inverse_park, park, Abc, AlphaBeta};
 use pmsm_control::{CurrentLoop, CurrentLoopConfig, Dq};
 use std::f64::consts::PI;
 

@@ -16,10 +16,9 @@
 //! the core's validation errors are reported as `controllers[i].<field>`.
 
 use crate::error::SimError;
-use pmsm_control::super_twisting::{SuperTwisting, SuperTwistingConfig};
 use pmsm_control::{
     Cascade, CascadeConfig, Command, Measurement, Pid, PidConfig, PositionController, Reference,
-    SlidingMode, SlidingModeConfig, Telemetry,
+    SlidingMode, SlidingModeConfig, SuperTwisting, SuperTwistingConfig, Telemetry,
 };
 use serde::de::{self, DeserializeSeed, IntoDeserializer, MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
