@@ -170,5 +170,15 @@ mod tests {
         assert_eq!(bad(|m| m.kt = -0.5), "model.kt");
         assert_eq!(bad(|m| m.tl = f32::INFINITY), "model.tl");
         assert_eq!(bad(|m| m.j = 1e-45), "model.j"); // K̂t/Ĵ overflows f32
+                                                     // Each ratio on its own: Ĵ/K̂t overflows while K̂t/Ĵ = 3.3e-42 is a finite subnormal.
+        assert_eq!(bad(|m| (m.j, m.kt) = (3e38, 1e-3)), "model.j");
+        // K̂t/Ĵ overflows while Ĵ/K̂t = 1e-40 is a finite subnormal (not a multiple of Ĵ).
+        assert_eq!(bad(|m| (m.j, m.kt) = (1e-40, 0.75)), "model.j");
+        // Extreme but representable both ways: accepted.
+        let mut wide = ok;
+        (wide.j, wide.kt) = (1e18, 1e-18);
+        assert!(wide.validate().is_ok());
+        (wide.j, wide.kt) = (1e-18, 1e18);
+        assert!(wide.validate().is_ok());
     }
 }

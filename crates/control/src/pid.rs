@@ -425,6 +425,160 @@ mod tests {
         }
     }
 
+    /// A PI block with `kp`, `ki·ts = 1` and its integrator preset to `i0`.
+    fn pi_at(kp: f64, i0: f64, anti_windup: bool) -> Pi<f64> {
+        let mut pi = Pi::new(PiGains { kp, ki: 100.0 }, 0.01, anti_windup).unwrap();
+        pi.commit(&PiStep { p: 0.0, i: i0, u: 0.0, clamped: false });
+        assert_eq!(pi.integral(), i0);
+        pi
+    }
+
+    #[test]
+    fn conditional_integration_holds_only_when_winding_further_into_a_limit() {
+        // kp = 10, ki·ts = 1, limits ±5 of the total output; I' = I + e (module docs).
+        let (lo, hi) = (-5.0, 5.0);
+        // Upper limit, e > 0: u' = 10·0.5 + (1 + 0.5) = 6.5 > 5 → hold I = 1 (P+I: the clamp
+        // of I into [−5, 5] alone would have kept 1.5, so only the rule gives 1).
+        let s = pi_at(10.0, 1.0, true).propose(0.5, 0.0, lo, hi);
+        assert_eq!((s.p, s.i, s.u, s.clamped), (5.0, 1.0, 6.0, true));
+        // Lower limit, e < 0: u' = −5 + (−1 − 0.5) = −6.5 < −5 → hold I = −1.
+        let s = pi_at(10.0, -1.0, true).propose(-0.5, 0.0, lo, hi);
+        assert_eq!((s.p, s.i, s.u, s.clamped), (-5.0, -1.0, -6.0, true));
+        // Beyond the upper limit but e < 0 (an offset of 10 holds u' up): integrating
+        // leads out of saturation, so it must go on: I = 1 − 0.25, u = −2.5 + 0.75 + 10.
+        let s = pi_at(10.0, 1.0, true).propose(-0.25, 10.0, lo, hi);
+        assert_eq!((s.p, s.i, s.u, s.clamped), (-2.5, 0.75, 8.25, false));
+        // Beyond the lower limit but e > 0: integrate, I = −1 + 0.25.
+        let s = pi_at(10.0, -1.0, true).propose(0.25, -10.0, lo, hi);
+        assert_eq!((s.p, s.i, s.u, s.clamped), (2.5, -0.75, -8.25, false));
+        // e = 0 beyond a limit: nothing to hold (I' = I), not reported as anti-windup.
+        for off in [10.0, -10.0] {
+            let s = pi_at(10.0, 1.0, true).propose(0.0, off, lo, hi);
+            assert_eq!((s.i, s.clamped), (1.0, false), "offset {off}");
+        }
+        // The rule is strict: u' exactly at a limit still integrates. kp = 8, e = ±0.5,
+        // I = 0: u' = ±(4 + 0.5) = ±4.5 = the limit.
+        let s = pi_at(8.0, 0.0, true).propose(0.5, 0.0, -4.5, 4.5);
+        assert_eq!((s.i, s.u, s.clamped), (0.5, 4.5, false));
+        let s = pi_at(8.0, 0.0, true).propose(-0.5, 0.0, -4.5, 4.5);
+        assert_eq!((s.i, s.u, s.clamped), (-0.5, -4.5, false));
+        // Inside the limits both signs integrate.
+        let s = pi_at(10.0, 1.0, true).propose(0.25, 0.0, lo, hi);
+        assert_eq!((s.i, s.u, s.clamped), (1.25, 3.75, false));
+        let s = pi_at(10.0, -1.0, true).propose(-0.25, 0.0, lo, hi);
+        assert_eq!((s.i, s.u, s.clamped), (-1.25, -3.75, false));
+        // The integrator itself is clamped into [lo, hi] even when u' is inside: I = 4,
+        // e = 2, offset −10: u' = 0 + 6 − 10 = −4, I' = 6 → 5, reported.
+        let s = pi_at(0.0, 4.0, true).propose(2.0, -10.0, lo, hi);
+        assert_eq!((s.i, s.u, s.clamped), (5.0, -5.0, true));
+        let s = pi_at(0.0, -4.0, true).propose(-2.0, 10.0, lo, hi);
+        assert_eq!((s.i, s.u, s.clamped), (-5.0, 5.0, true));
+        // Without anti-windup: the plain sum, never reported.
+        let s = pi_at(10.0, 1.0, false).propose(0.5, 0.0, lo, hi);
+        assert_eq!((s.i, s.u, s.clamped), (1.5, 6.5, false));
+        // commit keeps the proposal; reset clears it.
+        let mut pi = pi_at(10.0, 1.0, true);
+        let s = pi.propose(0.25, 0.0, lo, hi);
+        pi.commit(&s);
+        assert_eq!(pi.integral(), 1.25);
+        pi.reset();
+        assert_eq!(pi.integral(), 0.0);
+        assert_eq!(pi.gains(), PiGains { kp: 10.0, ki: 100.0 });
+    }
+
+    #[test]
+    fn pid_saturated_at_either_limit_holds_its_integrator_and_reports_it() {
+        // P+I through Pid: kp = 10, ki = 100, Ts = 0.01 (ki·Ts = 1), limit 2 A.
+        for sign in [1.0, -1.0] {
+            let mut c = Pid::new(
+                PidConfig {
+                    limit: OutputLimit::new(2.0).unwrap(),
+                    ..cfg(10.0, 100.0, 0.0, 0.0, DerivativeOn::Error)
+                },
+                0.01,
+            )
+            .unwrap();
+            // e = ±0.5: u' = ±(5 + 0.5) beyond ±2 → held at 0, output clipped to ±2.
+            let cmd = c.update(&Reference::hold(0.5 * sign), &meas(0.0));
+            assert_eq!((cmd.iq_ref, cmd.saturated), (2.0 * sign, true));
+            assert_eq!(c.integral(), 0.0);
+            // e = ±0.1: u' = ±(1 + 0.1) inside → integrates to ±0.1.
+            let cmd = c.update(&Reference::hold(0.1 * sign), &meas(0.0));
+            assert!(!cmd.saturated);
+            assert!((cmd.iq_ref - 1.1 * sign).abs() < 1e-12);
+            assert!((c.integral() - 0.1 * sign).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn rate_mode_filter_remembers_its_last_output() {
+        // kd = 2, Tf = Ts = 0.01: a = 0.5, K_D·Ts/(Tf + Ts) = 1; kp = ki = 0 so u = d.
+        // θ̇_d − ω = −2, −2, 0: d = −2, 0.5·(−2) − 2 = −3, 0.5·(−3) + 0 = −1.5.
+        let mut c = Pid::new(cfg(0.0, 0.0, 2.0, 0.01, DerivativeOn::Rate), 0.01).unwrap();
+        let r = Reference { theta: 0.0, omega: 1.0, alpha: 0.0 };
+        for (w, d) in [(3.0, -2.0), (3.0, -3.0), (1.0, -1.5)] {
+            let u = c.update(&r, &Measurement::new(0.0, w)).iq_ref;
+            assert!((u - d).abs() < 1e-12, "{u} vs {d}");
+            assert!((c.telemetry().d.unwrap() - d).abs() < 1e-12);
+        }
+        c.reset();
+        assert_eq!(c.telemetry(), Telemetry::default());
+        let u = c.update(&r, &Measurement::new(0.0, 1.0)).iq_ref;
+        assert_eq!(u, 0.0); // the memory is cleared by reset
+    }
+
+    #[test]
+    fn overflowing_gains_in_f32_give_the_safe_output_and_a_finite_next_sample() {
+        // kp = 3e38 (finite in f32) times e = 10 overflows to +∞: with a 5 A limit the
+        // clipped command would be full torque; it must be the safe output instead.
+        let lim = OutputLimit::new(5.0_f32).unwrap();
+        let mut c = Pid::new(
+            PidConfig::<f32> { kp: 3e38, ki: 0.0, kd: 0.0, limit: lim, ..PidConfig::default() },
+            1e-3,
+        )
+        .unwrap();
+        let cmd = c.update(&Reference::hold(10.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(cmd, Command::safe(Fault::NON_FINITE_STATE));
+        assert_eq!(c.telemetry(), Telemetry::default()); // nothing committed
+                                                         // A small error next: p = 3e38·1e-38 = 3 A, finite and within the limit.
+        let cmd = c.update(&Reference::hold(1e-38), &Measurement::new(0.0, 0.0));
+        assert!(cmd.fault.is_none() && (cmd.iq_ref - 3.0).abs() < 1e-5, "{cmd:?}");
+
+        // kd = 1e33 at Ts = 1 ms: b = 1e36, a 1000 rad move in one sample gives d = −∞.
+        let mut c = Pid::new(
+            PidConfig::<f32> { kp: 1.0, ki: 10.0, kd: 1e33, limit: lim, ..PidConfig::default() },
+            1e-3,
+        )
+        .unwrap();
+        let r = Reference::hold(0.0);
+        assert!(c.update(&r, &Measurement::new(0.0, 0.0)).fault.is_none());
+        let cmd = c.update(&r, &Measurement::new(1000.0, 0.0));
+        assert_eq!(cmd, Command::safe(Fault::NON_FINITE_STATE));
+        assert_eq!(c.integral(), 0.0); // held
+                                       // Back at θ = 0: no motion since the last committed sample, d = 0, e = 0.
+        let cmd = c.update(&r, &Measurement::new(0.0, 0.0));
+        assert_eq!(cmd, Command { iq_ref: 0.0, saturated: false, fault: Fault::NONE });
+
+        // ki·Ts·e overflows the integrator alone (p finite, d = 0).
+        let mut c = Pid::new(
+            PidConfig::<f32> {
+                kp: 0.0,
+                ki: 3e38,
+                kd: 0.0,
+                limit: lim,
+                anti_windup: false,
+                ..PidConfig::default()
+            },
+            1.0,
+        )
+        .unwrap();
+        assert_eq!(
+            c.update(&Reference::hold(10.0), &Measurement::new(0.0, 0.0)),
+            Command::safe(Fault::NON_FINITE_STATE)
+        );
+        assert_eq!(c.integral(), 0.0);
+    }
+
     #[test]
     fn bad_inputs_give_safe_output_and_keep_state() {
         let mut c = Pid::new(PidConfig::<f64>::default(), 1e-4).unwrap();

@@ -507,6 +507,89 @@ mod tests {
         assert_eq!(c.e_hat(), None);
     }
 
+    /// An adaptive controller with C = 100, K = 0, the hand model Ĵ = K̂t = 1 (|CB| = 1),
+    /// γ = 1 and the given safeguards.
+    fn adaptive(a: AdaptiveConfig<f64>, ts: f64) -> Result<SlidingMode<f64>, ConfigError> {
+        let model = NominalModel { j: 1.0, b: 0.0, kt: 1.0, tl: 0.0 };
+        let cfg = SlidingModeConfig {
+            model,
+            switching: Switching::Adaptive(a),
+            k: 0.0,
+            ..SlidingModeConfig::paper_adaptive()
+        };
+        SlidingMode::new(cfg, ts)
+    }
+
+    #[test]
+    fn the_boundaries_the_docs_allow_are_accepted_and_behave() {
+        // σ·ts = 1 exactly (ts = 0.5, σ = 2) is allowed: the forward-Euler leak then takes Ê
+        // to Ê₀ in one sample. With s = 0 (no drive): Ê = 3 → 3 − 1·(3 − 1) = 1 = Ê₀.
+        let a = AdaptiveConfig { e_hat0: 1.0, leakage: Some(2.0), ..AdaptiveConfig::new(1.0) };
+        let mut c = adaptive(a, 0.5).unwrap();
+        c.state.e_hat = 3.0;
+        c.update(&Reference::hold(0.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(1.0));
+        let above = AdaptiveConfig { leakage: Some(2.0 + 1e-12), ..a };
+        assert_eq!(adaptive(above, 0.5).unwrap_err().field, "switching.leakage");
+        // e_hat_min = e_hat_max = e_hat0 is allowed (a fixed gain): Ê stays 2 although
+        // |s| = 100·1 = 100 would drive it up by ts·|s|·|CB|/γ = 0.5·100 = 50 per sample.
+        let pinned = AdaptiveConfig {
+            e_hat0: 2.0,
+            e_hat_min: Some(2.0),
+            e_hat_max: Some(2.0),
+            ..AdaptiveConfig::new(1.0)
+        };
+        let mut c = adaptive(pinned, 0.5).unwrap();
+        for _ in 0..3 {
+            let cmd = c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+            // u = u_eq + Ê sgn(s) = 0 + 2 (u_eq = Ĵ/K̂t·C·(θ̇_d − ω) = 0).
+            assert_eq!(cmd.iq_ref, 2.0);
+            assert_eq!(c.e_hat(), Some(2.0));
+        }
+        // e_hat0 on either bound of a wider range is allowed, just outside it is not.
+        let range = |e0: f64| AdaptiveConfig {
+            e_hat0: e0,
+            e_hat_min: Some(1.0),
+            e_hat_max: Some(4.0),
+            ..AdaptiveConfig::new(1.0)
+        };
+        assert!(adaptive(range(1.0), 0.5).is_ok());
+        assert!(adaptive(range(4.0), 0.5).is_ok());
+        assert_eq!(adaptive(range(0.5), 0.5).unwrap_err().field, "switching.e_hat0");
+        assert_eq!(adaptive(range(4.5), 0.5).unwrap_err().field, "switching.e_hat0");
+        // A dead zone exactly |s| still adapts (|s| ≥ dead_zone): |s| = 100 → Ê = 0 + 50.
+        let dz = AdaptiveConfig { dead_zone: Some(100.0), ..AdaptiveConfig::new(1.0) };
+        let mut c = adaptive(dz, 0.5).unwrap();
+        c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(50.0));
+        let dz = AdaptiveConfig { dead_zone: Some(100.0 + 1e-9), ..dz };
+        let mut c = adaptive(dz, 0.5).unwrap();
+        c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(0.0));
+        // (K̂t/Ĵ)·k·ts just below 2 is allowed, at 2 it is not: |CB| = 1, ts = 0.5, k → 4.
+        let k = |k: f64| {
+            SlidingMode::new(SlidingModeConfig { k, ..SlidingModeConfig::paper_two_phase() }, 1e-4)
+        };
+        let cb = NominalModel::<f64>::default().cb();
+        assert!(k(1.999 / (cb * 1e-4)).is_ok());
+        assert_eq!(k(2.0 / (cb * 1e-4) * (1.0 + 1e-12)).unwrap_err().field, "k");
+        // A boundary layer 1/φ that overflows is refused; the smallest normal φ is not.
+        let sat = |phi: f64| {
+            SlidingMode::new(
+                SlidingModeConfig {
+                    switching: Switching::Saturation { q: 1.0, phi },
+                    ..SlidingModeConfig::paper_two_phase()
+                },
+                1e-4,
+            )
+        };
+        assert!(sat(f64::MIN_POSITIVE).is_ok());
+        assert_eq!(sat(1e-310).unwrap_err().field, "switching.phi"); // 1/1e-310 = ∞
+                                                                     // γ so small that ts·|CB|/γ overflows is refused.
+        let g = AdaptiveConfig::new(1e-310);
+        assert_eq!(adaptive(g, 0.5).unwrap_err().field, "switching.gamma");
+    }
+
     #[test]
     fn errors_name_the_field_with_a_dotted_path() {
         let ts = 1e-4_f64;

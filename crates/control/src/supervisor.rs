@@ -180,6 +180,46 @@ mod tests {
     }
 
     #[test]
+    fn thresholds_are_strict_and_latched_reports_exactly_the_tripped_bits() {
+        // |e| = 0.5 and |ω| = 100 exactly at the bounds (binary-exact values): no trip.
+        let mut s = sup();
+        for m in [Measurement::new(0.5, 100.0), Measurement::new(1.5, -100.0)] {
+            assert!(s.check(&Reference::hold(1.0), &m, true).is_none(), "{m:?}");
+        }
+        assert_eq!(s.latched(), Fault::NONE);
+        // One step beyond each: exactly those two bits, reported by check, latched and gate.
+        let m = Measurement::new(0.5 - 1e-12, 100.0 + 1e-9);
+        let both = Fault::FOLLOWING_ERROR | Fault::OVERSPEED;
+        assert_eq!(s.check(&Reference::hold(1.0), &m, true), both);
+        assert_eq!(s.latched(), both);
+        assert_eq!(s.gate(ok_cmd()), Command::safe(both));
+        // Still latched after healthy samples; a command's own fault bit is kept by gate.
+        s.check(&Reference::hold(0.0), &Measurement::new(0.0, 0.0), true);
+        assert_eq!(s.latched(), both);
+        let own = Command { fault: Fault::ABSURD_INPUT, ..ok_cmd() };
+        assert_eq!(s.gate(own), Command::safe(both | Fault::ABSURD_INPUT));
+        s.clear();
+        assert_eq!(s.latched(), Fault::NONE);
+        assert_eq!(s.config().max_speed, 100.0);
+    }
+
+    #[test]
+    fn clear_restarts_the_watchdog_count() {
+        // 10 stale samples are allowed (1 ms at 100 µs). After 10 stale ones and a clear,
+        // another 10 are allowed again, the 11th trips.
+        let mut s = sup();
+        let (r, m) = (Reference::hold(0.0), Measurement::new(0.0, 0.0));
+        for _ in 0..10 {
+            assert!(s.check(&r, &m, false).is_none());
+        }
+        s.clear();
+        for _ in 0..10 {
+            assert!(s.check(&r, &m, false).is_none());
+        }
+        assert_eq!(s.check(&r, &m, false), Fault::STALE_MEASUREMENT);
+    }
+
+    #[test]
     fn watchdog_trips_after_timeout_without_fresh_samples() {
         // timeout 1 ms at 100 µs: 10 stale samples are allowed, the 11th trips.
         let mut s = sup();
