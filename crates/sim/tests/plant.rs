@@ -7,8 +7,8 @@ mod common;
 use common::{base, hold, Constant};
 use pmsm_control::Dq;
 use pmsm_sim::{
-    CurrentMode, DqCurrent, DqPlant, DqState, Friction, MotorParams, NullSink, SimConfig,
-    Simulation, StickSlip, Trace,
+    CurrentMode, DqCurrent, DqPlant, DqState, Friction, MotorParams, NullSink, PlantParams,
+    SimConfig, Simulation, StickSlip, Stribeck, Trace,
 };
 
 fn run_constant(cfg: SimConfig, iq: f64) -> Trace {
@@ -91,13 +91,14 @@ fn locked_rotor_voltage_step_is_the_rl_response() {
     }
 }
 
-/// Steady state of eqs. 1–2 and 7 with u_d = 0, u_q = U, T_L = 0, L_d = L_q = L, solved
-/// by bisection on ω: i_q = Bω/(1.5Pλ), i_d = ω_e L i_q / R, U = R i_q + ω_e (L i_d + λ).
-fn steady_speed(m: &MotorParams, u: f64) -> f64 {
+/// Steady state of eqs. 1–2 and 7 with u_d = 0, u_q = U, L_d = L_q = L and a constant
+/// opposing torque `t0` (load, or Coulomb friction at ω ≫ ω_s), solved by bisection on ω:
+/// i_q = (Bω + t0)/(1.5Pλ), i_d = ω_e L i_q / R, U = R i_q + ω_e (L i_d + λ).
+fn steady_speed(m: &MotorParams, u: f64, t0: f64) -> f64 {
     let p = m.pole_pairs as f64;
     let f = |w: f64| {
         let we = p * w;
-        let iq = m.b * w / (1.5 * p * m.lambda_af);
+        let iq = (m.b * w + t0) / (1.5 * p * m.lambda_af);
         let id = we * m.lq * iq / m.r;
         m.r * iq + we * (m.ld * id + m.lambda_af) - u
     };
@@ -117,7 +118,7 @@ fn steady_speed(m: &MotorParams, u: f64) -> f64 {
 fn constant_uq_reaches_the_analytic_steady_speed() {
     // A large B so that the steady currents are far from zero and i_d ≠ 0 matters.
     let m = MotorParams { b: 5e-3, ..MotorParams::table1() };
-    let w = steady_speed(&m, 20.0);
+    let w = steady_speed(&m, 20.0, 0.0);
     let mut p = DqPlant::new(&m, Friction::None, 0.0, 1e-5);
     p.apply(Dq { d: 0.0, q: 20.0 }, 1.0);
     let s = p.state();
@@ -221,4 +222,132 @@ fn dq_mode_without_controller_torque_stays_at_rest() {
     let sim = Simulation::new(cfg).unwrap();
     let end = sim.run_with_reference(&mut hold(0.0), &mut Constant(0.0), &mut NullSink).unwrap();
     assert_eq!(end.state, DqState::default());
+}
+
+/// A motor with round numbers for hand computation: R = 2 Ω, L_d = 4 mH, L_q = 8 mH,
+/// λ = 0.1 Wb, P = 3, J = 0.01 kg·m², B = 0.02 N·m·s/rad.
+fn hand_motor() -> MotorParams {
+    MotorParams { r: 2.0, ld: 4e-3, lq: 8e-3, lambda_af: 0.1, pole_pairs: 3, j: 0.01, b: 0.02 }
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * (1.0 + b.abs())
+}
+
+#[test]
+fn equation_functions_match_eqs_1_2_6_7_by_hand() {
+    let p = PlantParams::new(&hand_motor(), Friction::None, 0.5);
+    // Eq. 8: K_t = 1.5·3·0.1 = 0.45 N·m/A.
+    assert!(close(p.kt(), 0.45));
+    // Eq. 6 at i_d = −2, i_q = 4: 1.5·3·[0.1·4 + (4e-3 − 8e-3)·(−2)·4] = 4.5·0.432 = 1.944.
+    assert!(close(p.torque(-2.0, 4.0), 1.944));
+    // Eq. 7 at ω = 10: T_a = 1.944 − 0.02·10 − 0.5 = 1.244, ω̇ = 1.244/0.01 = 124.4.
+    assert!(close(p.applied_torque(1.944, 10.0), 1.244));
+    assert!(close(p.accel(1.944, 10.0), 124.4));
+    // Eqs. 9, 11 (ideal mode) at ω = 10, i_q = 4: [10, (0.45·4 − 0.2 − 0.5)/0.01 = 110].
+    let d = p.ideal_rhs(&[1.0, 10.0], 4.0);
+    assert!(close(d[0], 10.0) && close(d[1], 110.0), "{d:?}");
+    // Eqs. 1, 2 at ω = 10 (ω_e = 30), i = (−2, 4), u = (3, 20):
+    //   di_d/dt = (3 + 2·2 + 30·8e-3·4)/4e-3 = 7.96/4e-3 = 1990,
+    //   di_q/dt = (20 − 2·4 − 30·(4e-3·(−2) + 0.1))/8e-3 = 9.24/8e-3 = 1155.
+    let d = p.dq_rhs(&[1.0, 10.0, -2.0, 4.0], Dq { d: 3.0, q: 20.0 });
+    for (got, want) in d.iter().zip([10.0, 124.4, 1990.0, 1155.0]) {
+        assert!(close(*got, want), "{d:?}");
+    }
+    // With Stribeck friction (SPEC §1): T_f = [f_c + (f_e − f_c) e^{−(ω/ω_s)²}] tanh(ω/ε).
+    let st = Stribeck { fc: 0.2, fe: 0.4, omega_s: 1.0, eps: 0.5 };
+    let pf = PlantParams::new(&hand_motor(), Friction::Stribeck(st), 0.5);
+    for w in [10.0_f64, 0.5, -0.3] {
+        let tf = (0.2 + 0.2 * (-(w * w)).exp()) * (w / 0.5).tanh();
+        let ta = 1.944 - 0.02 * w - 0.5;
+        assert!(close(pf.accel(1.944, w), (ta - tf) / 0.01), "ω = {w}");
+        let d = pf.dq_rhs(&[0.0, w, -2.0, 4.0], Dq { d: 3.0, q: 20.0 });
+        assert!(close(d[1], (ta - tf) / 0.01), "ω = {w}");
+        let d = pf.ideal_rhs(&[0.0, w], 4.0);
+        assert!(close(d[1], (1.8 - 0.02 * w - 0.5 - tf) / 0.01), "ω = {w}");
+    }
+    // Stick–slip at rest with |T_a| ≤ f_e: friction balances T_a, ω̇ = 0; beyond f_e the
+    // rotor breaks away with f_e opposing T_a.
+    let ss = StickSlip { fc: 0.2, fe: 0.4, omega_s: 1.0, window: 1e-3 };
+    let ps = PlantParams::new(&hand_motor(), Friction::StickSlip(ss), 0.0);
+    assert_eq!(ps.accel(0.3, 0.0), 0.0);
+    assert!(close(ps.accel(1.0, 0.0), (1.0 - 0.4) / 0.01));
+    assert!(close(ps.accel(-1.0, 0.0), (-1.0 + 0.4) / 0.01));
+}
+
+#[test]
+fn dq_plant_state_time_and_torque_accessors() {
+    let mut p = DqPlant::new(&hand_motor(), Friction::None, 0.5, 1e-5);
+    assert_eq!((p.state(), p.time()), (DqState::default(), 0.0));
+    let s = DqState { theta: 1.0, omega: 10.0, id: -2.0, iq: 4.0 };
+    p.set_state(s);
+    assert_eq!(p.state(), s);
+    assert!(close(p.torque(), 1.944)); // eq. 6, as above
+                                       // A non-positive dt changes nothing.
+    p.apply(Dq { d: 3.0, q: 20.0 }, 0.0);
+    p.apply(Dq { d: 3.0, q: 20.0 }, -1.0);
+    assert_eq!((p.state(), p.time()), (s, 0.0));
+    // One tiny step from the set state: (x(dt) − x(0))/dt = the hand-computed rates of
+    // eqs. 9, 7, 2, 1 above, up to the O(dt) second-order term (≤ 3e-5 relative here).
+    let dt = 1e-7;
+    p.apply(Dq { d: 3.0, q: 20.0 }, dt);
+    let x = p.state();
+    let rates = [(x.theta - 1.0) / dt, (x.omega - 10.0) / dt, (x.id + 2.0) / dt, (x.iq - 4.0) / dt];
+    for (got, w) in rates.iter().zip([10.0, 124.4, 1990.0, 1155.0]) {
+        assert!((got - w).abs() < 1e-4 * w.abs(), "{rates:?}");
+    }
+    p.apply(Dq { d: 0.0, q: 0.0 }, 2e-3);
+    assert!((p.time() - (dt + 2e-3)).abs() < 1e-18);
+    assert_eq!(p.params().load_torque, 0.5);
+    p.params_mut().load_torque = -1.0;
+    assert_eq!(p.params().load_torque, -1.0);
+}
+
+#[test]
+fn dq_plant_with_stribeck_friction_reaches_the_analytic_steady_speed() {
+    // At ω ≫ ω_s and ≫ ε the regularised Stribeck law is exactly f_c (e^{−(ω/ω_s)²} = 0,
+    // tanh = 1 in f64), so the steady state is the one with a constant torque f_c.
+    let m = MotorParams { b: 5e-3, ..MotorParams::table1() };
+    let st = Stribeck::default();
+    let w = steady_speed(&m, 20.0, st.fc);
+    let w_free = steady_speed(&m, 20.0, 0.0);
+    assert!(w_free - w > 1.0, "friction must matter: {w} vs {w_free}");
+    let mut p = DqPlant::new(&m, Friction::Stribeck(st.clone()), 0.0, 1e-5);
+    p.apply(Dq { d: 0.0, q: 20.0 }, 1.0);
+    let s = p.state();
+    assert!((s.omega - w).abs() < 1e-6 * w, "{} vs {w}", s.omega);
+    let iq = (m.b * w + st.fc) / (1.5 * 2.0 * m.lambda_af);
+    assert!((s.iq - iq).abs() < 1e-6, "{} vs {iq}", s.iq);
+    assert!((s.id - 2.0 * w * m.lq * iq / m.r).abs() < 1e-6);
+}
+
+#[test]
+fn dq_plant_with_stick_slip_holds_below_break_away_and_stops_without_creep() {
+    let m = MotorParams::table1();
+    let ss = StickSlip::default();
+    // Held rotor: u_q = 2R gives i_q → 2 A, T_e = K_t·2 = 1.35 N·m < f_e = 2 N·m. With
+    // ω = 0 there is no back-EMF, so the currents follow the RL response exactly.
+    let mut p = DqPlant::new(&m, Friction::StickSlip(ss.clone()), 0.0, 1e-6);
+    let uq = 2.0 * m.r;
+    for n in 1..=50 {
+        p.apply(Dq { d: 0.0, q: uq }, 2e-4);
+        let t = n as f64 * 2e-4;
+        let s = p.state();
+        assert_eq!((s.theta, s.omega, s.id), (0.0, 0.0, 0.0), "t = {t}");
+        let iq = uq / m.r * (1.0 - (-t * m.r / m.lq).exp());
+        assert!((s.iq - iq).abs() < 1e-9, "t = {t}: {} vs {iq}", s.iq);
+    }
+    // Spinning at 3 rad/s with shorted windings (u = 0): friction ≥ f_c and the braking
+    // currents both oppose ω, so it stops within J·ω0/f_c = 4.2 ms and then stays at exactly
+    // ω = 0 with θ constant (the holding rule; a bare sgn would chatter around 0).
+    let mut p = DqPlant::new(&m, Friction::StickSlip(ss), 0.0, 1e-5);
+    p.set_state(DqState { omega: 3.0, ..DqState::default() });
+    p.apply(Dq { d: 0.0, q: 0.0 }, m.j * 3.0 / 0.95 + 1e-4);
+    let stopped = p.state();
+    assert_eq!(stopped.omega, 0.0, "{stopped:?}");
+    assert!(stopped.theta > 0.0 && stopped.theta < 3.0 * m.j * 3.0 / 0.95);
+    for _ in 0..100 {
+        p.apply(Dq { d: 0.0, q: 0.0 }, 1e-4);
+        assert_eq!((p.state().omega, p.state().theta), (0.0, stopped.theta));
+    }
 }
