@@ -14,7 +14,17 @@ fn profile_dir() -> PathBuf {
 #[test]
 fn the_c_example_compiles_and_passes_on_the_host() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let lib = profile_dir().join("libpmsm_ffi.a");
+    // `cargo test` builds only the rlib for the tests: build the static library itself
+    // (same target dir and profile; the test harness no longer holds cargo's lock).
+    let dir = profile_dir();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut build = Command::new(cargo);
+    build.args(["build", "--quiet", "-p", "pmsm-ffi", "--lib"]);
+    if dir.file_name().is_some_and(|n| n == "release") {
+        build.arg("--release");
+    }
+    assert!(build.status().unwrap().success(), "cargo build -p pmsm-ffi failed");
+    let lib = dir.join("libpmsm_ffi.a");
     assert!(lib.exists(), "no static library at {}", lib.display());
     let exe = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pmsm_example");
     let gcc = Command::new("gcc")
