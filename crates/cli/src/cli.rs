@@ -65,6 +65,16 @@ pub enum Command {
     /// `history.csv` (every evaluation), `convergence.png|.svg`, `comparison.md|.json`
     /// and `comparison.png|.svg` (start vs tuned gains). The comparison is printed.
     Tune(TuneArgs),
+    /// Processor-in-the-loop: one controller of a scenario on an emulated Cortex-M4F.
+    ///
+    /// Runs the scenario's plant here and the controller `--controller` in f32 on QEMU's
+    /// mps2-an386 (firmware/pil-m4, over its UART, in lockstep), then the same controller in
+    /// f32 on the host (SIL), and writes what `pmsm run` writes (both runs as controllers
+    /// `NAME (PIL)` and `NAME (SIL f32)`) plus `pil.json`: the bit-for-bit comparison of the
+    /// commands, fault injection (NaN, ∞, out-of-range measurements) and instructions per
+    /// update by input class for every controller of the scenario. Exits 1 if PIL and SIL
+    /// differ or a fault injection fails.
+    Pil(PilArgs),
     /// List or print the built-in scenarios, sweeps and tuning specs.
     Scenario {
         /// What to do with the built-ins.
@@ -106,6 +116,29 @@ pub struct RunArgs {
     /// Overrides.
     #[command(flatten)]
     pub set: SetArgs,
+}
+
+/// Arguments of `pmsm pil`.
+#[derive(Debug, Args)]
+pub struct PilArgs {
+    /// The scenario: a file (SCENARIO.toml) or a built-in name such as `fig3`.
+    #[arg(value_name = "SCENARIO.toml|NAME")]
+    pub scenario: String,
+    /// The controller to run on the MCU (its `name` in the scenario).
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "out/pil")]
+    pub out: PathBuf,
+    /// Simulated duration, s (default: the scenario's `timing.duration`).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// The firmware image (ELF) of firmware/pil-m4.
+    #[arg(long, value_name = "ELF", default_value_os_t = crate::pil::default_firmware())]
+    pub firmware: PathBuf,
+    /// The emulator.
+    #[arg(long, value_name = "PATH", default_value = "qemu-system-arm")]
+    pub qemu: PathBuf,
 }
 
 /// Arguments of `pmsm validate`.

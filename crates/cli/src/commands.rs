@@ -143,35 +143,45 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let title = if head.is_empty() { cfg.name.clone() } else { head.to_string() };
     let run = simulate(&loaded, &id, &title)?;
     // Nothing is written before the whole run succeeded.
-    write_run_outputs(&args.out, &args.scenario, &run)
+    write_run_outputs(&args.out, &args.scenario, &run, Vec::new(), &[])
 }
 
-fn write_run_outputs(out: &Path, scenario: &Path, run: &ScenarioRun) -> Result<()> {
+/// Writes what `pmsm run` writes (traces, plots, metrics.json, summary.md, printed), with
+/// `extra` sections after the metrics and `files` (name, text) beside them (`pmsm pil`).
+pub fn write_run_outputs(
+    out: &Path,
+    scenario: &Path,
+    run: &ScenarioRun,
+    extra: Vec<Section>,
+    files: &[(&str, String)],
+) -> Result<()> {
     create_dir(out)?;
     let written = write_scenario(out, run, true)?;
     write_atomic(&out.join("metrics.json"), json_text(&metrics_json(&[run])?)?.as_bytes())?;
-    let mut files = written.files.clone();
-    files.push("metrics.json".into());
-    files.push("summary.md".into());
-    let report = Report {
-        title: format!("pmsm run {}", scenario.display()),
-        sections: vec![
-            Section {
-                heading: "Scenario".into(),
-                blocks: vec![Block::Text(format!("{}: {}", run.id, run.title))],
-            },
-            Section {
-                heading: "Metrics".into(),
-                blocks: vec![Block::Table(metrics_table(&[run]))],
-            },
-            Section {
-                heading: "Files".into(),
-                blocks: vec![Block::List(
-                    files.iter().map(|f| format!("{}/{f}", out.display())).collect(),
-                )],
-            },
-        ],
-    };
+    for (name, text) in files {
+        write_atomic(&out.join(name), text.as_bytes())?;
+    }
+    let names = files.iter().map(|(n, _)| n.to_string());
+    let files: Vec<String> = written
+        .files
+        .iter()
+        .cloned()
+        .chain(names)
+        .chain(["metrics.json".into(), "summary.md".into()])
+        .collect();
+    let mut sections = vec![
+        Section {
+            heading: "Scenario".into(),
+            blocks: vec![Block::Text(format!("{}: {}", run.id, run.title))],
+        },
+        Section { heading: "Metrics".into(), blocks: vec![Block::Table(metrics_table(&[run]))] },
+    ];
+    sections.extend(extra);
+    sections.push(Section {
+        heading: "Files".into(),
+        blocks: vec![Block::List(files.iter().map(|f| format!("{}/{f}", out.display())).collect())],
+    });
+    let report = Report { title: format!("pmsm run {}", scenario.display()), sections };
     write_atomic(&out.join("summary.md"), report.to_markdown(true).as_bytes())?;
     print(&report.to_markdown(false));
     Ok(())

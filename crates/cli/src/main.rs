@@ -8,6 +8,7 @@ mod csv;
 mod error;
 mod output;
 mod paper;
+mod pil;
 mod plot;
 mod report;
 mod runs;
@@ -46,6 +47,7 @@ where
         Command::Validate(a) => commands::validate(a),
         Command::Sweep(a) => studies::sweep(a),
         Command::Tune(a) => studies::tune(a),
+        Command::Pil(a) => pil::pil(a),
         Command::Scenario { action } => commands::scenario(action),
     };
     match result {

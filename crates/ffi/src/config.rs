@@ -11,7 +11,15 @@ use pmsm_control::{
     SupervisorConfig, Switching, VelocityEstimatorConfig,
 };
 
+use pmsm_control::Real;
+
 use crate::status::{PmsmField, PmsmInitResult, PmsmStatus};
+
+/// A core value in `f32`, rounded to nearest (exact for `f32` itself): how a host `f64`
+/// configuration is held by the `f32` firmware.
+fn f<T: Real>(x: T) -> f32 {
+    x.to_f64_lossy() as f32
+}
 
 /// The controller's nominal plant model (eq. 39): Ĵ kg·m², B̂ N·m·s/rad, K̂_t N·m/A, T̂_L N·m.
 #[repr(C)]
@@ -267,9 +275,9 @@ fn unknown(field: PmsmField, v: u32) -> PmsmInitResult {
     PmsmInitResult { value: f64::from(v), ..PmsmInitResult::error(PmsmStatus::UnknownKind, field) }
 }
 
-impl From<NominalModel<f32>> for PmsmModel {
-    fn from(m: NominalModel<f32>) -> Self {
-        Self { j: m.j, b: m.b, kt: m.kt, tl: m.tl }
+impl<T: Real> From<NominalModel<T>> for PmsmModel {
+    fn from(m: NominalModel<T>) -> Self {
+        Self { j: f(m.j), b: f(m.b), kt: f(m.kt), tl: f(m.tl) }
     }
 }
 impl From<PmsmModel> for NominalModel<f32> {
@@ -277,9 +285,9 @@ impl From<PmsmModel> for NominalModel<f32> {
         Self { j: m.j, b: m.b, kt: m.kt, tl: m.tl }
     }
 }
-impl From<OutputLimit<f32>> for PmsmLimit {
-    fn from(l: OutputLimit<f32>) -> Self {
-        Self { max: l.max }
+impl<T: Real> From<OutputLimit<T>> for PmsmLimit {
+    fn from(l: OutputLimit<T>) -> Self {
+        Self { max: f(l.max) }
     }
 }
 impl From<PmsmLimit> for OutputLimit<f32> {
@@ -287,9 +295,9 @@ impl From<PmsmLimit> for OutputLimit<f32> {
         Self { max: l.max }
     }
 }
-impl From<InputBounds<f32>> for PmsmBounds {
-    fn from(b: InputBounds<f32>) -> Self {
-        Self { angle: b.angle, speed: b.speed, accel: b.accel, current: b.current }
+impl<T: Real> From<InputBounds<T>> for PmsmBounds {
+    fn from(b: InputBounds<T>) -> Self {
+        Self { angle: f(b.angle), speed: f(b.speed), accel: f(b.accel), current: f(b.current) }
     }
 }
 impl From<PmsmBounds> for InputBounds<f32> {
@@ -297,9 +305,9 @@ impl From<PmsmBounds> for InputBounds<f32> {
         Self { angle: b.angle, speed: b.speed, accel: b.accel, current: b.current }
     }
 }
-impl From<PiGains<f32>> for PmsmPiGains {
-    fn from(g: PiGains<f32>) -> Self {
-        Self { kp: g.kp, ki: g.ki }
+impl<T: Real> From<PiGains<T>> for PmsmPiGains {
+    fn from(g: PiGains<T>) -> Self {
+        Self { kp: f(g.kp), ki: f(g.ki) }
     }
 }
 impl From<PmsmPiGains> for PiGains<f32> {
@@ -308,8 +316,8 @@ impl From<PmsmPiGains> for PiGains<f32> {
     }
 }
 
-impl From<Switching<f32>> for PmsmSwitching {
-    fn from(s: Switching<f32>) -> Self {
+impl<T: Real> From<Switching<T>> for PmsmSwitching {
+    fn from(s: Switching<T>) -> Self {
         let mut c = PmsmSwitching {
             kind: PMSM_SWITCHING_SIGN,
             q: 0.0,
@@ -324,21 +332,21 @@ impl From<Switching<f32>> for PmsmSwitching {
             freeze_on_saturation: 0,
         };
         match s {
-            Switching::Sign { q } => c.q = q,
+            Switching::Sign { q } => c.q = f(q),
             Switching::Saturation { q, phi } => {
-                (c.kind, c.q, c.phi) = (PMSM_SWITCHING_SATURATION, q, phi);
+                (c.kind, c.q, c.phi) = (PMSM_SWITCHING_SATURATION, f(q), f(phi));
             }
             Switching::PowerRate { q, alpha } => {
-                (c.kind, c.q, c.alpha) = (PMSM_SWITCHING_POWER_RATE, q, alpha);
+                (c.kind, c.q, c.alpha) = (PMSM_SWITCHING_POWER_RATE, f(q), f(alpha));
             }
             Switching::Adaptive(a) => {
                 c.kind = PMSM_SWITCHING_ADAPTIVE;
-                c.gamma = a.gamma;
-                c.e_hat0 = a.e_hat0;
-                c.dead_zone = a.dead_zone.unwrap_or(0.0);
-                c.leakage = a.leakage.unwrap_or(0.0);
-                c.e_hat_min = a.e_hat_min.unwrap_or(f32::NEG_INFINITY);
-                c.e_hat_max = a.e_hat_max.unwrap_or(f32::INFINITY);
+                c.gamma = f(a.gamma);
+                c.e_hat0 = f(a.e_hat0);
+                c.dead_zone = a.dead_zone.map_or(0.0, f);
+                c.leakage = a.leakage.map_or(0.0, f);
+                c.e_hat_min = a.e_hat_min.map_or(f32::NEG_INFINITY, f);
+                c.e_hat_max = a.e_hat_max.map_or(f32::INFINITY, f);
                 c.freeze_on_saturation = u8::from(a.freeze_on_saturation);
             }
         }
@@ -368,13 +376,13 @@ impl PmsmSwitching {
     }
 }
 
-impl From<SlidingModeConfig<f32>> for PmsmSmcConfig {
-    fn from(c: SlidingModeConfig<f32>) -> Self {
+impl<T: Real> From<SlidingModeConfig<T>> for PmsmSmcConfig {
+    fn from(c: SlidingModeConfig<T>) -> Self {
         Self {
-            c: c.c,
+            c: f(c.c),
             model: c.model.into(),
             switching: c.switching.into(),
-            k: c.k,
+            k: f(c.k),
             limit: c.limit.into(),
             bounds: c.bounds.into(),
         }
@@ -395,13 +403,13 @@ impl CConfig for PmsmSmcConfig {
     }
 }
 
-impl From<SuperTwistingConfig<f32>> for PmsmStwConfig {
-    fn from(c: SuperTwistingConfig<f32>) -> Self {
+impl<T: Real> From<SuperTwistingConfig<T>> for PmsmStwConfig {
+    fn from(c: SuperTwistingConfig<T>) -> Self {
         Self {
-            c: c.c,
+            c: f(c.c),
             model: c.model.into(),
-            k1: c.k1,
-            k2: c.k2,
+            k1: f(c.k1),
+            k2: f(c.k2),
             limit: c.limit.into(),
             bounds: c.bounds.into(),
         }
@@ -422,13 +430,13 @@ impl CConfig for PmsmStwConfig {
     }
 }
 
-impl From<PidConfig<f32>> for PmsmPidConfig {
-    fn from(c: PidConfig<f32>) -> Self {
+impl<T: Real> From<PidConfig<T>> for PmsmPidConfig {
+    fn from(c: PidConfig<T>) -> Self {
         Self {
-            kp: c.kp,
-            ki: c.ki,
-            kd: c.kd,
-            tf: c.tf,
+            kp: f(c.kp),
+            ki: f(c.ki),
+            kd: f(c.kd),
+            tf: f(c.tf),
             derivative_on: match c.derivative_on {
                 DerivativeOn::Error => PMSM_DERIVATIVE_ON_ERROR,
                 DerivativeOn::Measurement => PMSM_DERIVATIVE_ON_MEASUREMENT,
@@ -463,14 +471,14 @@ impl CConfig for PmsmPidConfig {
     }
 }
 
-impl From<CascadeConfig<f32>> for PmsmCascadeConfig {
-    fn from(c: CascadeConfig<f32>) -> Self {
+impl<T: Real> From<CascadeConfig<T>> for PmsmCascadeConfig {
+    fn from(c: CascadeConfig<T>) -> Self {
         Self {
-            kp_pos: c.kp_pos,
-            kp_speed: c.kp_speed,
-            ki_speed: c.ki_speed,
+            kp_pos: f(c.kp_pos),
+            kp_speed: f(c.kp_speed),
+            ki_speed: f(c.ki_speed),
             speed_feedforward: u8::from(c.speed_feedforward),
-            speed_limit: c.speed_limit,
+            speed_limit: f(c.speed_limit),
             anti_windup: u8::from(c.anti_windup),
             limit: c.limit.into(),
             bounds: c.bounds.into(),
@@ -494,15 +502,15 @@ impl CConfig for PmsmCascadeConfig {
     }
 }
 
-impl From<CurrentLoopConfig<f32>> for PmsmCurrentConfig {
-    fn from(c: CurrentLoopConfig<f32>) -> Self {
+impl<T: Real> From<CurrentLoopConfig<T>> for PmsmCurrentConfig {
+    fn from(c: CurrentLoopConfig<T>) -> Self {
         Self {
-            r: c.r,
-            ld: c.ld,
-            lq: c.lq,
-            lambda_af: c.lambda_af,
+            r: f(c.r),
+            ld: f(c.ld),
+            lq: f(c.lq),
+            lambda_af: f(c.lambda_af),
             pole_pairs: c.pole_pairs,
-            v_dc: c.v_dc,
+            v_dc: f(c.v_dc),
             d: c.d.into(),
             q: c.q.into(),
             decoupling: u8::from(c.decoupling),
@@ -544,14 +552,14 @@ impl CConfig for PmsmEncoderConfig {
     }
 }
 
-impl From<VelocityEstimatorConfig<f32>> for PmsmVelocityConfig {
-    fn from(c: VelocityEstimatorConfig<f32>) -> Self {
+impl<T: Real> From<VelocityEstimatorConfig<T>> for PmsmVelocityConfig {
+    fn from(c: VelocityEstimatorConfig<T>) -> Self {
         match c {
             VelocityEstimatorConfig::Pll { bandwidth } => {
-                Self { kind: PMSM_VELOCITY_PLL, bandwidth, tau: 0.0 }
+                Self { kind: PMSM_VELOCITY_PLL, bandwidth: f(bandwidth), tau: 0.0 }
             }
             VelocityEstimatorConfig::FilteredDifference { tau } => {
-                Self { kind: PMSM_VELOCITY_FILTERED_DIFFERENCE, bandwidth: 0.0, tau }
+                Self { kind: PMSM_VELOCITY_FILTERED_DIFFERENCE, bandwidth: 0.0, tau: f(tau) }
             }
         }
     }
@@ -570,12 +578,12 @@ impl CConfig for PmsmVelocityConfig {
     }
 }
 
-impl From<SupervisorConfig<f32>> for PmsmSupervisorConfig {
-    fn from(c: SupervisorConfig<f32>) -> Self {
+impl<T: Real> From<SupervisorConfig<T>> for PmsmSupervisorConfig {
+    fn from(c: SupervisorConfig<T>) -> Self {
         Self {
-            max_following_error: c.max_following_error,
-            max_speed: c.max_speed,
-            watchdog_timeout: c.watchdog_timeout,
+            max_following_error: f(c.max_following_error),
+            max_speed: f(c.max_speed),
+            watchdog_timeout: f(c.watchdog_timeout),
         }
     }
 }

@@ -47,6 +47,7 @@ extern crate std;
 pub mod config;
 pub mod slot;
 pub mod status;
+pub mod wire;
 
 use pmsm_control::{
     Cascade, Command, ConfigError, CurrentLoop, Dq, Encoder, EncoderConfig, Measurement, Pid,
@@ -56,7 +57,7 @@ use pmsm_control::{
 
 pub use config::*;
 use slot::{check_ptr, get, init_error, invalidate, read_in, store, write_out, PtrError, Stored};
-pub use status::{pmsm_field_name, PmsmField, PmsmInitResult, PmsmStatus};
+pub use status::{field_name, pmsm_field_name, PmsmField, PmsmInitResult, PmsmStatus};
 
 /// Fault bit: a reference or measurement was NaN or infinite (the core's `NON_FINITE_INPUT`).
 pub const PMSM_FAULT_NON_FINITE_INPUT: u16 = 1;
@@ -440,17 +441,17 @@ fn update_inner<T: Stored + PositionController<f32>>(
 /// unlimited output.
 #[no_mangle]
 pub extern "C" fn pmsm_smc_config_paper_cvsc() -> PmsmSmcConfig {
-    pmsm_control::SlidingModeConfig::paper_cvsc().into()
+    pmsm_control::SlidingModeConfig::<f32>::paper_cvsc().into()
 }
 /// The paper's two-phase VSC (eq. 41): C = 100, Q₂ = 10 A, K₂ = 0.5 A·s/rad.
 #[no_mangle]
 pub extern "C" fn pmsm_smc_config_paper_two_phase() -> PmsmSmcConfig {
-    pmsm_control::SlidingModeConfig::paper_two_phase().into()
+    pmsm_control::SlidingModeConfig::<f32>::paper_two_phase().into()
 }
 /// The paper's adaptive two-phase VSC (eq. 42): C = 100, γ = 2000, Ê(0) = 0, K₃ = 5 A·s/rad.
 #[no_mangle]
 pub extern "C" fn pmsm_smc_config_paper_adaptive() -> PmsmSmcConfig {
-    pmsm_control::SlidingModeConfig::paper_adaptive().into()
+    pmsm_control::SlidingModeConfig::<f32>::paper_adaptive().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -482,7 +483,7 @@ pub unsafe extern "C" fn pmsm_smc_reset(storage: *mut PmsmSmc) -> PmsmStatus {
 /// Super-twisting beside the paper's controllers: C = 100, Levant gains for L_d = 1000 A/s.
 #[no_mangle]
 pub extern "C" fn pmsm_stw_config_paper_comparison() -> PmsmStwConfig {
-    pmsm_control::SuperTwistingConfig::paper_comparison().into()
+    pmsm_control::SuperTwistingConfig::<f32>::paper_comparison().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -514,7 +515,7 @@ pub unsafe extern "C" fn pmsm_stw_reset(storage: *mut PmsmStw) -> PmsmStatus {
 /// The paper's PID (Fig. 6): K_P = 200, K_I = 10, K_D = 10, derivative on measurement.
 #[no_mangle]
 pub extern "C" fn pmsm_pid_config_paper() -> PmsmPidConfig {
-    pmsm_control::PidConfig::default().into()
+    pmsm_control::PidConfig::<f32>::default().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -546,7 +547,7 @@ pub unsafe extern "C" fn pmsm_pid_reset(storage: *mut PmsmPid) -> PmsmStatus {
 /// The paper's P-PI cascade (Fig. 3): K_pθ = 10, K_pω = 5, K_iω = 50.
 #[no_mangle]
 pub extern "C" fn pmsm_cascade_config_paper() -> PmsmCascadeConfig {
-    pmsm_control::CascadeConfig::default().into()
+    pmsm_control::CascadeConfig::<f32>::default().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -578,7 +579,7 @@ pub unsafe extern "C" fn pmsm_cascade_reset(storage: *mut PmsmCascade) -> PmsmSt
 /// Table 1 motor, V_dc = 300 V, both axes tuned at 1 kHz bandwidth.
 #[no_mangle]
 pub extern "C" fn pmsm_current_config_default() -> PmsmCurrentConfig {
-    pmsm_control::CurrentLoopConfig::default().into()
+    pmsm_control::CurrentLoopConfig::<f32>::default().into()
 }
 /// Validates `config` with the current-loop period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -674,7 +675,7 @@ pub unsafe extern "C" fn pmsm_encoder_reset(storage: *mut PmsmEncoder) -> PmsmSt
 /// PLL at 2π·100 rad/s.
 #[no_mangle]
 pub extern "C" fn pmsm_velocity_config_default() -> PmsmVelocityConfig {
-    pmsm_control::VelocityEstimatorConfig::default().into()
+    pmsm_control::VelocityEstimatorConfig::<f32>::default().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]
@@ -719,7 +720,7 @@ pub unsafe extern "C" fn pmsm_velocity_reset(storage: *mut PmsmVelocity) -> Pmsm
 /// Following error 2π rad, 600 rad/s, watchdog 1 ms.
 #[no_mangle]
 pub extern "C" fn pmsm_supervisor_config_default() -> PmsmSupervisorConfig {
-    pmsm_control::SupervisorConfig::default().into()
+    pmsm_control::SupervisorConfig::<f32>::default().into()
 }
 /// Validates `config` with sample period `ts` (s) and initialises `storage`.
 #[no_mangle]

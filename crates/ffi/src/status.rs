@@ -272,6 +272,11 @@ impl PmsmField {
     }
 }
 
+/// The name of field `id` (a [`PmsmField`] value), `"unknown"` out of range (for Rust callers).
+pub fn field_name(id: u16) -> &'static str {
+    FIELDS.get(usize::from(id)).map_or("unknown", |&(_, n)| n.to_str().unwrap_or("unknown"))
+}
+
 /// The name of field `id` (a [`PmsmField`] value) as a NUL-terminated static string, e.g.
 /// `"switching.gamma"`; `"unknown"` for an id out of range. Never NULL; do not free.
 #[no_mangle]
