@@ -7,7 +7,7 @@
 //!
 //! Data flows one way: [`SimConfig`] (the scenario schema, read from TOML by the CLI) →
 //! [`Simulation::new`] (validated once; errors name the dotted key path) →
-//! [`Simulation::run_with_reference`] → a [`Sink`] ([`Trace`], [`MetricsSink`], both, or
+//! [`Simulation::run_with_reference`] (a loop of [`Stepper::step`]) → a [`Sink`] ([`Trace`], [`MetricsSink`], both, or
 //! [`NullSink`]) → [`Metrics`].
 //!
 //! The controller never sees the plant's true parameters ([`MotorParams`]): it has its own
@@ -73,6 +73,7 @@ pub mod rng;
 pub mod run;
 mod sensors;
 pub mod sink;
+pub mod stepper;
 pub mod trace;
 
 pub use config::{
@@ -88,4 +89,5 @@ pub use motor::MotorParams;
 pub use plant::{rk4, DqPlant, DqState, PlantParams, Zoh};
 pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};
+pub use stepper::{CommandOverride, StepInput, Stepper};
 pub use trace::Trace;

@@ -1,0 +1,533 @@
+//! One position sample of the sampled-data loop as a reusable object: [`Stepper`].
+//!
+//! [`Simulation::run_with_reference`](crate::Simulation::run_with_reference) is a loop over
+//! [`Stepper::step`]; co-simulation (the FMU), a gym environment or any host that advances
+//! the scenario one T_s at a time uses the same step, so there is one copy of the loop body.
+//!
+//! Per position sample k (t = k·T_s, an integer tick count, so time never drifts):
+//!
+//! 1. apply the events due at k ([`crate::events`]);
+//! 2. sample the plant through the sensors → measurement (θ, ω, and in dq mode i_d, i_q);
+//! 3. evaluate the reference θ_d(t), θ̇_d(t), θ̈_d(t) (or take [`StepInput::reference`]);
+//! 4. the controller computes i_q* ([`StepInput::command`] may replace it or add to it);
+//!    the supervisor, if any, gates it; the drive's current limit clips it;
+//! 5. the row is handed to the sink (plant state at t, the command as sent to the current
+//!    source or current loop after both limits, [`Row::iq_ref`]); if the controller raised
+//!    a fault at this sample the step stops here with [`SimError::ControllerFault`] at t
+//!    (the faulted row is the last one the sink sees);
+//! 6. integrate the plant over [t, t + T_s) with the command held (zero-order hold) and the
+//!    load torque T_L + [`StepInput::load_torque`]:
+//!    * ideal mode: `substeps` RK4 steps with i_q = i_q* held (or the exact ZOH step);
+//!    * dq mode: `rate_multiple` current-loop samples, each computing (u_d, u_q) from the
+//!      measured currents (applied at once, or one current sample later with `delay`),
+//!      limited to the inverter's `v_dc/√3`, then `substeps/rate_multiple` RK4 steps;
+//! 7. check for divergence (non-finite state or a runaway bound) → [`SimError::Diverged`]
+//!    with t = (k + 1)·T_s.
+//!
+//! After an error the stepper is halted: every later [`Stepper::step`] returns that error.
+
+use crate::config::{CurrentMode, Integrator, RunawayLimits};
+use crate::error::SimError;
+use crate::plant::{DqState, PlantParams, Zoh};
+use crate::run::{ReferenceSource, Simulation};
+use crate::sensors::SensorState;
+use crate::sink::{Row, RunInfo, Sink};
+use pmsm_control::{
+    clamp_or, Command, CurrentLoop, Dq, Measurement, PositionController, Reference,
+    ReferenceGenerator, Supervisor, Telemetry,
+};
+use std::borrow::Cow;
+
+/// What a host may impose on one step besides the scenario. The default imposes nothing:
+/// a step with `StepInput::default()` is exactly a sample of [`Simulation::run`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepInput {
+    /// Replaces the reference source's θ_d, θ̇_d, θ̈_d at this sample (the source is then
+    /// not evaluated).
+    pub reference: Option<Reference<f64>>,
+    /// Load torque added to the scenario's T_L over this sample interval, N·m (shown in
+    /// [`Row::load_torque`]).
+    pub load_torque: f64,
+    /// Replaces or offsets the controller's i_q* (before the supervisor and the drive's
+    /// current limit).
+    pub command: CommandOverride,
+}
+
+/// How [`StepInput::command`] combines with the controller's i_q*. The controller is updated
+/// in every case (its state and telemetry evolve as usual).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum CommandOverride {
+    /// The controller's command is used.
+    #[default]
+    None,
+    /// i_q* = this value, A (the controller's own saturation flag is dropped).
+    Replace(f64),
+    /// i_q* = the controller's + this residual, A.
+    Add(f64),
+}
+
+/// The mode-specific state of the loop. One per run: the size difference between the
+/// variants costs nothing, boxing the large one would add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+enum ModeState {
+    /// Ideal current source: x = (θ, ω).
+    Ideal {
+        /// Plant state.
+        x: [f64; 2],
+        /// Exact zero-order-hold step, if the integrator is `exact`.
+        zoh: Option<Zoh>,
+    },
+    /// dq electrical dynamics under the current loop: x = (θ, ω, i_d, i_q).
+    Dq {
+        /// Plant state.
+        x: [f64; 4],
+        /// The current loop (runs `m` times per position sample).
+        cl: CurrentLoop<f64>,
+        /// The voltage computed one current sample ago (with `delay`).
+        pending: Dq<f64>,
+        /// Current-loop samples per position sample.
+        m: u32,
+        /// RK4 substeps per current-loop sample.
+        sub: u32,
+        /// Inverter limit V_dc/√3, V.
+        vmax: f64,
+        /// One-current-sample computation delay.
+        delay: bool,
+    },
+}
+
+/// The scenario advanced one position sample T_s at a time by [`Stepper::step`] (see the
+/// [module docs](self) for what a step does). Built from a validated [`Simulation`]
+/// (borrowed, [`Stepper::new`], or owned, [`Stepper::owned`]), one controller `C` and a
+/// reference source `R`; generic over both so the step is monomorphised and inlined.
+#[derive(Clone, Debug)]
+pub struct Stepper<'a, C, R = ReferenceGenerator<f64>> {
+    sim: Cow<'a, Simulation>,
+    controller: C,
+    reference: R,
+    /// True plant parameters in force (after the events applied so far).
+    p: PlantParams,
+    sensors: SensorState,
+    supervisor: Option<Supervisor<f64>>,
+    mode: ModeState,
+    /// Index of the next event of the schedule to apply.
+    next_event: usize,
+    /// The next sample index k.
+    k: u64,
+    ts: f64,
+    /// RK4 step h = T_s / substeps, s.
+    h: f64,
+    nsub: u32,
+    /// The drive's current limit, A (∞ without one).
+    imax: f64,
+    /// The row of the last step (all NaN-free defaults before the first).
+    last: Row,
+    /// The error that halted the stepper.
+    halted: Option<SimError>,
+}
+
+impl<C, R> Stepper<'static, C, R>
+where
+    C: PositionController<f64>,
+    R: ReferenceSource,
+{
+    /// A stepper that owns its scenario (for hosts that keep it, e.g. an FMU instance).
+    pub fn owned(sim: Simulation, controller: C, reference: R) -> Result<Self, SimError> {
+        Self::from_cow(Cow::Owned(sim), controller, reference)
+    }
+}
+
+impl<'a, C, R> Stepper<'a, C, R>
+where
+    C: PositionController<f64>,
+    R: ReferenceSource,
+{
+    /// A stepper at k = 0 on `sim` (the initial state of the scenario), with `controller`
+    /// (used as is: pass a fresh one for a fresh run) and `reference`.
+    pub fn new(sim: &'a Simulation, controller: C, reference: R) -> Result<Self, SimError> {
+        Self::from_cow(Cow::Borrowed(sim), controller, reference)
+    }
+
+    fn from_cow(sim: Cow<'a, Simulation>, controller: C, reference: R) -> Result<Self, SimError> {
+        let cfg = sim.config();
+        let ts = cfg.timing.ts;
+        let p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        let sensors = SensorState::new(&cfg.sensors, &cfg.noise, ts)?;
+        let nsub = cfg.timing.substeps;
+        let supervisor = match cfg.supervisor {
+            Some(sc) => {
+                Some(Supervisor::new(sc, ts).map_err(|e| SimError::from_control("supervisor", e))?)
+            }
+            None => None,
+        };
+        let (mode, imax) = match &cfg.current {
+            CurrentMode::Ideal(ideal) => {
+                let exact = cfg.timing.integrator == Integrator::Exact;
+                let zoh = exact.then(|| p.zoh(ts));
+                let x = [cfg.initial.theta, cfg.initial.omega];
+                (ModeState::Ideal { x, zoh }, ideal.limit.unwrap_or(f64::INFINITY))
+            }
+            CurrentMode::Dq(dq) => {
+                let m = dq.rate_multiple;
+                let cl = CurrentLoop::new(dq.current_loop, ts / m as f64)
+                    .map_err(|e| SimError::from_control("current.current_loop", e))?;
+                let mode = ModeState::Dq {
+                    x: [cfg.initial.theta, cfg.initial.omega, 0.0, 0.0],
+                    cl,
+                    pending: Dq::default(),
+                    m,
+                    sub: nsub / m,
+                    vmax: dq.v_dc / 3f64.sqrt(),
+                    delay: dq.delay,
+                };
+                (mode, dq.limit.unwrap_or(f64::INFINITY))
+            }
+        };
+        Ok(Self {
+            controller,
+            reference,
+            p,
+            sensors,
+            supervisor,
+            mode,
+            next_event: 0,
+            k: 0,
+            ts,
+            h: ts / nsub as f64,
+            nsub,
+            imax,
+            last: Row::default(),
+            halted: None,
+            sim,
+        })
+    }
+
+    /// What a sink needs before the first row (T_s and the scenario's sample count).
+    pub fn info(&self) -> RunInfo {
+        RunInfo { ts: self.ts, n_ticks: self.sim.config().n_ticks() }
+    }
+
+    /// The scenario.
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The next sample index k (= the number of steps taken).
+    pub fn tick(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the plant state, k·T_s, s.
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.ts
+    }
+
+    /// True plant state at [`Stepper::time`]. Ideal mode has no current states: i_d = i_q = 0
+    /// here (the applied i_q of the last interval is [`Row::iq`] of [`Stepper::row`]).
+    pub fn state(&self) -> DqState {
+        match &self.mode {
+            ModeState::Ideal { x, .. } => DqState { theta: x[0], omega: x[1], id: 0.0, iq: 0.0 },
+            ModeState::Dq { x, .. } => DqState { theta: x[0], omega: x[1], id: x[2], iq: x[3] },
+        }
+    }
+
+    /// True plant parameters in force (after the events applied so far).
+    pub fn params(&self) -> &PlantParams {
+        &self.p
+    }
+
+    /// The row of the last step ([`Row::default`] before the first).
+    pub fn row(&self) -> &Row {
+        &self.last
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// The error that halted the stepper, if any.
+    pub fn halted(&self) -> Option<&SimError> {
+        self.halted.as_ref()
+    }
+
+    /// Advances one position sample T_s (see the [module docs](self)): the row of sample k
+    /// goes to `sink` and is kept ([`Stepper::row`]); the plant state moves to (k + 1)·T_s.
+    #[inline]
+    pub fn step<S: Sink + ?Sized>(
+        &mut self,
+        input: &StepInput,
+        sink: &mut S,
+    ) -> Result<&Row, SimError> {
+        if let Some(e) = &self.halted {
+            return Err(e.clone());
+        }
+        // 1. The events due at k.
+        let schedule = self.sim.schedule();
+        let mut event = false;
+        while let Some(&(ke, a)) = schedule.get(self.next_event) {
+            if ke > self.k {
+                break;
+            }
+            a.apply(&mut self.p);
+            self.next_event += 1;
+            event = true;
+        }
+        // The host's extra load over this interval only (the scenario's T_L is restored).
+        let base = self.p.load_torque;
+        if input.load_torque != 0.0 {
+            self.p.load_torque = base + input.load_torque;
+        }
+        let res = self.sample_and_integrate(input, event, sink);
+        self.p.load_torque = base;
+        match res {
+            Ok(()) => {
+                self.k += 1;
+                Ok(&self.last)
+            }
+            Err(e) => Err(self.halt(e)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn halt(&mut self, e: SimError) -> SimError {
+        self.halted = Some(e.clone());
+        e
+    }
+
+    /// Steps 2–7 of sample k (without advancing k); `event`: an event took effect at k.
+    #[inline(always)]
+    fn sample_and_integrate<S: Sink + ?Sized>(
+        &mut self,
+        input: &StepInput,
+        event: bool,
+        sink: &mut S,
+    ) -> Result<(), SimError> {
+        let k = self.k;
+        let ts = self.ts;
+        let t = k as f64 * ts;
+        let p = &mut self.p;
+        let lim = &self.sim.config().limits;
+        match &mut self.mode {
+            ModeState::Ideal { x, zoh } => {
+                let (theta_m, omega_m) = self.sensors.position(x[0], x[1]);
+                let r = match input.reference {
+                    Some(r) => r,
+                    None => self.reference.at(t),
+                };
+                let meas = Measurement { theta: theta_m, omega: omega_m, currents: None };
+                let cmd = overridden(self.controller.update(&r, &meas), input.command);
+                let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
+                let sent = Sent::new(&cmd, self.imax);
+                let iq = sent.iq_ref;
+                let at = At { k, t, event, r: &r, m: &meas };
+                let tel = self.controller.telemetry();
+                self.last = row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, p);
+                sink.record(&self.last);
+                if sent.fault != 0 {
+                    return Err(faulted(t, sent.fault));
+                }
+                match zoh {
+                    Some(z) => {
+                        if event {
+                            *z = p.zoh(ts); // J or B may have changed
+                        }
+                        z.step(p, x, iq);
+                    }
+                    None => p.step_ideal(x, iq, self.h, self.nsub),
+                }
+                diverged(lim, (k + 1) as f64 * ts, x[0], x[1], 0.0, 0.0)
+            }
+            ModeState::Dq { x, cl, pending, m, sub, vmax, delay } => {
+                let (theta_m, omega_m) = self.sensors.position(x[0], x[1]);
+                let mut i_m = self.sensors.currents(x[2], x[3]);
+                let r = match input.reference {
+                    Some(r) => r,
+                    None => self.reference.at(t),
+                };
+                let meas = Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) };
+                let cmd = overridden(self.controller.update(&r, &meas), input.command);
+                let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
+                let sent = Sent::new(&cmd, self.imax);
+                let i_ref = Dq { d: 0.0, q: sent.iq_ref };
+                for j in 0..*m {
+                    if j > 0 {
+                        i_m = self.sensors.currents(x[2], x[3]);
+                    }
+                    let v = cl.update(i_ref, i_m, omega_m).u;
+                    let v = inverter(v, *vmax);
+                    let u = if *delay { std::mem::replace(pending, v) } else { v };
+                    if j == 0 {
+                        let at = At { k, t, event, r: &r, m: &meas };
+                        let tel = self.controller.telemetry();
+                        self.last = row(&at, &sent, &tel, *x, u, p);
+                        sink.record(&self.last);
+                        if sent.fault != 0 {
+                            return Err(faulted(t, sent.fault));
+                        }
+                    }
+                    p.step_dq(x, u, self.h, *sub);
+                }
+                diverged(lim, (k + 1) as f64 * ts, x[0], x[1], x[2], x[3])
+            }
+        }
+    }
+}
+
+/// The controller's command with the host's override applied.
+#[inline(always)]
+fn overridden(mut cmd: Command<f64>, o: CommandOverride) -> Command<f64> {
+    match o {
+        CommandOverride::None => {}
+        CommandOverride::Replace(v) => {
+            cmd.iq_ref = v;
+            cmd.saturated = false;
+        }
+        CommandOverride::Add(v) => cmd.iq_ref += v,
+    }
+    cmd
+}
+
+/// The voltages of an ideal-mode row: not applicable.
+const NO_VOLTAGE: Dq<f64> = Dq { d: f64::NAN, q: f64::NAN };
+
+/// The command as sent to the current source or current loop: the controller's output after
+/// the drive's current limit `imax` (A; ∞ without one).
+#[derive(Clone, Copy, Debug)]
+struct Sent {
+    /// Sent command, A (NaN → 0).
+    iq_ref: f64,
+    /// Clipped by the controller's own limit or by the drive's.
+    saturated: bool,
+    /// The controller's fault bits.
+    fault: u16,
+}
+
+impl Sent {
+    #[inline(always)]
+    fn new(cmd: &Command<f64>, imax: f64) -> Self {
+        Sent {
+            iq_ref: clamp_or(cmd.iq_ref, -imax, imax, 0.0),
+            saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
+            fault: cmd.fault.0,
+        }
+    }
+}
+
+/// Where the loop is at a sample: index, time, events, and what the controller saw.
+struct At<'a> {
+    k: u64,
+    t: f64,
+    event: bool,
+    r: &'a Reference<f64>,
+    m: &'a Measurement<f64>,
+}
+
+/// The one place a [`Row`] is built (both current modes): the true state
+/// `x` = (θ, ω, i_d, i_q) at t (ideal mode: i_d = 0, i_q = the sent command), the voltages
+/// `u` applied from t (NaN in ideal mode), the plant's parameters in force.
+#[inline(always)]
+fn row(
+    at: &At<'_>,
+    sent: &Sent,
+    tel: &Telemetry<f64>,
+    x: [f64; 4],
+    u: Dq<f64>,
+    p: &PlantParams,
+) -> Row {
+    Row {
+        k: at.k,
+        t: at.t,
+        theta_ref: at.r.theta,
+        omega_ref: at.r.omega,
+        theta: x[0],
+        omega: x[1],
+        theta_meas: at.m.theta,
+        omega_meas: at.m.omega,
+        iq_ref: sent.iq_ref,
+        iq: x[3],
+        id: x[2],
+        ud: u.d,
+        uq: u.q,
+        s: tel.s.unwrap_or(f64::NAN),
+        e_hat: tel.e_hat.unwrap_or(f64::NAN),
+        load_torque: p.load_torque,
+        p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
+        saturated: sent.saturated,
+        fault: sent.fault,
+        event: at.event,
+    }
+}
+
+/// Passes the controller's command through the drive's supervisor, if there is one: a trip
+/// (latched) forces the safe command and sets its fault bits, which stop the run.
+#[inline(always)]
+fn supervise(
+    supervisor: &mut Option<pmsm_control::Supervisor<f64>>,
+    r: &pmsm_control::Reference<f64>,
+    m: &Measurement<f64>,
+    cmd: pmsm_control::Command<f64>,
+) -> pmsm_control::Command<f64> {
+    match supervisor {
+        None => cmd,
+        Some(s) => {
+            // The simulated drive delivers a fresh measurement every sample.
+            s.check(r, m, true);
+            s.gate(cmd)
+        }
+    }
+}
+
+/// The error that stops a run at the first faulted sample (off the hot path).
+#[cold]
+#[inline(never)]
+fn faulted(t: f64, fault: u16) -> SimError {
+    SimError::controller_fault(t, fault)
+}
+
+/// Average-value inverter: the applied vector is the commanded one scaled into the circle
+/// `|u| ≤ v_max = V_dc/√3` (the linear range of space-vector modulation; Holmes & Lipo,
+/// *Pulse Width Modulation for Power Converters*, 2003, §6.4). NaN → 0.
+#[inline(always)]
+fn inverter(u: Dq<f64>, vmax: f64) -> Dq<f64> {
+    let m2 = u.d * u.d + u.q * u.q;
+    if m2 > vmax * vmax {
+        let k = vmax / m2.sqrt();
+        Dq { d: u.d * k, q: u.q * k }
+    } else if m2.is_nan() {
+        Dq::default()
+    } else {
+        u
+    }
+}
+
+#[inline(always)]
+fn diverged(
+    lim: &RunawayLimits,
+    t: f64,
+    theta: f64,
+    omega: f64,
+    id: f64,
+    iq: f64,
+) -> Result<(), SimError> {
+    // `!(a <= b)` is also true for NaN.
+    if theta.abs() <= lim.theta
+        && omega.abs() <= lim.omega
+        && id.abs() <= lim.current
+        && iq.abs() <= lim.current
+    {
+        return Ok(());
+    }
+    let message = if !(theta.is_finite() && omega.is_finite() && id.is_finite() && iq.is_finite()) {
+        format!("non-finite state (theta = {theta}, omega = {omega}, id = {id}, iq = {iq})")
+    } else if !(omega.abs() <= lim.omega) {
+        format!("|omega| = {:.3e} rad/s > limits.omega = {:.3e}", omega.abs(), lim.omega)
+    } else if !(theta.abs() <= lim.theta) {
+        format!("|theta| = {:.3e} rad > limits.theta = {:.3e}", theta.abs(), lim.theta)
+    } else {
+        format!("|i| = {:.3e} A > limits.current = {:.3e}", id.abs().max(iq.abs()), lim.current)
+    };
+    Err(SimError::Diverged { time: t, message })
+}
