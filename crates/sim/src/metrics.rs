@@ -55,8 +55,7 @@ pub struct MetricsConfig {
     pub hp_cutoff: f64,
     /// A row is quiet this long after the last step or event, s (≥ 0). Default 0.3 s.
     pub quiet_after: f64,
-    /// Window at the end of the run for the final error and the Ê drift rate, s (> 0).
-    /// Default 0.2 s.
+    /// Window at the end of the run for the final error, s (> 0). Default 0.2 s.
     pub final_window: f64,
 }
 
@@ -208,8 +207,12 @@ pub struct Metrics {
     pub e_hat_end: Option<f64>,
     /// max Ê over the run, A.
     pub e_hat_max: Option<f64>,
-    /// Ê drift rate over the final window: (Ê_end − Ê at the window's first row) / its
-    /// duration, A/s.
+    /// Ê drift rate, A/s: the growth of the running maximum of Ê over the second half of
+    /// the run, `(max Ê over rows k ≥ n/2 − max Ê over rows k < n/2) / ((n − n/2)·T_s)`
+    /// (`n/2` rounded down). For a monotone Ê it is the mean growth rate over the second half;
+    /// a gain that only oscillates within a bounded range (leakage under a periodic
+    /// reference) gives ≤ 0. `None` without adaptation or with fewer than 2 rows. See
+    /// [`Metrics::e_hat_settled`] for the flag.
     pub e_hat_drift: Option<f64>,
     /// Fraction of rows whose command was clipped, by the controller's output limit or the
     /// drive's current limit ([`Row::saturated`]).
@@ -217,6 +220,34 @@ pub struct Metrics {
     /// Number of rows with a controller fault bit set (0 for a run that finished: the loop
     /// stops at the first faulted sample; at most 1 for the rows of a faulted run).
     pub fault_rows: u64,
+}
+
+/// Largest growth of max Ê over the second half of a run, as a fraction of max Ê, for
+/// which Ê counts as settled (see [`Metrics::e_hat_settled`]): 1 %.
+pub const E_HAT_SETTLED_GROWTH: f64 = 0.01;
+
+/// Floor on max |Ê| in the settled test, A: a gain that stays near 0 may grow by up to
+/// `0.01 · 0.1 A = 1 mA` over the second half and still count as settled.
+pub const E_HAT_SETTLED_FLOOR: f64 = 0.1;
+
+impl Metrics {
+    /// Whether the adaptive gain has stopped growing (`None` without adaptation): its
+    /// maximum over the second half of the run exceeds its maximum over the first half by at
+    /// most 1 % ([`E_HAT_SETTLED_GROWTH`]) of max Ê (floor [`E_HAT_SETTLED_FLOOR`]), i.e.
+    ///
+    /// `settled ⇔ e_hat_drift · T/2 ≤ 0.01 · max(max Ê, 0.1 A)`
+    ///
+    /// (`T/2` the second half of the run; exact for an even number of rows). The running
+    /// maximum, not the end value, so a gain that rises at each reference step and leaks
+    /// between them (a bounded periodic Ê) is settled, while the paper's law (eq. 35, no
+    /// safeguard), which grows without bound while `s` chatters — about doubling every
+    /// 100 s in Fig. 3 (issue 10) — is not, at any run length. `false` flags unbounded (or
+    /// not yet bounded) adaptation; a run too short to reach the bound is honestly `false`.
+    pub fn e_hat_settled(&self) -> Option<bool> {
+        let (rate, max) = (self.e_hat_drift?, self.e_hat_max?);
+        let growth = rate * 0.5 * self.duration;
+        Some(growth <= E_HAT_SETTLED_GROWTH * max.abs().max(E_HAT_SETTLED_FLOOR))
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -290,8 +321,8 @@ pub struct MetricsSink {
     prev_e: Option<f64>,           // e of the previous row
     e_hat_end: Option<f64>,
     e_hat_max: Option<f64>,
-    e_hat_final_start: Option<(f64, f64)>, // (t, Ê)
-    last_t: f64,
+    e_hat_half: u64,                    // first row of the second half, n/2
+    e_hat_max_halves: [Option<f64>; 2], // max Ê over rows k < n/2 and k ≥ n/2
     saturated: u64,
     fault_rows: u64,
 }
@@ -331,8 +362,8 @@ impl MetricsSink {
             prev_e: None,
             e_hat_end: None,
             e_hat_max: None,
-            e_hat_final_start: None,
-            last_t: 0.0,
+            e_hat_half: 0,
+            e_hat_max_halves: [None; 2],
             saturated: 0,
             fault_rows: 0,
         }
@@ -450,8 +481,10 @@ impl MetricsSink {
         let n = self.rows.max(1) as f64;
         let duration = self.rows as f64 * self.ts;
         let steady_time = self.steady_rows as f64 * self.ts;
-        let e_hat_drift = match (self.e_hat_final_start, self.e_hat_end) {
-            (Some((t0, e0)), Some(e1)) if self.last_t > t0 => Some((e1 - e0) / (self.last_t - t0)),
+        let e_hat_drift = match self.e_hat_max_halves {
+            [Some(m0), Some(m1)] if self.rows > self.e_hat_half => {
+                Some((m1 - m0) / ((self.rows - self.e_hat_half) as f64 * self.ts))
+            }
             _ => None,
         };
         Metrics {
@@ -493,6 +526,7 @@ impl Sink for MetricsSink {
         self.ts = info.ts;
         let w = (self.cfg.final_window / info.ts).round() as u64;
         self.final_start = info.n_ticks.saturating_sub(w.max(1));
+        self.e_hat_half = info.n_ticks / 2;
         let tau = 1.0 / (std::f64::consts::TAU * self.cfg.hp_cutoff);
         self.hp_a = tau / (tau + info.ts);
     }
@@ -504,7 +538,6 @@ impl Sink for MetricsSink {
         let ae = e.abs();
         let u = r.iq_ref;
         self.rows += 1;
-        self.last_t = r.t;
 
         // Integrals of the error.
         self.iae += ae * ts;
@@ -612,9 +645,8 @@ impl Sink for MetricsSink {
         if r.e_hat.is_finite() {
             self.e_hat_end = Some(r.e_hat);
             self.e_hat_max = Some(self.e_hat_max.map_or(r.e_hat, |m: f64| m.max(r.e_hat)));
-            if self.e_hat_final_start.is_none() && r.k >= self.final_start {
-                self.e_hat_final_start = Some((r.t, r.e_hat));
-            }
+            let half = &mut self.e_hat_max_halves[usize::from(r.k >= self.e_hat_half)];
+            *half = Some(half.map_or(r.e_hat, |m: f64| m.max(r.e_hat)));
         }
         if r.saturated {
             self.saturated += 1;
@@ -885,5 +917,42 @@ mod tests {
         assert_eq!(m.e_hat_max, m.e_hat_end);
         let m = run(MetricsConfig::default(), ts, 10, |_, _| row());
         assert_eq!(m.e_hat_end, None);
+        assert_eq!(m.e_hat_settled(), None);
+    }
+
+    #[test]
+    fn e_hat_settled_flags_growth_but_not_a_plateau_or_a_bounded_periodic_gain() {
+        // 5000 rows at 1 ms: T = 5 s, the second half is rows 2500.. (t ≥ 2.5 s).
+        let settled = |f: &dyn Fn(f64) -> f64| {
+            let m = run(MetricsConfig::default(), 1e-3, 5000, |_, t| Row { e_hat: f(t), ..row() });
+            (m.e_hat_drift.unwrap(), m.e_hat_settled().unwrap())
+        };
+        // A ramp of 2 A/s: the maximum grows by 2·2.5 = 5 A over the second half.
+        let (rate, ok) = settled(&|t| 2.0 * t);
+        assert!((rate - 2.0).abs() < 1e-9 && !ok, "{rate}");
+        // Doubling every 100 s (the paper law's drift in Fig. 3): Ê = 5·2^(t/100); the
+        // rate is (Ê(4.999) − Ê(2.499))/2.5 s, the growth 0.088 A > 1 % of 5.2 A.
+        let e = |t: f64| 5.0 * (t / 100.0).exp2();
+        let (rate, ok) = settled(&e);
+        let want = (e(4.999) - e(2.499)) / 2.5;
+        assert!((rate - want).abs() < 1e-12 && !ok, "{rate} vs {want}");
+        // A plateau (a projection bound reached at t = 2 s), a leakage-like approach and a
+        // decay: no growth of the maximum.
+        assert!(settled(&|t| (3.0 * t).min(6.0)).1);
+        assert!(settled(&|t| 8.0 * (1.0 - (-t / 0.3).exp())).1);
+        let (rate, ok) = settled(&|t| 5.0 - t);
+        assert!((rate + 1.0).abs() < 1e-9 && ok, "{rate}"); // (2.5 − 5)/2.5
+                                                            // A bounded periodic gain (rises by 0.3 A at every 1 s step, leaks in between):
+                                                            // the maximum 1.3 A is the same in both halves. The same plus 0.2 A/s is not.
+        let periodic = |t: f64| 1.0 + 0.3 * (-(t % 1.0) / 0.2).exp();
+        let (rate, ok) = settled(&periodic);
+        assert!(rate.abs() < 1e-12 && ok, "{rate}");
+        assert!(!settled(&|t| periodic(t) + 0.2 * t).1);
+        // The 1 % threshold: Ê = 5 + g·t grows by ≈ 2.5·g; 1 % of ≈ 5.05 A is 0.0505 A.
+        assert!(settled(&|t| 5.0 + 0.015 * t).1);
+        assert!(!settled(&|t| 5.0 + 0.03 * t).1);
+        // Near zero the 0.1 A floor applies: 1 mA of growth is allowed.
+        assert!(settled(&|t| 2e-4 * t).1);
+        assert!(!settled(&|t| 1e-3 * t).1);
     }
 }
