@@ -130,7 +130,8 @@ pub struct SweepArgs {
     #[arg(value_name = "SPEC.toml|NAME", required = true)]
     pub spec: Option<String>,
     /// Output directory (default: `out/sweep/<name>`, `<name>` the built-in's name or the
-    /// file's stem; a shard's default is `out/sweep/<name>-shard-K-of-M`).
+    /// file's stem). A shard's default is `out/sweep/<name>/shard-K-of-M`; with
+    /// `--shard auto`, DIR is the sweep's directory and the shard writes `DIR/shard-K-of-M`.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Number of Monte Carlo runs (overrides the spec's `runs`).
@@ -142,30 +143,94 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores); the results do not depend on it.
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
-    /// Compute only shard K of M (1 <= K <= M), e.g. a Slurm array task's index + 1.
-    #[arg(long, value_name = "K/M")]
+    /// Compute only shard K of M (1 <= K <= M), or `auto`: the shard from a batch
+    /// scheduler's array index (SLURM_ARRAY_TASK_ID with _MIN and _COUNT or _MAX;
+    /// JOB_COMPLETION_INDEX of a Kubernetes Indexed Job with --shards M;
+    /// AWS_BATCH_JOB_ARRAY_INDEX with _SIZE or --shards M).
+    #[arg(long, value_name = "K/M|auto")]
     pub shard: Option<String>,
+    /// With `--shard auto`: the number of shards M, where the environment does not say
+    /// (Kubernetes: the Job's `completions`); checked against it where it does.
+    #[arg(long, value_name = "M", requires = "shard")]
+    pub shards: Option<u64>,
     /// Do not write the PNG/SVG plots.
     #[arg(long)]
     pub no_plots: bool,
 }
 
-/// `pmsm sweep merge ...`
+/// `pmsm sweep merge ...`, `pmsm sweep plan ...`
 #[derive(Debug, Subcommand)]
 pub enum SweepAction {
     /// Combine the output directories of shards 1/M ... M/M of one sweep into the output of
     /// a single run (byte for byte the same `runs.csv` and summary).
+    ///
+    /// Give the sweep's directory (the parent of its `shard-K-of-M` directories, as
+    /// `--shard auto` and `pmsm sweep plan` write them; the merged output then goes into it),
+    /// or every shard directory and --out. Any missing or repeated shard, and any shard of
+    /// another spec, seed or pmsm version, is named and nothing is written (exit 2).
     Merge {
-        /// The shard output directories (all M of them, any order).
-        #[arg(value_name = "SHARD_DIR", required = true, num_args = 1..)]
+        /// The sweep's directory, or all M shard directories (any order).
+        #[arg(value_name = "DIR|SHARD_DIR...", required = true, num_args = 1..)]
         dirs: Vec<PathBuf>,
-        /// Output directory of the merged sweep.
+        /// Output directory of the merged sweep (default: the sweep's directory DIR).
         #[arg(long, value_name = "DIR")]
-        out: PathBuf,
+        out: Option<PathBuf>,
         /// Do not write the PNG/SVG plots.
         #[arg(long)]
         no_plots: bool,
+        /// Wait up to SECONDS for shards that have not finished (with the sweep's directory;
+        /// e.g. a merge Job started beside the shards).
+        #[arg(long, value_name = "SECONDS")]
+        wait: Option<u64>,
     },
+    /// Write ready-to-submit cluster jobs for a sweep in M shards, and its merge.
+    ///
+    /// `--emit slurm` writes into DIR `shards.sbatch` (an array job of M tasks running
+    /// `pmsm sweep SPEC --shard auto --out DIR` with this binary's absolute path; the nodes
+    /// must share DIR), `merge.sbatch` and `submit.sh` (submits both, the merge depending on
+    /// the whole array; run it with `sh DIR/submit.sh`). `--emit k8s` writes
+    /// `DIR/sweep-k8s.yaml` (a ReadWriteMany PersistentVolumeClaim, a ConfigMap with a spec
+    /// file, an Indexed Job of M completions running --image, and the merge Job; submit with
+    /// `kubectl apply -f`).
+    Plan {
+        /// The sweep spec: a TOML file, or a built-in name (e.g. fig3-robust).
+        #[arg(value_name = "SPEC.toml|NAME")]
+        spec: String,
+        /// Number of shards M (array tasks, Kubernetes completions).
+        #[arg(long, value_name = "M")]
+        shards: u64,
+        /// Which scheduler's job files to write.
+        #[arg(long, value_enum)]
+        emit: EmitKind,
+        /// Where the job files go (default `out/sweep/<name>`); for Slurm also the sweep's
+        /// output (the shards and the merged result).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Container image with `pmsm` on its PATH (required for k8s).
+        #[arg(long, value_name = "IMAGE")]
+        image: Option<String>,
+        /// Number of Monte Carlo runs, passed on to the shards (overrides the spec's `runs`).
+        #[arg(long, value_name = "N")]
+        runs: Option<u64>,
+        /// Seed, passed on to the shards (overrides the spec's `seed`).
+        #[arg(long, value_name = "S")]
+        seed: Option<u64>,
+        /// CPUs per shard (Slurm --cpus-per-task, the pod's CPU request; the shard's --jobs).
+        #[arg(long, value_name = "C", default_value_t = 1)]
+        cpus_per_task: u64,
+        /// The merge writes no PNG/SVG plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+}
+
+/// `--emit` of `pmsm sweep plan`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EmitKind {
+    /// A Slurm array job (sbatch), the merge as a dependent job.
+    Slurm,
+    /// A Kubernetes Indexed Job and a merge Job.
+    K8s,
 }
 
 /// Arguments of `pmsm tune`.
@@ -240,7 +305,10 @@ mod tests {
         let Command::Sweep(s) = cli.command else { panic!() };
         assert!(matches!(s.action, Some(SweepAction::Merge { ref dirs, .. }) if dirs.len() == 2));
         assert!(Cli::try_parse_from(["pmsm", "sweep"]).is_err());
-        assert!(Cli::try_parse_from(["pmsm", "sweep", "merge", "a"]).is_err(), "--out required");
+        assert!(
+            Cli::try_parse_from(["pmsm", "sweep", "merge"]).is_err(),
+            "a directory is required"
+        );
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure.
 
 mod cli;
+mod cluster;
 mod commands;
 mod csv;
 mod error;

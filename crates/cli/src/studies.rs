@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use pmsm_scenario::Kind;
-use pmsm_sweep::{ProgressMode, Shard, SweepError, SweepOptions, SweepReport};
+use pmsm_sweep::{ProgressMode, SweepError, SweepOptions, SweepReport};
 use pmsm_tune::{ErrorKind, TuneError, TuneOptions};
 
 use crate::cli::{SweepAction, SweepArgs, TuneArgs};
@@ -34,12 +34,12 @@ impl From<TuneError> for CliError {
 
 /// A spec named on the command line: its text, its name for messages, its file (if any),
 /// and the name its default output directory is called by.
-struct Spec {
-    source: pmsm_scenario::Source,
-    stem: String,
+pub(crate) struct Spec {
+    pub(crate) source: pmsm_scenario::Source,
+    pub(crate) stem: String,
 }
 
-fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
+pub(crate) fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
     let source = pmsm_scenario::open(kind, reference, None).map_err(CliError::input)?;
     let stem = match &source.path {
         Some(p) => p.file_stem().map_or("spec".into(), |s| s.to_string_lossy().into_owned()),
@@ -50,15 +50,19 @@ fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
 
 /// `pmsm sweep` and `pmsm sweep merge`.
 pub fn sweep(args: &SweepArgs) -> Result<()> {
-    if let Some(SweepAction::Merge { dirs, out, no_plots }) = &args.action {
-        let report = pmsm_sweep::merge(dirs, out, *no_plots)?;
-        return finish_sweep(&report, &format!("merged {} shards", dirs.len()));
+    match &args.action {
+        Some(SweepAction::Merge { dirs, out, no_plots, wait }) => {
+            let report = crate::cluster::merge(dirs, out.as_deref(), *no_plots, *wait)?;
+            return finish_sweep(&report, &format!("merged {}", report.out_dir.display()));
+        }
+        Some(plan @ SweepAction::Plan { .. }) => return crate::cluster::plan(plan),
+        None => {}
     }
     let Some(reference) = args.spec.as_deref() else {
         return Err(CliError::input("give a sweep spec (SPEC.toml or a built-in name)"));
     };
     // Check the options before reading anything.
-    let shard: Option<Shard> = args.shard.as_deref().map(str::parse).transpose()?;
+    let (shard, from) = crate::cluster::shard(args)?;
     if args.jobs == Some(0) {
         return Err(CliError::input("--jobs must be >= 1"));
     }
@@ -66,13 +70,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         return Err(CliError::input("--runs must be >= 1"));
     }
     let spec = open_spec(Kind::Sweep, reference)?;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let mut name = spec.stem.clone();
-        if let Some(s) = shard {
-            name = format!("{name}-shard-{}-of-{}", s.index, s.count);
-        }
-        Path::new("out/sweep").join(name)
-    });
+    let out = crate::cluster::out_dir(args, &spec.stem, shard, from.is_some());
     let opts = SweepOptions {
         runs: args.runs,
         seed: args.seed,
@@ -84,9 +82,12 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     let src = &spec.source;
     let report = pmsm_sweep::run(&src.text, &src.name, src.path.as_deref(), &opts, &out)?;
     if let Some(s) = shard {
+        let from = from.map_or(String::new(), |f| format!(" (from {f})"));
+        let parent = out.parent().map_or("DIR".into(), |p| p.display().to_string());
         print(&format!(
-            "shard {}/{}: {} rows ({} diverged, {} invalid) in {:.2} s -> {}\n\
-             combine all {} shards with `pmsm sweep merge DIR... --out DIR`\n",
+            "shard {}/{}{from}: {} rows ({} diverged, {} invalid) in {:.2} s -> {}\n\
+             combine all {} shards with `pmsm sweep merge {parent}` (the parent of \
+             shard-K-of-M directories) or `pmsm sweep merge DIR... --out DIR`\n",
             s.index,
             s.count,
             report.rows,

@@ -109,6 +109,7 @@ pub struct SweepReport {
 fn meta(plan: &Plan, shard: Option<Shard>) -> Meta {
     Meta {
         format: 1,
+        version: crate::merge_dir::VERSION.to_string(),
         name: plan.name.clone(),
         description: plan.description.clone(),
         fingerprint: format!("{:016x}", plan.fingerprint),
@@ -323,6 +324,10 @@ pub fn run(
     let m = meta(&plan, opts.shard);
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);
 
+    // The manifest is the last file a shard writes: remove the old one first, so a re-run
+    // that is killed leaves an unfinished shard (which merge names), never an old manifest
+    // beside new rows. Each file is replaced by a rename; nothing outside `out_dir` is touched.
+    crate::merge_dir::remove_manifest(out_dir)?;
     let csv_path = out_dir.join("runs.csv");
     let tmp = temp_in(out_dir).map_err(|e| SweepError::io(csv_path.display(), e))?;
     let mut w = BufWriter::new(tmp);

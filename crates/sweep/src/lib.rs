@@ -6,7 +6,9 @@
 //! thousands.
 //!
 //! The `pmsm sweep SPEC.toml [--out DIR] [--runs N] [--seed S] [--jobs J] [--shard K/M]`
-//! command calls [`run`]; `pmsm sweep merge DIR… --out DIR` calls [`merge`].
+//! command calls [`run`]; `pmsm sweep merge DIR… --out DIR` calls [`merge`], and
+//! `pmsm sweep merge DIR` (the parent of `shard-K-of-M` directories) [`merge_parent`].
+//! `--shard auto` and `pmsm sweep plan` (Slurm and Kubernetes job files) are in [`cluster`].
 //!
 //! # Spec
 //!
@@ -102,8 +104,10 @@
 #![forbid(unsafe_code)]
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod cluster;
 pub mod error;
 mod exec;
+pub mod merge_dir;
 pub mod plot;
 pub mod record;
 pub mod sample;
@@ -112,8 +116,10 @@ pub mod summary;
 
 use std::path::{Path, PathBuf};
 
+pub use cluster::{shard_from_env, EnvShard};
 pub use error::SweepError;
 pub use exec::{ProgressMode, Shard, SweepOptions, SweepReport};
+pub use merge_dir::merge_parent;
 pub use spec::Plan;
 pub use summary::Summary;
 
@@ -156,7 +162,7 @@ pub fn merge(
     out_dir: &Path,
     no_plots: bool,
 ) -> Result<SweepReport, SweepError> {
-    exec::merge(shard_dirs, out_dir, no_plots)
+    merge_dir::merge(shard_dirs, None, out_dir, no_plots)
 }
 
 /// Validates a spec without running it (for `pmsm sweep --check` or `validate`).

@@ -17,6 +17,10 @@ use crate::record::{Record, Status, METRICS, NM};
 pub struct Meta {
     /// Manifest format version (1).
     pub format: u32,
+    /// The pmsm version that computed the rows (`merge` refuses shards of another one;
+    /// empty in manifests written before it was recorded).
+    #[serde(default)]
+    pub version: String,
     /// Sweep name.
     pub name: String,
     /// Description.
