@@ -55,7 +55,10 @@ pub enum Command {
     ///
     /// `--shard K/M` computes only the runs i with i mod M = K - 1 (writes `runs.csv` and
     /// `sweep.json`); `pmsm sweep merge` combines the M shard directories into exactly the
-    /// output of one unsharded run.
+    /// output of one unsharded run. On a cluster, `--shard auto` takes K and M from the
+    /// scheduler's array index (Slurm, Kubernetes, AWS Batch) and writes `DIR/shard-K-of-M`,
+    /// `pmsm sweep merge DIR` merges them into DIR, and `pmsm sweep plan` writes the job
+    /// files (a Slurm array script or a Kubernetes Indexed Job, each with the merge).
     Sweep(SweepArgs),
     /// Gain tuning: the gains of one controller that minimise an objective, within bounds.
     ///

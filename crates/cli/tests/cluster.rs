@@ -176,7 +176,14 @@ fn merge_names_missing_duplicated_and_foreign_shards_and_writes_nothing() {
     copy_dir(&s2, &sw.join("shard-1-of-3"));
     merge_refuses(&sw, &["named shard-1-of-3 but holds shard 2/3"]);
     std::fs::remove_dir_all(sw.join("shard-1-of-3")).unwrap();
-    auto_shard(&f, &sw, &[("JOB_COMPLETION_INDEX", "0")], &["--shards", "3"]);
+    // Re-run from a 0-based Slurm array (count from SLURM_ARRAY_TASK_COUNT).
+    let slurm0 = [
+        ("SLURM_ARRAY_TASK_ID", "0"),
+        ("SLURM_ARRAY_TASK_MIN", "0"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+    ];
+    let s = auto_shard(&f, &sw, &slurm0, &[]);
+    assert!(s.contains("shard 1/3 (from SLURM_ARRAY_TASK_ID=0 (array 0-2))"), "{s}");
     merge(&sw).success();
     std::fs::remove_file(sw.join("runs.csv")).unwrap();
 

@@ -155,8 +155,9 @@ pub fn run(
 
 /// Combines the output directories of the shards `1/M … M/M` of one sweep into `out_dir`:
 /// the same `runs.csv`, `summary.json`, `summary.md`, plots and `sweep.html` as a single run
-/// of the whole sweep. Shards from different sweeps, missing or repeated shards, and rows
-/// outside their shard are [`SweepError::Usage`] errors.
+/// of the whole sweep. Shards from different sweeps (spec, base, runs, seed or pmsm
+/// version), missing, unfinished or repeated shards (all named at once, before anything is
+/// written; [`merge_dir`]), and rows outside their shard are [`SweepError::Usage`] errors.
 pub fn merge(
     shard_dirs: &[PathBuf],
     out_dir: &Path,
