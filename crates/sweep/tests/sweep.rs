@@ -202,7 +202,8 @@ fn shards_merge_into_exactly_the_single_run() {
         true,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("another sweep"), "{e}");
+    // merge names what differs (every problem at once, see merge_dir.rs).
+    assert!(e.to_string().contains("seed 42 differs from seed 1"), "{e}");
     assert_eq!(e.exit_code(), 2);
 }
 
