@@ -7,10 +7,10 @@ use serde_json::{Map, Value};
 
 use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
 use crate::error::{CliError, Result};
-use crate::output::{create_dir, write_atomic};
 use crate::report::{Block, Report, Section, Table};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
 use crate::scenario::{load_builtin, load_file, slug};
+use pmsm_output::{create_dir, write_atomic};
 
 /// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
 pub fn print(text: &str) {
@@ -116,7 +116,7 @@ pub fn metrics_json(runs: &[&ScenarioRun]) -> Result<Value> {
         let mut per = Map::new();
         for r in &s.runs {
             let v = serde_json::to_value(&r.metrics)
-                .map_err(|e| CliError::run(format!("cannot serialise the metrics: {e}")))?;
+                .map_err(|source| CliError::Serialise { what: "the metrics", source })?;
             per.insert(r.name.clone(), v);
         }
         root.insert(s.id.clone(), Value::Object(per));
@@ -131,7 +131,7 @@ pub fn json_text(v: &Value) -> Result<String> {
             s.push('\n');
             s
         })
-        .map_err(|e| CliError::run(format!("cannot serialise JSON: {e}")))
+        .map_err(|source| CliError::Serialise { what: "JSON", source })
 }
 
 /// `pmsm run`.
@@ -231,7 +231,7 @@ pub fn scenario(action: &ScenarioAction) -> Result<()> {
         ScenarioAction::Show { name } => {
             let b = pmsm_scenario::BUILTINS.iter().find(|b| b.name == name).ok_or_else(|| {
                 let names: Vec<&str> = pmsm_scenario::BUILTINS.iter().map(|b| b.name).collect();
-                CliError::input(format!("no built-in `{name}`; available: {}", names.join(", ")))
+                CliError::Usage(format!("no built-in `{name}`; available: {}", names.join(", ")))
             })?;
             print(b.text);
         }

@@ -1,62 +1,64 @@
-//! The command's error type and its mapping to exit status.
-//!
-//! Exit status contract (README "Output contract"): `0` success, `2` bad input or usage
-//! (unreadable or invalid scenario, bad `--set`, unknown command or flag), `1` run failure
-//! (the simulation diverged, or an output file could not be written).
+//! The command's error type: one variant per cause, each keeping the library error it came
+//! from as its [`std::error::Error::source`]. Which exit status a variant gets is decided in
+//! one place, `exit_code` in `main.rs`.
 
-use std::fmt;
-use std::process::ExitCode;
-
-/// Which class of failure, deciding the exit status.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ErrorClass {
-    /// Bad input or usage: exit status 2.
-    Input,
-    /// The run itself failed (divergence, I/O while writing results): exit status 1.
-    Run,
-}
+use pmsm_output::OutputError;
+use pmsm_scenario::LocatedError;
+use pmsm_sim::SimError;
+use pmsm_sweep::SweepError;
+use pmsm_tune::TuneError;
 
 /// An error the command reports on stderr before exiting.
-#[derive(Debug)]
-pub struct CliError {
-    /// Input or run failure.
-    pub class: ErrorClass,
-    /// Complete, human-readable message (may span several lines).
-    pub message: String,
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad command-line input found by the command itself: an option value, an unknown
+    /// built-in, an unreadable file.
+    #[error("{0}")]
+    Usage(String),
+    /// A scenario document is invalid, located in it (file, line, column, key path).
+    #[error(transparent)]
+    Document(#[from] LocatedError),
+    /// A simulation of the scenario `scenario` failed while running (divergence, a
+    /// controller fault; a configuration error found by the simulator is a
+    /// [`CliError::Document`] instead).
+    #[error("{scenario}: {source}")]
+    Sim {
+        /// The scenario's name.
+        scenario: String,
+        /// The simulator's error.
+        source: SimError,
+    },
+    /// An error with where it happened appended (`(scenario `fig3`, controller `cvsc`)`).
+    #[error("{source} {context}")]
+    Context {
+        /// Where, in words.
+        context: String,
+        /// The error.
+        source: Box<CliError>,
+    },
+    /// An output file or directory could not be written, or a plot drawn.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Results could not be serialised.
+    #[error("cannot serialise {what}: {source}")]
+    Serialise {
+        /// What was being serialised.
+        what: &'static str,
+        /// The serialiser's error.
+        source: serde_json::Error,
+    },
+    /// `pmsm sweep` failed.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    /// `pmsm tune` failed.
+    #[error(transparent)]
+    Tune(#[from] TuneError),
 }
 
 impl CliError {
-    /// A bad-input error (exit status 2).
-    pub fn input(message: impl Into<String>) -> Self {
-        CliError { class: ErrorClass::Input, message: message.into() }
-    }
-
-    /// A run failure (exit status 1).
-    pub fn run(message: impl Into<String>) -> Self {
-        CliError { class: ErrorClass::Run, message: message.into() }
-    }
-
-    /// The process exit status for this error.
-    pub fn exit_code(&self) -> ExitCode {
-        match self.class {
-            ErrorClass::Input => ExitCode::from(2),
-            ErrorClass::Run => ExitCode::from(1),
-        }
-    }
-}
-
-impl fmt::Display for CliError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
-    }
-}
-
-impl std::error::Error for CliError {}
-
-/// A located document error is bad input (exit status 2).
-impl From<pmsm_scenario::LocatedError> for CliError {
-    fn from(e: pmsm_scenario::LocatedError) -> Self {
-        CliError::input(e.to_string())
+    /// The same error with `context` appended to its message.
+    pub fn context(self, context: String) -> Self {
+        CliError::Context { context, source: Box::new(self) }
     }
 }
 

@@ -6,7 +6,6 @@ mod cli;
 mod commands;
 mod csv;
 mod error;
-mod output;
 mod paper;
 mod plot;
 mod report;
@@ -51,8 +50,85 @@ where
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", e.message);
-            e.exit_code()
+            eprintln!("error: {e}");
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// The exit-status policy (README "Output contract"), the only one in the workspace:
+/// `2` bad input or usage (an unreadable or invalid scenario or spec, a bad `--set` or
+/// option, an unknown built-in), `1` run failure (a simulation diverged or faulted, an
+/// output could not be written). Every variant is matched by name, so a new error variant
+/// does not compile until it is classified here.
+fn exit_code(e: &error::CliError) -> u8 {
+    use error::CliError;
+    use pmsm_output::OutputError;
+    use pmsm_sim::SimError;
+    use pmsm_sweep::SweepError;
+    use pmsm_tune::TuneError;
+    const INPUT: u8 = 2;
+    const RUN: u8 = 1;
+    let output = |e: &OutputError| match e {
+        OutputError::Write { .. }
+        | OutputError::CreateDir { .. }
+        | OutputError::Font
+        | OutputError::Png(_)
+        | OutputError::Draw(_) => RUN,
+    };
+    match e {
+        CliError::Usage(_) | CliError::Document(_) => INPUT,
+        CliError::Sim { source, .. } => match source {
+            SimError::Invalid { .. } | SimError::Control { .. } => INPUT,
+            SimError::Diverged { .. } | SimError::ControllerFault { .. } => RUN,
+        },
+        CliError::Context { source, .. } => exit_code(source),
+        CliError::Output(e) => output(e),
+        CliError::Serialise { .. } => RUN,
+        CliError::Sweep(e) => match e {
+            SweepError::Spec(_) | SweepError::Usage(_) => INPUT,
+            SweepError::Io { .. } | SweepError::Json { .. } => RUN,
+            SweepError::Output(e) => output(e),
+        },
+        CliError::Tune(e) => match e {
+            TuneError::Spec(_) | TuneError::InvalidSpec(_) => INPUT,
+            TuneError::Threads(_)
+            | TuneError::CreateDir { .. }
+            | TuneError::Json(_)
+            | TuneError::Internal(_) => RUN,
+            TuneError::Output(e) => output(e),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::CliError;
+
+    #[test]
+    fn a_failed_write_is_a_run_failure_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("no/such/dir/a.txt");
+        let err: CliError = pmsm_output::write_atomic(&target, b"x").unwrap_err().into();
+        assert_eq!(exit_code(&err), 1);
+        assert!(err.to_string().contains("a.txt"), "{err}");
+        assert!(std::error::Error::source(&err).is_some(), "the I/O error is kept as the cause");
+    }
+
+    #[test]
+    fn input_errors_exit_2_and_run_failures_1_through_every_wrapper() {
+        let usage = CliError::Usage("--jobs must be >= 1".into());
+        assert_eq!(exit_code(&usage), 2);
+        let diverged = pmsm_sim::SimError::Diverged { time: 0.5, message: "|ω| > 1e6".into() };
+        let sim = CliError::Sim { scenario: "fig3".into(), source: diverged };
+        assert_eq!(sim.to_string(), "fig3: simulation diverged at t = 0.500000 s: |ω| > 1e6");
+        let wrapped = sim.context("(scenario `fig3`, controller `cvsc`)".into());
+        assert_eq!(exit_code(&wrapped), 1);
+        assert!(wrapped.to_string().ends_with("|ω| > 1e6 (scenario `fig3`, controller `cvsc`)"));
+        let shard: CliError = "0/3".parse::<pmsm_sweep::Shard>().unwrap_err().into();
+        assert_eq!(exit_code(&shard), 2);
+        let tune = CliError::Tune(pmsm_tune::TuneError::Internal("x".into()));
+        assert_eq!(exit_code(&tune), 1);
     }
 }

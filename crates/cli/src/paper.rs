@@ -16,7 +16,6 @@
 
 use std::path::Path;
 
-use pmsm_control::{sat, sgn, Switching};
 use pmsm_sim::{ControllerLaw, Metrics, Simulation, Trace};
 use rayon::prelude::*;
 use serde_json::Value;
@@ -24,10 +23,10 @@ use serde_json::Value;
 use crate::cli::PaperArgs;
 use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, print};
 use crate::error::{CliError, Result};
-use crate::output::{create_dir, write_atomic};
 use crate::report::{Block, Report, Section, Table};
 use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
 use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
+use pmsm_output::{create_dir, write_atomic};
 
 /// The paper's figures, in order.
 pub const FIGURES: [&str; 4] = ["fig3", "fig4", "fig5", "fig6"];
@@ -74,7 +73,9 @@ fn k3_sweep(base: &Loaded, id: &str, title: &str) -> Result<Job> {
     let mut cfg = base.config().clone();
     let adaptive =
         cfg.controllers.iter().find(|c| c.name == "adaptive").cloned().ok_or_else(|| {
-            CliError::input("fig3 has no controller named `adaptive` (needed for the K3 sweep)")
+            CliError::Usage(
+                "fig3 has no controller named `adaptive` (needed for the K3 sweep)".into(),
+            )
         })?;
     cfg.controllers = K3_SWEEP
         .iter()
@@ -240,10 +241,11 @@ pub fn position_ripple(trace: &Trace, m: &Metrics, quiet_after: f64, fc: f64) ->
     (n > 0).then(|| (sum / n as f64).sqrt())
 }
 
-/// How much of a sliding-mode command each term supplies: `u = u_eq + u_sw + K s`.
+/// How much of a sliding-mode command each term supplies: `u = u_eq + u_sw + K s`, the
+/// command before the output limit (eqs. 22, 39–42).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Shares {
-    /// ∫|u_eq| dt / Σ, with `u_eq = u − u_sw − K s` (eq. 39).
+    /// ∫|u_eq| dt / Σ (eq. 39).
     pub u_eq: f64,
     /// ∫|u_sw| dt / Σ, `u_sw` = `Q sgn(s)`, `Ê sgn(s)`, … (the reaching law).
     pub switching: f64,
@@ -251,30 +253,23 @@ pub struct Shares {
     pub proportional: f64,
 }
 
-/// Splits a sliding-mode command into its terms from the trace (s, Ê, u) and the
-/// configuration (K, Q); `None` for other controllers. Σ = ∫(|u_eq| + |u_sw| + |K s|) dt
-/// over the rows where `quiet` says so (all rows with `None`).
-pub fn shares(law: &ControllerLaw, trace: &Trace, quiet: Option<&[bool]>) -> Option<Shares> {
-    let ControllerLaw::SlidingMode(cfg) = law else { return None };
+/// Splits a sliding-mode command into its terms as the controller reported them (the
+/// trace's `u_eq`, `u_sw`, `u_ks` columns, from its telemetry); `None` for controllers that
+/// report none (NaN columns). Σ = ∫(|u_eq| + |u_sw| + |K s|) dt over the rows where `quiet`
+/// says so (all rows with `None`).
+pub fn shares(trace: &Trace, quiet: Option<&[bool]>) -> Option<Shares> {
     let (mut a_eq, mut a_sw, mut a_k) = (0.0, 0.0, 0.0);
-    for i in 0..trace.len() {
+    let terms = trace.u_eq.iter().zip(&trace.u_sw).zip(&trace.u_ks);
+    for (i, ((&u_eq, &u_sw), &u_ks)) in terms.enumerate() {
         if quiet.is_some_and(|q| !q.get(i).copied().unwrap_or(false)) {
             continue;
         }
-        let (Some(&s), Some(&u)) = (trace.s.get(i), trace.iq_ref.get(i)) else { continue };
-        if !s.is_finite() || !u.is_finite() {
+        if !(u_eq.is_finite() && u_sw.is_finite() && u_ks.is_finite()) {
             continue;
         }
-        let u_sw = match cfg.switching {
-            Switching::Sign { q } => q * sgn(s),
-            Switching::Saturation { q, phi } => q * sat(s / phi),
-            Switching::PowerRate { q, alpha } => q * s.abs().powf(alpha) * sgn(s),
-            Switching::Adaptive(_) => trace.e_hat.get(i).copied().unwrap_or(0.0) * sgn(s),
-        };
-        let u_k = cfg.k * s;
+        a_eq += u_eq.abs();
         a_sw += u_sw.abs();
-        a_k += u_k.abs();
-        a_eq += (u - u_sw - u_k).abs();
+        a_k += u_ks.abs();
     }
     let total = a_eq + a_sw + a_k;
     (total > 0.0).then(|| Shares {
@@ -296,7 +291,6 @@ fn add_derived(json: &mut Value, results: &Results<'_>) {
             else {
                 continue;
             };
-            let law = s.config.controllers.iter().find(|c| c.name == r.name).map(|c| &c.law);
             let quiet = quiet_rows(&r.trace, &r.metrics, m_cfg.quiet_after);
             let share_json = |sh: Option<Shares>| {
                 sh.map_or(Value::Null, |x| {
@@ -305,8 +299,8 @@ fn add_derived(json: &mut Value, results: &Results<'_>) {
             };
             let derived = serde_json::json!({
                 "position_ripple_steady": position_ripple(&r.trace, &r.metrics, m_cfg.quiet_after, m_cfg.hp_cutoff),
-                "shares": share_json(law.and_then(|l| shares(l, &r.trace, None))),
-                "shares_steady": share_json(law.and_then(|l| shares(l, &r.trace, Some(&quiet)))),
+                "shares": share_json(shares(&r.trace, None)),
+                "shares_steady": share_json(shares(&r.trace, Some(&quiet))),
             });
             obj.insert("derived".into(), derived);
         }
@@ -665,7 +659,7 @@ fn notes(r: &Results<'_>) -> Vec<String> {
         ));
         let quiet = quiet_rows(&run.trace, m, s.config.metrics.quiet_after);
         if let (Some(all), Some(steady)) =
-            (shares(law, &run.trace, None), shares(law, &run.trace, Some(&quiet)))
+            (shares(&run.trace, None), shares(&run.trace, Some(&quiet)))
         {
             let verdict = if all.proportional > 0.5 {
                 "K₃ s does most of the work"
@@ -820,7 +814,7 @@ fn build_report(
                     format!("Per disturbance event, over its window (from the event to the next step or event): deviation caused = max |e − e(t_event⁻)|, with e(t_event⁻) the error at the last sample before the event; recovery time = from the event until |e − e(t_event⁻)| stays within {} (the recovery band; – if it is still outside at the window's end); steady error = e at the window's last sample; peak |e| in the window (includes any error held before the event).", mrad(band)),
                     "Command u = i_q* (A). TV(u)/s steady: Σ|Δu| per second over the quiet rows (≥ 0.3 s after the start, any step and any event). HF RMS: RMS of u after a 100 Hz first-order high-pass over the quiet rows.".into(),
                     "Position ripple (derived): RMS over the quiet rows of e after the same 100 Hz high-pass.".into(),
-                    "Shares (derived): ∫|term| dt of each term of u = u_eq + u_sw + K s, with u_sw from the trace (Ê sgn(s) or Q sgn(s)) and u_eq = u − u_sw − K s.".into(),
+                    "Shares (derived): ∫|term| dt of each term of u = u_eq + u_sw + K s (the command before the output limit), each term as the controller reports it (trace columns u_eq, u_sw, u_ks).".into(),
                 ])],
             },
             Section { heading: "Files".into(), blocks: vec![Block::List(files)] },
@@ -905,19 +899,27 @@ mod tests {
     }
 
     #[test]
-    fn shares_split_a_hand_built_adaptive_command() {
-        // u = u_eq + Ê sgn(s) + K s with K = 5, Ê = 1, s = 2, u_eq = 3 → u = 3 + 1 + 10.
-        let law = ControllerLaw::SlidingMode(pmsm_control::SlidingModeConfig::paper_adaptive());
+    fn shares_come_from_the_reported_terms_not_the_clipped_command() {
+        // The controller reported u_eq = 3, u_sw = Ê sgn(s) = 1, K s = 10 (sum 14 A, the
+        // command before the limit) and the drive clipped the command to 11.1 A: the shares
+        // are 3/14, 1/14, 10/14, whatever the sent command (a re-derivation from the clipped
+        // i_q* would give u_eq = 11.1 − 1 − 10 = 0.1 A instead).
         let mut tr = Trace::new(1);
-        tr.t = vec![0.0, 1.0];
-        tr.s = vec![2.0, 2.0];
-        tr.e_hat = vec![1.0, 1.0];
-        tr.iq_ref = vec![14.0, 14.0];
-        let sh = shares(&law, &tr, None).unwrap();
+        tr.t = vec![0.0, 1.0, 2.0];
+        tr.iq_ref = vec![11.1, 11.1, 11.1];
+        tr.u_eq = vec![3.0, 3.0, f64::NAN];
+        tr.u_sw = vec![1.0, 1.0, 1.0];
+        tr.u_ks = vec![10.0, 10.0, 10.0];
+        let sh = shares(&tr, None).unwrap();
         assert!((sh.u_eq - 3.0 / 14.0).abs() < 1e-12);
         assert!((sh.switching - 1.0 / 14.0).abs() < 1e-12);
         assert!((sh.proportional - 10.0 / 14.0).abs() < 1e-12);
-        let pid = ControllerLaw::Pid(pmsm_control::PidConfig::default());
-        assert!(shares(&pid, &tr, None).is_none());
+        // Only the quiet rows: the second one alone, with a negative command (|term|).
+        tr.u_eq[1] = -6.0;
+        let sh = shares(&tr, Some(&[false, true, true])).unwrap();
+        assert!((sh.u_eq - 6.0 / 17.0).abs() < 1e-12);
+        // A controller that reports no terms (PID: NaN columns) has no shares.
+        tr.u_eq = vec![f64::NAN; 3];
+        assert!(shares(&tr, None).is_none());
     }
 }

@@ -19,7 +19,7 @@ use crate::error::{CliError, Result};
 const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<()> {
-    pmsm_output::register_font().map_err(|e| CliError::run(e.0))
+    Ok(pmsm_output::register_font()?)
 }
 
 /// Line colours, in series order (colour-blind-safe Okabe–Ito palette).
@@ -153,7 +153,7 @@ fn t_range(panel: &Panel<'_>) -> (f64, f64) {
 }
 
 fn draw_err<E: std::fmt::Debug>(e: E) -> CliError {
-    CliError::run(format!("drawing a plot failed: {e:?}"))
+    CliError::Output(pmsm_output::OutputError::draw(e))
 }
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure<'_>) -> Result<()>
@@ -237,7 +237,7 @@ pub fn render_png(fig: &Figure<'_>) -> Result<Vec<u8>> {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         draw(root, fig)?;
     }
-    pmsm_output::png_from_rgb(&rgb, w, h).map_err(|e| CliError::run(e.0))
+    Ok(pmsm_output::png_from_rgb(&rgb, w, h)?)
 }
 
 #[cfg(test)]

@@ -8,9 +8,9 @@ use rayon::prelude::*;
 
 use crate::csv::{to_csv, Column};
 use crate::error::Result;
-use crate::output::{create_dir, write_atomic};
 use crate::plot::{render_png, render_svg, Figure, Panel, Series, PALETTE};
 use crate::scenario::{sim_error, slug, Loaded};
+use pmsm_output::{create_dir, write_atomic};
 
 /// One controller's run.
 #[derive(Debug)]
@@ -60,9 +60,7 @@ pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
         .map(|i| {
             let name = cfg.controllers.get(i).map(|c| c.name.clone()).unwrap_or_default();
             let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| {
-                let mut err = sim_error(&loaded.doc, e);
-                err.message = format!("{} (scenario `{id}`, controller `{name}`)", err.message);
-                err
+                sim_error(&loaded.doc, e).context(format!("(scenario `{id}`, controller `{name}`)"))
             })?;
             Ok(ControllerRun { slug: slug(&name), name, trace, metrics })
         })
@@ -71,7 +69,8 @@ pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
 }
 
 /// The CSV columns of a trace (README "Output contract"): the contract columns first, then
-/// the extras; the dq drive adds currents, voltages and the measured (sensor) values.
+/// the extras; the dq drive adds currents, voltages and the measured (sensor) values; last
+/// the sliding-mode terms `u_eq, u_sw, u_ks` (empty cells for other controllers).
 pub fn csv_columns<'a>(trace: &'a Trace, drive: bool) -> Vec<Column<'a>> {
     let col = |name: &'a str, v: &'a [f64]| Column { name, values: Some(v) };
     let mut cols = vec![
@@ -95,6 +94,9 @@ pub fn csv_columns<'a>(trace: &'a Trace, drive: bool) -> Vec<Column<'a>> {
             col("omega_meas", &trace.omega_meas),
         ]);
     }
+    // The sliding-mode terms (Telemetry u_eq, u_sw, u_ks), appended after the columns that
+    // existed before them so that readers indexing columns by position keep working.
+    cols.extend([col("u_eq", &trace.u_eq), col("u_sw", &trace.u_sw), col("u_ks", &trace.u_ks)]);
     cols
 }
 

@@ -5,32 +5,14 @@
 use std::path::{Path, PathBuf};
 
 use pmsm_scenario::Kind;
-use pmsm_sweep::{ProgressMode, Shard, SweepError, SweepOptions, SweepReport};
-use pmsm_tune::{ErrorKind, TuneError, TuneOptions};
+use pmsm_sweep::{ProgressMode, Shard, SweepOptions, SweepReport};
+use pmsm_tune::TuneOptions;
 
 use crate::cli::{SweepAction, SweepArgs, TuneArgs};
 use crate::commands::print;
 use crate::error::{CliError, Result};
-use crate::output::write_atomic;
 use crate::report::html_page;
-
-impl From<SweepError> for CliError {
-    fn from(e: SweepError) -> Self {
-        match e.exit_code() {
-            2 => CliError::input(e.to_string()),
-            _ => CliError::run(e.to_string()),
-        }
-    }
-}
-
-impl From<TuneError> for CliError {
-    fn from(e: TuneError) -> Self {
-        match e.kind {
-            ErrorKind::Spec => CliError::input(e.message),
-            ErrorKind::Run => CliError::run(e.message),
-        }
-    }
-}
+use pmsm_output::write_atomic;
 
 /// A spec named on the command line: its text, its name for messages, its file (if any),
 /// and the name its default output directory is called by.
@@ -40,7 +22,7 @@ struct Spec {
 }
 
 fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
-    let source = pmsm_scenario::open(kind, reference, None).map_err(CliError::input)?;
+    let source = pmsm_scenario::open(kind, reference, None).map_err(CliError::Usage)?;
     let stem = match &source.path {
         Some(p) => p.file_stem().map_or("spec".into(), |s| s.to_string_lossy().into_owned()),
         None => reference.to_string(),
@@ -55,15 +37,15 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         return finish_sweep(&report, &format!("merged {} shards", dirs.len()));
     }
     let Some(reference) = args.spec.as_deref() else {
-        return Err(CliError::input("give a sweep spec (SPEC.toml or a built-in name)"));
+        return Err(CliError::Usage("give a sweep spec (SPEC.toml or a built-in name)".into()));
     };
     // Check the options before reading anything.
     let shard: Option<Shard> = args.shard.as_deref().map(str::parse).transpose()?;
     if args.jobs == Some(0) {
-        return Err(CliError::input("--jobs must be >= 1"));
+        return Err(CliError::Usage("--jobs must be >= 1".into()));
     }
     if args.runs == Some(0) {
-        return Err(CliError::input("--runs must be >= 1"));
+        return Err(CliError::Usage("--runs must be >= 1".into()));
     }
     let spec = open_spec(Kind::Sweep, reference)?;
     let out = args.out.clone().unwrap_or_else(|| {
@@ -123,7 +105,7 @@ fn finish_sweep(report: &SweepReport, what: &str) -> Result<()> {
 /// `pmsm tune`.
 pub fn tune(args: &TuneArgs) -> Result<()> {
     if args.jobs == Some(0) {
-        return Err(CliError::input("--jobs must be >= 1"));
+        return Err(CliError::Usage("--jobs must be >= 1".into()));
     }
     let spec = open_spec(Kind::Tune, &args.spec)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("out/tune").join(&spec.stem));

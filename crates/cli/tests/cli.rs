@@ -354,7 +354,7 @@ fn run_writes_the_contract_files() {
         let mut lines = csv.lines();
         assert_eq!(
             lines.next().unwrap(),
-            "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque"
+            "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,u_eq,u_sw,u_ks"
         );
         let rows: Vec<&str> = lines.collect();
         // Row k at t = k·T_s for k = 0 … n − 1, n = 1 s / 100 µs.
@@ -385,7 +385,7 @@ fn drive_csv_has_the_drive_columns() {
     let csv = std::fs::read_to_string(out.join("fig3-drive/adaptive.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
-        "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,id,ud,uq,theta_meas,omega_meas"
+        "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,id,ud,uq,theta_meas,omega_meas,u_eq,u_sw,u_ks"
     );
     // The drive clips every command to 11.1 A.
     for line in csv.lines().skip(1) {

@@ -98,6 +98,43 @@ impl core::ops::BitOrAssign for Fault {
     }
 }
 
+impl Fault {
+    /// Every named bit with its name in words, in bit order.
+    pub const NAMES: [(Fault, &'static str); 6] = [
+        (Fault::NON_FINITE_INPUT, "non-finite input"),
+        (Fault::ABSURD_INPUT, "input beyond bounds"),
+        (Fault::NON_FINITE_STATE, "non-finite internal state"),
+        (Fault::FOLLOWING_ERROR, "following error beyond its bound"),
+        (Fault::OVERSPEED, "overspeed"),
+        (Fault::STALE_MEASUREMENT, "stale measurement"),
+    ];
+}
+
+/// The names of the set bits, comma separated (bits without a name as `bit N`); `none` for
+/// the empty set.
+impl core::fmt::Display for Fault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.is_none() {
+            return f.write_str("none");
+        }
+        let known = Fault::NAMES.iter().fold(0u16, |a, (b, _)| a | b.0);
+        let mut sep = "";
+        for (bit, name) in Fault::NAMES {
+            if self.contains(bit) {
+                write!(f, "{sep}{name}")?;
+                sep = ", ";
+            }
+        }
+        for b in 0..16u16 {
+            if self.0 & !known & (1 << b) != 0 {
+                write!(f, "{sep}bit {b}")?;
+                sep = ", ";
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The controller's output for one sample.
 ///
 /// On a fault the documented safe output is `iq_ref = 0` (no torque) with `fault` set and

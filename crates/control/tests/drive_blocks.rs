@@ -125,3 +125,15 @@ fn voltage_vector_never_exceeds_vdc_over_sqrt3_under_random_demands() {
     }
     assert!(n_sat > 1000, "the test must exercise the limit: {n_sat}");
 }
+
+#[test]
+fn fault_display_names_every_bit() {
+    use pmsm_control::Fault;
+    assert_eq!(Fault::NONE.to_string(), "none");
+    assert_eq!(Fault::ABSURD_INPUT.to_string(), "input beyond bounds");
+    // Bits 0, 2 and 10 are named; bit 5 is unknown to this version.
+    assert_eq!(
+        Fault(1 | 1 << 2 | 1 << 5 | 1 << 10).to_string(),
+        "non-finite input, non-finite internal state, stale measurement, bit 5"
+    );
+}

@@ -8,22 +8,57 @@
 //!   is needed;
 //! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into.
 
-use std::fmt;
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// An output could not be produced; the message says which file or step and why.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct OutputError(pub String);
+/// An output could not be produced: which file or step, and the cause as
+/// [`std::error::Error::source`] (also part of the message).
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// Writing `path` failed at `step` (creating the temporary file, writing, syncing,
+    /// renaming into place).
+    #[error("cannot write {}: {step}: {source}", path.display())]
+    Write {
+        /// The file that was to be written.
+        path: PathBuf,
+        /// Which step of the atomic write failed.
+        step: &'static str,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// An output directory could not be created.
+    #[error("cannot create directory {}: {source}", path.display())]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The embedded plot font could not be registered.
+    #[error("the embedded plot font could not be loaded")]
+    Font,
+    /// PNG encoding failed.
+    #[error("encoding a PNG failed: {0}")]
+    Png(#[from] png::EncodingError),
+    /// The plotting library failed to draw (its error, in its debug form: plotters' drawing
+    /// errors are generic over the backend).
+    #[error("drawing a plot failed: {0}")]
+    Draw(String),
+}
 
-impl fmt::Display for OutputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+impl OutputError {
+    /// A [`OutputError::Draw`] from a plotters error.
+    pub fn draw(e: impl std::fmt::Debug) -> Self {
+        OutputError::Draw(format!("{e:?}"))
     }
 }
 
-impl std::error::Error for OutputError {}
+/// Creates `dir` and its parents (no error if it exists).
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|source| OutputError::CreateDir { path: dir.to_path_buf(), source })
+}
 
 /// A named temporary file in `dir` (prefix `.pmsm-tmp-`), mode 0644 before the umask (plain
 /// `tempfile` files are 0600), to be filled and then persisted with a rename.
@@ -42,17 +77,19 @@ pub fn temp_file_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
 /// disk, then renamed over `path`. On any error nothing is left at `path` that was not there
 /// before (an existing file is untouched) and the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let fail = |what: &str, e: &dyn fmt::Display| {
-        OutputError(format!("cannot write {}: {what}: {e}", path.display()))
+    let fail = |step: &'static str, source: std::io::Error| OutputError::Write {
+        path: path.to_path_buf(),
+        step,
+        source,
     };
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", &e))?;
-    tmp.write_all(bytes).map_err(|e| fail("writing", &e))?;
-    tmp.as_file().sync_all().map_err(|e| fail("syncing", &e))?;
-    tmp.persist(path).map_err(|e| fail("renaming into place", &e.error))?;
+    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", e))?;
+    tmp.write_all(bytes).map_err(|e| fail("writing", e))?;
+    tmp.as_file().sync_all().map_err(|e| fail("syncing", e))?;
+    tmp.persist(path).map_err(|e| fail("renaming into place", e.error))?;
     Ok(())
 }
 
@@ -73,7 +110,7 @@ pub fn register_font() -> Result<(), OutputError> {
     if ok {
         Ok(())
     } else {
-        Err(OutputError("the embedded plot font could not be loaded".into()))
+        Err(OutputError::Font)
     }
 }
 
@@ -86,10 +123,9 @@ pub fn png_from_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, Outp
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Balanced);
-        let e = |e: png::EncodingError| OutputError(format!("encoding a PNG failed: {e}"));
-        let mut writer = enc.write_header().map_err(e)?;
-        writer.write_image_data(rgb).map_err(e)?;
-        writer.finish().map_err(e)?;
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(rgb)?;
+        writer.finish()?;
     }
     Ok(out)
 }
@@ -117,7 +153,8 @@ mod tests {
         std::fs::create_dir(&target).unwrap();
         std::fs::write(target.join("x"), b"x").unwrap();
         let err = write_atomic(&target, b"data").unwrap_err();
-        assert!(err.0.contains("occupied"), "{err}");
+        assert!(err.to_string().contains("occupied"), "{err}");
+        assert!(std::error::Error::source(&err).is_some(), "the I/O error is the source");
         let names: Vec<_> =
             std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("occupied")], "temporary file left behind");
@@ -128,7 +165,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("no/such/dir/out.txt");
         let e = write_atomic(&target, b"x").unwrap_err();
-        assert!(e.0.contains("out.txt") && e.0.contains("temporary"), "{e}");
+        let m = e.to_string();
+        assert!(m.contains("out.txt") && m.contains("temporary"), "{e}");
         assert!(!target.exists());
     }
 

@@ -33,9 +33,9 @@ impl Document {
     /// A simulator error about this document: a validation error located at its path; a
     /// divergence or a controller fault as an error about the whole document.
     pub fn sim_error(&self, e: &SimError) -> LocatedError {
-        match e {
-            SimError::Invalid { path, message } => self.error_at_dotted(path, message),
-            other => LocatedError::whole(self.name(), other.to_string()),
+        match e.invalid_value() {
+            Some((path, message)) => self.error_at_dotted(path, &message),
+            None => LocatedError::whole(self.name(), e.to_string()),
         }
     }
 }

@@ -16,6 +16,15 @@ pub enum SimError {
         /// What is wrong and what was expected (type, range).
         message: String,
     },
+    /// A controller configuration was refused by the controller core (`pmsm_control`):
+    /// `path` is the dotted key path of the field (`"controllers[0].switching.q"`), the
+    /// core's error is the [`std::error::Error::source`].
+    Control {
+        /// Dotted key path of the offending field.
+        path: String,
+        /// The core's error (field, value, what was expected).
+        source: pmsm_control::ConfigError,
+    },
     /// The run stopped because the plant state became non-finite or exceeded a runaway
     /// bound ([`crate::RunawayLimits`]).
     Diverged {
@@ -33,37 +42,9 @@ pub enum SimError {
         /// Time of the faulted sample, s (its row, with the fault bits and the 0 A safe
         /// command, is the last one the sink received).
         time: f64,
-        /// The fault bits (`pmsm_control::Fault.0`).
-        fault: u16,
-        /// The fault bits in words, comma separated, e.g. `"input beyond bounds"`.
-        message: String,
+        /// The fault bits; their `Display` names them, e.g. `input beyond bounds`.
+        fault: pmsm_control::Fault,
     },
-}
-
-/// The names of the bits of a `pmsm_control::Fault` set, comma separated (unknown bits as
-/// `bit N`); `"none"` for an empty set.
-pub(crate) fn fault_names(fault: u16) -> String {
-    use pmsm_control::Fault;
-    const NAMES: [(Fault, &str); 6] = [
-        (Fault::NON_FINITE_INPUT, "non-finite input"),
-        (Fault::ABSURD_INPUT, "input beyond bounds"),
-        (Fault::NON_FINITE_STATE, "non-finite internal state"),
-        (Fault::FOLLOWING_ERROR, "following error beyond its bound"),
-        (Fault::OVERSPEED, "overspeed"),
-        (Fault::STALE_MEASUREMENT, "stale measurement"),
-    ];
-    let known = NAMES.iter().fold(0u16, |a, (f, _)| a | f.0);
-    let mut parts: Vec<String> = NAMES
-        .iter()
-        .filter(|(f, _)| Fault(fault).contains(*f))
-        .map(|(_, n)| n.to_string())
-        .collect();
-    parts.extend((0..16).filter(|b| fault & !known & (1 << b) != 0).map(|b| format!("bit {b}")));
-    if parts.is_empty() {
-        "none".into()
-    } else {
-        parts.join(", ")
-    }
 }
 
 impl SimError {
@@ -77,19 +58,29 @@ impl SimError {
     pub fn from_control(prefix: &str, e: pmsm_control::ConfigError) -> Self {
         let path =
             if prefix.is_empty() { e.field.to_string() } else { format!("{prefix}.{}", e.field) };
-        // The control crate's Display already names the field; keep only what follows it.
-        SimError::Invalid { path, message: e.to_string() }
+        SimError::Control { path, source: e }
     }
 
     /// A [`SimError::ControllerFault`] at `time` for the fault bits `fault`.
-    pub fn controller_fault(time: f64, fault: u16) -> Self {
-        SimError::ControllerFault { time, fault, message: fault_names(fault) }
+    pub fn controller_fault(time: f64, fault: pmsm_control::Fault) -> Self {
+        SimError::ControllerFault { time, fault }
     }
 
-    /// The dotted key path for [`SimError::Invalid`], `None` for a run failure.
+    /// The dotted key path for [`SimError::Invalid`] and [`SimError::Control`], `None` for
+    /// a run failure.
     pub fn path(&self) -> Option<&str> {
         match self {
-            SimError::Invalid { path, .. } => Some(path),
+            SimError::Invalid { path, .. } | SimError::Control { path, .. } => Some(path),
+            SimError::Diverged { .. } | SimError::ControllerFault { .. } => None,
+        }
+    }
+
+    /// For a configuration error ([`SimError::Invalid`], [`SimError::Control`]): the key
+    /// path and what is wrong with it; `None` for a run failure.
+    pub fn invalid_value(&self) -> Option<(&str, String)> {
+        match self {
+            SimError::Invalid { path, message } => Some((path, message.clone())),
+            SimError::Control { path, source } => Some((path, source.to_string())),
             SimError::Diverged { .. } | SimError::ControllerFault { .. } => None,
         }
     }
@@ -99,20 +90,31 @@ impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SimError::Invalid { path, message } => write!(f, "invalid `{path}`: {message}"),
+            SimError::Control { path, source } => write!(f, "invalid `{path}`: {source}"),
             SimError::Diverged { time, message } => {
                 write!(f, "simulation diverged at t = {time:.6} s: {message}")
             }
-            SimError::ControllerFault { time, fault, message } => {
+            SimError::ControllerFault { time, fault } => {
                 write!(
                     f,
-                    "controller fault at t = {time:.6} s: {message} (fault bits {fault:#06x})"
+                    "controller fault at t = {time:.6} s: {fault} (fault bits {:#06x})",
+                    fault.0
                 )
             }
         }
     }
 }
 
-impl std::error::Error for SimError {}
+impl std::error::Error for SimError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SimError::Control { source, .. } => Some(source),
+            SimError::Invalid { .. }
+            | SimError::Diverged { .. }
+            | SimError::ControllerFault { .. } => None,
+        }
+    }
+}
 
 /// Validation helpers: each returns `SimError::Invalid` naming `path`.
 pub(crate) mod check {
@@ -151,21 +153,5 @@ pub(crate) mod check {
         } else {
             Err(SimError::invalid(path, format!("must be in [{lo}, {hi}], got {v}")))
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fault_names_name_every_bit() {
-        assert_eq!(fault_names(0), "none");
-        assert_eq!(fault_names(1 << 1), "input beyond bounds");
-        // Bits 0, 2 and 10 are named; bit 5 is unknown to this version.
-        assert_eq!(
-            fault_names(1 | 1 << 2 | 1 << 5 | 1 << 10),
-            "non-finite input, non-finite internal state, stale measurement, bit 5"
-        );
     }
 }

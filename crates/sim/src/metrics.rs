@@ -619,7 +619,7 @@ impl Sink for MetricsSink {
         if r.saturated {
             self.saturated += 1;
         }
-        if r.fault != 0 {
+        if !r.fault.is_none() {
             self.fault_rows += 1;
         }
         self.prev = Some((u, r.theta_ref, r.omega_ref));

@@ -28,7 +28,7 @@ use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use crate::trace::Trace;
 use pmsm_control::{
-    clamp_or, Command, CurrentLoop, Dq, Measurement, PositionController, Reference,
+    clamp_or, Command, CurrentLoop, Dq, Fault, Measurement, PositionController, Reference,
     ReferenceGenerator, Telemetry,
 };
 
@@ -177,7 +177,7 @@ impl Simulation {
                     let at = At { k, t, event, r: &r, m: &meas };
                     let tel = controller.telemetry();
                     sink.record(&row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, &p));
-                    if sent.fault != 0 {
+                    if !sent.fault.is_none() {
                         return Err(faulted(t, sent.fault));
                     }
                     if exact {
@@ -230,7 +230,7 @@ impl Simulation {
                             let at = At { k, t, event, r: &r, m: &meas };
                             let tel = controller.telemetry();
                             sink.record(&row(&at, &sent, &tel, x, u, &p));
-                            if sent.fault != 0 {
+                            if !sent.fault.is_none() {
                                 return Err(faulted(t, sent.fault));
                             }
                         }
@@ -286,7 +286,7 @@ struct Sent {
     /// Clipped by the controller's own limit or by the drive's.
     saturated: bool,
     /// The controller's fault bits.
-    fault: u16,
+    fault: Fault,
 }
 
 impl Sent {
@@ -295,7 +295,7 @@ impl Sent {
         Sent {
             iq_ref: clamp_or(cmd.iq_ref, -imax, imax, 0.0),
             saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
-            fault: cmd.fault.0,
+            fault: cmd.fault,
         }
     }
 }
@@ -337,6 +337,9 @@ fn row(
         uq: u.q,
         s: tel.s.unwrap_or(f64::NAN),
         e_hat: tel.e_hat.unwrap_or(f64::NAN),
+        u_eq: tel.u_eq.unwrap_or(f64::NAN),
+        u_sw: tel.u_sw.unwrap_or(f64::NAN),
+        u_ks: tel.u_ks.unwrap_or(f64::NAN),
         load_torque: p.load_torque,
         p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
         saturated: sent.saturated,
@@ -367,7 +370,7 @@ fn supervise(
 /// The error that stops a run at the first faulted sample (off the hot path).
 #[cold]
 #[inline(never)]
-fn faulted(t: f64, fault: u16) -> SimError {
+fn faulted(t: f64, fault: Fault) -> SimError {
     SimError::controller_fault(t, fault)
 }
 

@@ -3,8 +3,8 @@
 /// One position sample `k`, at `t = k·T_s`: the sampled (true) plant state, what the
 /// controller saw and commanded at that instant, and the voltages applied from that instant.
 ///
-/// Fields that do not apply are NaN (`ud`, `uq` in ideal current mode; `s`, `e_hat` for
-/// controllers without them).
+/// Fields that do not apply are NaN (`ud`, `uq` in ideal current mode; `s`, `e_hat`, `u_eq`,
+/// `u_sw`, `u_ks` for controllers without them).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Row {
     /// Sample index k.
@@ -39,6 +39,14 @@ pub struct Row {
     pub s: f64,
     /// Adaptive gain Ê (eq. 35), A; NaN if the controller has none.
     pub e_hat: f64,
+    /// Equivalent control u_eq (eq. 39) of a sliding-mode controller, A; NaN for others.
+    pub u_eq: f64,
+    /// Switching term u_sw of a sliding-mode law (Q sgn(s), Ê sgn(s), …; super-twisting
+    /// k₁|s|^½ sgn(s) + v), A; NaN for other controllers.
+    pub u_sw: f64,
+    /// Proportional reaching term K·s (eqs. 23, 41–42), A; NaN for other controllers.
+    /// `u_eq + u_sw + u_ks` is the controller's command before its output limit.
+    pub u_ks: f64,
     /// Load torque T_L in force over [t, t + T_s), N·m.
     pub load_torque: f64,
     /// Copper loss power 1.5·R·(i_d² + i_q²) at t with the true R, W.
@@ -46,9 +54,9 @@ pub struct Row {
     /// The command was clipped at this sample: by the controller's own output limit or by the
     /// drive's current limit (`|controller output| > current.limit`).
     pub saturated: bool,
-    /// Fault bits the controller raised at this sample (`pmsm_control::Fault`). Non-zero only
+    /// Fault bits the controller raised at this sample. Non-empty only
     /// on the last row of a run: the loop stops there with `SimError::ControllerFault`.
-    pub fault: u16,
+    pub fault: pmsm_control::Fault,
     /// At least one scheduled event took effect at this sample.
     pub event: bool,
 }

@@ -1,6 +1,7 @@
 //! Columnar trace of a run (struct of `Vec<f64>`), with decimation.
 
 use crate::sink::{Row, RunInfo, Sink};
+use pmsm_control::Fault;
 
 /// Every `decimation`-th row of a run, column by column. Row `i` of the trace is run row
 /// `k = i·decimation`, at `t = k·T_s`; see [`Row`] for what each column holds and its unit.
@@ -39,6 +40,12 @@ pub struct Trace {
     pub s: Vec<f64>,
     /// Ê, A (NaN if not applicable).
     pub e_hat: Vec<f64>,
+    /// u_eq (eq. 39), A (NaN if not applicable).
+    pub u_eq: Vec<f64>,
+    /// Switching term u_sw, A (NaN if not applicable).
+    pub u_sw: Vec<f64>,
+    /// Proportional term K·s, A (NaN if not applicable).
+    pub u_ks: Vec<f64>,
     /// T_L, N·m.
     pub load_torque: Vec<f64>,
     /// Copper loss power, W.
@@ -46,7 +53,7 @@ pub struct Trace {
     /// Command clipped by the controller's limit or the drive's current limit.
     pub saturated: Vec<bool>,
     /// Controller fault bits.
-    pub fault: Vec<u16>,
+    pub fault: Vec<Fault>,
     /// An event took effect at this row.
     pub event: Vec<bool>,
     next: u64,
@@ -70,8 +77,8 @@ impl Trace {
 
     /// The numeric columns with their CSV names, in output order
     /// (`t, theta_ref, omega_ref, theta, omega, theta_meas, omega_meas, iq_ref, iq, id, ud,
-    /// uq, s, e_hat, load_torque, p_copper`).
-    pub fn columns(&self) -> [(&'static str, &[f64]); 16] {
+    /// uq, s, e_hat, load_torque, p_copper, u_eq, u_sw, u_ks`).
+    pub fn columns(&self) -> [(&'static str, &[f64]); 19] {
         [
             ("t", &self.t),
             ("theta_ref", &self.theta_ref),
@@ -89,6 +96,9 @@ impl Trace {
             ("e_hat", &self.e_hat),
             ("load_torque", &self.load_torque),
             ("p_copper", &self.p_copper),
+            ("u_eq", &self.u_eq),
+            ("u_sw", &self.u_sw),
+            ("u_ks", &self.u_ks),
         ]
     }
 
@@ -129,6 +139,9 @@ impl Trace {
             e_hat: self.e_hat[i],
             load_torque: self.load_torque[i],
             p_copper: self.p_copper[i],
+            u_eq: self.u_eq[i],
+            u_sw: self.u_sw[i],
+            u_ks: self.u_ks[i],
             saturated: self.saturated[i],
             fault: self.fault[i],
             event: self.event[i],
@@ -157,6 +170,9 @@ impl Trace {
         self.e_hat.push(r.e_hat);
         self.load_torque.push(r.load_torque);
         self.p_copper.push(r.p_copper);
+        self.u_eq.push(r.u_eq);
+        self.u_sw.push(r.u_sw);
+        self.u_ks.push(r.u_ks);
         self.saturated.push(r.saturated);
         self.fault.push(r.fault);
         self.event.push(r.event);
@@ -185,6 +201,9 @@ impl Sink for Trace {
             &mut self.e_hat,
             &mut self.load_torque,
             &mut self.p_copper,
+            &mut self.u_eq,
+            &mut self.u_sw,
+            &mut self.u_ks,
         ] {
             v.clear();
             v.reserve(n);

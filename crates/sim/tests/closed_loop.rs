@@ -92,17 +92,17 @@ fn a_controller_fault_stops_the_run_at_that_sample() {
         let mut tr = Trace::new(1);
         let err = sim.run(&mut c, &mut tr).unwrap_err();
         match &err {
-            SimError::ControllerFault { time, fault, message } => {
+            SimError::ControllerFault { time, fault } => {
                 assert_eq!(*time, 0.0);
-                assert_eq!(*fault, Fault::ABSURD_INPUT.0);
-                assert_eq!(message, "input beyond bounds");
+                assert_eq!(*fault, Fault::ABSURD_INPUT);
+                assert_eq!(fault.to_string(), "input beyond bounds");
             }
             e => panic!("expected a controller fault, got {e}"),
         }
         assert!(err.to_string().contains("controller fault at t = 0.000000 s"), "{err}");
         assert_eq!(err.path(), None);
         assert_eq!(tr.len(), 1);
-        assert_eq!((tr.iq_ref[0], tr.fault[0]), (0.0, Fault::ABSURD_INPUT.0));
+        assert_eq!((tr.iq_ref[0], tr.fault[0]), (0.0, Fault::ABSURD_INPUT));
     }
     // A fault later in the run stops it at that sample: a controller faulting at sample 250.
     struct NanAt(u64);
@@ -123,9 +123,9 @@ fn a_controller_fault_stops_the_run_at_that_sample() {
     let sim = Simulation::new(base()).unwrap();
     let mut tr = Trace::new(1);
     let err = sim.run_with_reference(&mut hold(0.0), &mut NanAt(251), &mut tr).unwrap_err();
-    let SimError::ControllerFault { time, message, .. } = err else { panic!("{err}") };
+    let SimError::ControllerFault { time, fault } = err else { panic!("{err}") };
     assert!((time - 250.0 * 1e-4).abs() < 1e-15, "{time}");
-    assert_eq!(message, "non-finite input, overspeed");
+    assert_eq!(fault.to_string(), "non-finite input, overspeed");
     assert_eq!(tr.len(), 251);
 }
 
@@ -326,4 +326,43 @@ fn paper_fig3_adaptive_run_stays_finite_and_tracks() {
 
 fn cfg_kt() -> f64 {
     pmsm_sim::MotorParams::table1().kt()
+}
+
+#[test]
+fn trace_rows_carry_the_sliding_mode_terms_whose_sum_is_the_command_before_the_limit() {
+    // Adaptive two-phase VSC with a 5 A output limit on a 0 → 4 rad step: the first
+    // samples ask for K₃·C·4 = 5·100·4 = 2000 A and are clipped. On every row the reported terms must
+    // sum to the command before the limit (eq. 42: u = u_eq + Ê sgn(s) + K₃ s): equal to
+    // the sent i_q* where not clipped, beyond ±5 A with the same sign where clipped.
+    let mut cfg = base();
+    cfg.timing.duration = 0.3;
+    let mut smc = pmsm_control::SlidingModeConfig::paper_adaptive();
+    assert_eq!((smc.k, smc.c), (5.0, 100.0));
+    smc.limit.max = 5.0;
+    cfg.controllers =
+        vec![ControllerConfig::new("adaptive", pmsm_sim::ControllerLaw::SlidingMode(smc))];
+    let (tr, _) = Simulation::new(cfg.clone()).unwrap().run_trace(0).unwrap();
+    let (mut clipped, mut free) = (0, 0);
+    for r in tr.rows() {
+        let u = r.u_eq + r.u_sw + r.u_ks;
+        assert!(u.is_finite(), "{r:?}");
+        // u_sw = Ê sgn(s), u_ks = K₃ s with K₃ = 5 (eq. 42), from the reported s and Ê.
+        assert_eq!(r.u_sw, r.e_hat * pmsm_control::sgn(r.s), "{r:?}");
+        assert!((r.u_ks - 5.0 * r.s).abs() <= 1e-9 * r.u_ks.abs(), "{r:?}");
+        if r.saturated {
+            clipped += 1;
+            assert!(u.abs() > 5.0 && r.iq_ref == 5.0 * u.signum(), "{r:?}");
+        } else {
+            free += 1;
+            assert!((u - r.iq_ref).abs() <= 1e-9 * (1.0 + u.abs()), "{r:?}");
+        }
+    }
+    assert!(clipped > 0 && free > 0, "{clipped} clipped, {free} free");
+    // A controller without these terms leaves the columns NaN.
+    cfg.controllers = vec![ControllerConfig::new(
+        "pid",
+        pmsm_sim::ControllerLaw::Pid(pmsm_control::PidConfig::default()),
+    )];
+    let (tr, _) = Simulation::new(cfg).unwrap().run_trace(0).unwrap();
+    assert!(tr.u_eq.iter().chain(&tr.u_sw).chain(&tr.u_ks).all(|x| x.is_nan()));
 }

@@ -58,7 +58,7 @@ fn unknown_keys_are_rejected_everywhere() {
 fn path_of(src: &str) -> String {
     let cfg = parse(src);
     match cfg.validate() {
-        Err(SimError::Invalid { path, .. }) => path,
+        Err(SimError::Invalid { path, .. } | SimError::Control { path, .. }) => path,
         other => panic!("expected an invalid-config error for `{src}`, got {other:?}"),
     }
 }

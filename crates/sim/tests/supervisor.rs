@@ -21,7 +21,8 @@ fn following_error_trips_at_the_first_sample() {
         .run_with_reference(&mut hold(1.0), &mut Constant(0.0), &mut Trace::new(1))
         .unwrap_err();
     match err {
-        SimError::ControllerFault { time, message, .. } => {
+        SimError::ControllerFault { time, fault } => {
+            let message = fault.to_string();
             assert_eq!(time, 0.0);
             assert!(message.contains("following error"), "{message}");
         }
@@ -44,7 +45,8 @@ fn overspeed_trips_when_the_speed_crosses_the_bound() {
     let mut trace = Trace::new(1);
     let err = sim.run_with_reference(&mut hold(0.0), &mut Constant(5.0), &mut trace).unwrap_err();
     match err {
-        SimError::ControllerFault { time, message, .. } => {
+        SimError::ControllerFault { time, fault } => {
+            let message = fault.to_string();
             assert!((time - expected).abs() < 0.5 * ts, "tripped at {time}, expected {expected}");
             assert!(message.contains("overspeed"), "{message}");
         }
@@ -52,7 +54,7 @@ fn overspeed_trips_when_the_speed_crosses_the_bound() {
     }
     // The tripped sample is the last row: safe command, fault bit set.
     assert_eq!(trace.iq_ref.last(), Some(&0.0));
-    assert_ne!(trace.fault.last(), Some(&0));
+    assert!(!trace.fault.last().unwrap().is_none());
 }
 
 #[test]

@@ -35,7 +35,8 @@ fn main() -> std::process::ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            std::process::ExitCode::from(e.exit_code())
+            // The `pmsm` command's exit-status policy lives in its main.rs; an example just fails.
+            std::process::ExitCode::FAILURE
         }
     }
 }

@@ -1,36 +1,47 @@
 //! The error type of a sweep: a bad spec (naming the key path, file, line and column), a bad
-//! invocation or inconsistent shard outputs, or an I/O failure while writing results.
+//! invocation or inconsistent shard outputs, or an I/O failure while writing results. Which
+//! exit status each variant gets is the CLI's policy, not this crate's.
 
-use std::fmt;
+use std::path::PathBuf;
 
+use pmsm_output::OutputError;
 use pmsm_scenario::LocatedError;
 
 /// Why a sweep could not run or finish. Divergent simulations are *not* errors: they are
 /// recorded in `runs.csv` and counted in the summary.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    /// A spec (or base scenario) value is invalid: exit status 2. The error names the file
-    /// (the spec, or the base scenario), the key path in it (e.g. `vary[1].low`; empty for
-    /// a syntax error or a missing top-level key), the line and column when located, and
-    /// what is wrong.
-    Spec(LocatedError),
+    /// A spec (or base scenario) value is invalid. The error names the file (the spec, or
+    /// the base scenario), the key path in it (e.g. `vary[1].low`; empty for a syntax error
+    /// or a missing top-level key), the line and column when located, and what is wrong.
+    #[error(transparent)]
+    Spec(#[from] LocatedError),
     /// Bad options or inconsistent inputs (a shard string, shard outputs that do not belong
-    /// together): exit status 2.
+    /// together).
+    #[error("{0}")]
     Usage(String),
-    /// Reading or writing a file failed: exit status 1.
-    Io(String),
+    /// Reading or writing `path` failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A manifest could not be serialised.
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file that was to be written.
+        path: PathBuf,
+        /// The serialiser's error.
+        source: serde_json::Error,
+    },
+    /// An output file could not be written atomically or a plot drawn.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 impl SweepError {
-    /// The process exit status the `pmsm` command uses for this error (README contract:
-    /// 2 bad input or usage, 1 run failure).
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            SweepError::Spec(_) | SweepError::Usage(_) => 2,
-            SweepError::Io(_) => 1,
-        }
-    }
-
     /// The key path for [`SweepError::Spec`].
     pub fn path(&self) -> Option<&str> {
         match self {
@@ -39,24 +50,7 @@ impl SweepError {
         }
     }
 
-    pub(crate) fn io(what: impl fmt::Display, e: impl fmt::Display) -> Self {
-        SweepError::Io(format!("{what}: {e}"))
-    }
-}
-
-impl fmt::Display for SweepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SweepError::Spec(e) => e.fmt(f),
-            SweepError::Usage(m) | SweepError::Io(m) => f.write_str(m),
-        }
-    }
-}
-
-impl std::error::Error for SweepError {}
-
-impl From<LocatedError> for SweepError {
-    fn from(e: LocatedError) -> Self {
-        SweepError::Spec(e)
+    pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+        SweepError::Io { path: path.to_path_buf(), source }
     }
 }

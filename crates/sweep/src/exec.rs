@@ -189,10 +189,12 @@ pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) ->
             Ok(m) => Ok(m),
             Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
             // A controller fault stops the run like a divergence: recorded, not dropped.
-            Err(SimError::ControllerFault { time, message, .. }) => {
-                Err(Status::Diverged { time, message: format!("controller fault: {message}") })
+            Err(SimError::ControllerFault { time, fault }) => {
+                Err(Status::Diverged { time, message: format!("controller fault: {fault}") })
             }
-            Err(e @ SimError::Invalid { .. }) => Err(Status::Invalid { message: e.to_string() }),
+            Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
+                Err(Status::Invalid { message: e.to_string() })
+            }
         },
     };
     match status_metrics {
@@ -285,7 +287,7 @@ impl Progress {
 use pmsm_output::temp_file_in as temp_in;
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    pmsm_output::write_atomic(path, bytes).map_err(|e| SweepError::Io(e.0))
+    Ok(pmsm_output::write_atomic(path, bytes)?)
 }
 
 /// Rows per parallel block: results of a block are collected in order, then written. A
@@ -311,7 +313,7 @@ pub fn run(
         .num_threads(jobs)
         .build()
         .map_err(|e| SweepError::Usage(format!("cannot start {jobs} threads: {e}")))?;
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
 
     // This shard's run indices, generated block by block (never a list of all N).
     let shard = opts.shard.unwrap_or(Shard { index: 1, count: 1 });
@@ -324,9 +326,9 @@ pub fn run(
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);
 
     let csv_path = out_dir.join("runs.csv");
-    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(csv_path.display(), e))?;
+    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(&csv_path, e))?;
     let mut w = BufWriter::new(tmp);
-    let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
+    let io = |e: std::io::Error| SweepError::io(&csv_path, e);
     writeln!(
         w,
         "{}",
@@ -368,8 +370,8 @@ pub fn run(
     tmp.persist(&csv_path).map_err(|e| io(e.error))?;
     let mut files = vec![csv_path];
     let manifest = out_dir.join("sweep.json");
-    let mut js =
-        serde_json::to_string_pretty(&m).map_err(|e| SweepError::io(manifest.display(), e))?;
+    let mut js = serde_json::to_string_pretty(&m)
+        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
     js.push('\n');
     write_atomic(&manifest, js.as_bytes())?;
     files.push(manifest);
@@ -440,7 +442,7 @@ fn finish(
             ));
         }
         for (stem, fig) in figs {
-            let fig = fig.map_err(SweepError::Io)?;
+            let fig = fig?;
             let png = out_dir.join(format!("{stem}.png"));
             write_atomic(&png, &fig.png)?;
             let svg = out_dir.join(format!("{stem}.svg"));
@@ -576,8 +578,7 @@ pub fn merge(
         let f = std::fs::File::open(&p)
             .map_err(|e| SweepError::Usage(format!("{}: {e}", p.display())))?;
         let mut it = std::io::BufReader::new(f).lines();
-        let h =
-            it.next().transpose().map_err(|e| SweepError::io(p.display(), e))?.unwrap_or_default();
+        let h = it.next().transpose().map_err(|e| SweepError::io(&p, e))?.unwrap_or_default();
         match &header_line {
             Some(h0) if *h0 != h => {
                 return Err(SweepError::Usage(format!(
@@ -593,13 +594,13 @@ pub fn merge(
         return Err(SweepError::Usage(format!("shard {}/{count} is missing", missing + 1)));
     }
     let per_run = first.grid_labels.len() * first.controllers.len();
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
     let scatter = first.scatter.as_ref().and_then(|[x, y]| {
         Some((first.parameters.iter().position(|p| p.name == *x)?, metric_index(y)?))
     });
     let mut acc = Accumulator::new(per_run, first.controllers.len(), scatter);
     let csv_path = out_dir.join("runs.csv");
-    let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
+    let io = |e: std::io::Error| SweepError::io(&csv_path, e);
     let mut w = BufWriter::new(temp_in(out_dir).map_err(io)?);
     writeln!(w, "{}", header_line.as_deref().unwrap_or("")).map_err(io)?;
     let (mut diverged, mut invalid) = (0, 0);
@@ -612,7 +613,7 @@ pub fn merge(
             let (n, line) = rows.next().ok_or_else(|| {
                 SweepError::Usage(format!("{}: ends before the rows of run {i}", p.display()))
             })?;
-            let line = line.map_err(|e| SweepError::io(p.display(), e))?;
+            let line = line.map_err(|e| SweepError::io(p, e))?;
             let bad = |e: String| SweepError::Usage(format!("{}:{}: {e}", p.display(), n + 2));
             let r = Record::parse(
                 &line,
@@ -645,8 +646,8 @@ pub fn merge(
     let mut m = first.clone();
     m.shard = None;
     let manifest = out_dir.join("sweep.json");
-    let mut js =
-        serde_json::to_string_pretty(&m).map_err(|e| SweepError::io(manifest.display(), e))?;
+    let mut js = serde_json::to_string_pretty(&m)
+        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
     js.push('\n');
     write_atomic(&manifest, js.as_bytes())?;
     let mut report = SweepReport {

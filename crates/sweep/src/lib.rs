@@ -134,9 +134,9 @@ pub fn builtin_sweep(name: &str) -> Option<&'static str> {
 ///   from its directory;
 /// * `opts`: the command-line options (`--runs`, `--seed`, `--jobs`, `--shard`, progress).
 ///
-/// Errors: [`SweepError::Spec`] / [`SweepError::Usage`] (exit 2) for bad input,
-/// [`SweepError::Io`] (exit 1) if an output cannot be written. Divergent simulations are
-/// not errors.
+/// Errors: [`SweepError::Spec`] / [`SweepError::Usage`] for bad input, [`SweepError::Io`] /
+/// [`SweepError::Json`] / [`SweepError::Output`] if an output cannot be written. Divergent
+/// simulations are not errors.
 pub fn run(
     spec_source: &str,
     spec_name: &str,

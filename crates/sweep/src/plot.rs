@@ -12,11 +12,12 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::summary::quantile;
+use pmsm_output::OutputError;
 
 const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
-fn register_font() -> Result<(), String> {
-    pmsm_output::register_font().map_err(|e| e.0)
+fn register_font() -> Result<(), OutputError> {
+    pmsm_output::register_font()
 }
 
 /// Okabe–Ito colour-blind-safe palette.
@@ -42,14 +43,18 @@ pub struct Rendered {
     pub svg: String,
 }
 
-type DrawPng<'a> = &'a dyn Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>;
-type DrawSvg<'a> = &'a dyn Fn(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>;
+type DrawPng<'a> = &'a dyn Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), OutputError>;
+type DrawSvg<'a> = &'a dyn Fn(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), OutputError>;
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("plot: {e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> OutputError {
+    OutputError::draw(e)
 }
 
-fn render(size: (u32, u32), draw: DrawPng<'_>, draw_svg: DrawSvg<'_>) -> Result<Rendered, String> {
+fn render(
+    size: (u32, u32),
+    draw: DrawPng<'_>,
+    draw_svg: DrawSvg<'_>,
+) -> Result<Rendered, OutputError> {
     register_font()?;
     let (w, h) = size;
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -57,7 +62,7 @@ fn render(size: (u32, u32), draw: DrawPng<'_>, draw_svg: DrawSvg<'_>) -> Result<
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         draw(root)?;
     }
-    let png_bytes = pmsm_output::png_from_rgb(&buf, w, h).map_err(|e| e.0)?;
+    let png_bytes = pmsm_output::png_from_rgb(&buf, w, h)?;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
@@ -107,7 +112,7 @@ fn draw_boxes<DB: DrawingBackend>(
     y_label: &str,
     labels: &[String],
     sorted: &[Vec<f64>],
-) -> Result<(), String> {
+) -> Result<(), OutputError> {
     root.fill(&WHITE).map_err(err)?;
     let log = use_log(&sorted.iter().map(|v| v.as_slice()).collect::<Vec<_>>());
     let stats: Vec<Option<BoxStats>> = sorted.iter().map(|v| box_stats(v, log)).collect();
@@ -191,7 +196,7 @@ pub fn box_plot(
     y_label: &str,
     labels: &[String],
     sorted: &[Vec<f64>],
-) -> Result<Rendered, String> {
+) -> Result<Rendered, OutputError> {
     let width = (160 * labels.len() as u32 + 160).clamp(640, 2400);
     render((width, 480), &|root| draw_boxes(root, title, y_label, labels, sorted), &|root| {
         draw_boxes(root, title, y_label, labels, sorted)
@@ -205,7 +210,7 @@ fn draw_scatter<DB: DrawingBackend>(
     y_label: &str,
     labels: &[String],
     points: &[&[(f64, f64)]],
-) -> Result<(), String> {
+) -> Result<(), OutputError> {
     root.fill(&WHITE).map_err(err)?;
     let ys: Vec<Vec<f64>> = points.iter().map(|p| p.iter().map(|q| q.1).collect()).collect();
     let log = use_log(&ys.iter().map(|v| v.as_slice()).collect::<Vec<_>>());
@@ -266,7 +271,7 @@ pub fn scatter_plot(
     y_label: &str,
     labels: &[String],
     points: &[&[(f64, f64)]],
-) -> Result<Rendered, String> {
+) -> Result<Rendered, OutputError> {
     render(
         (800, 520),
         &|root| draw_scatter(root, title, x_label, y_label, labels, points),

@@ -512,8 +512,10 @@ pub fn load(
                 return Err(blame(&path, e.into_inner().message().trim_end().to_string()));
             }
         };
-        if let Err(SimError::Invalid { path, message }) = Simulation::new(cfg_g) {
-            return Err(blame(&path, message));
+        if let Some((path, message)) =
+            Simulation::new(cfg_g).err().as_ref().and_then(SimError::invalid_value)
+        {
+            return Err(blame(path, message));
         }
         let all = match doc.get("controllers") {
             Some(Value::Array(a)) => a.clone(),
@@ -543,9 +545,9 @@ pub fn load(
         let first = which.first().map_or((0, false), |&(k, h)| (k, h));
         let c: SimConfig = serde_path_to_error::deserialize(Value::Table(d))
             .map_err(|e| (first.0, first.1, e.to_string()))?;
-        match Simulation::new(c) {
-            Err(SimError::Invalid { path, message }) => {
-                let ep = parse_path(&path).unwrap_or_default();
+        match Simulation::new(c).err().as_ref().and_then(SimError::invalid_value) {
+            Some((path, message)) => {
+                let ep = parse_path(path).unwrap_or_default();
                 let k = which.iter().find(|(k, _)| {
                     vary.get(*k).is_some_and(|v| {
                         v.paths.iter().any(|p| ep.starts_with(p) || p.starts_with(&ep))
@@ -554,7 +556,7 @@ pub fn load(
                 let (k, h) = k.copied().unwrap_or(first);
                 Err((k, h, format!("`{path}`: {message}")))
             }
-            _ => Ok(()),
+            None => Ok(()),
         }
     };
     let mut cases: Vec<Vec<(usize, bool)>> = Vec::new();

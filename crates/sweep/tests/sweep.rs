@@ -203,7 +203,7 @@ fn shards_merge_into_exactly_the_single_run() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("another sweep"), "{e}");
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, SweepError::Usage(_)), "{e:?}");
 }
 
 #[test]
@@ -386,7 +386,6 @@ fn spec_errors_name_the_path_line_and_column() {
     ];
     for (spec, path, line, needle) in cases {
         let e = spec_err(&spec);
-        assert_eq!(e.exit_code(), 2);
         let SweepError::Spec(l) = &e else { panic!("{e:?}") };
         assert_eq!(l.source, "bad.toml");
         assert_eq!(l.path, path, "{e}");
@@ -421,7 +420,8 @@ fn the_builtin_fig3_robust_sweep_is_valid() {
 fn shard_strings() {
     assert_eq!("2/8".parse::<Shard>().unwrap(), Shard { index: 2, count: 8 });
     for bad in ["0/3", "4/3", "1", "a/b", "1/0"] {
-        assert_eq!(bad.parse::<Shard>().unwrap_err().exit_code(), 2, "{bad}");
+        let e = bad.parse::<Shard>().unwrap_err();
+        assert!(matches!(e, SweepError::Usage(_)), "{bad}: {e:?}");
     }
 }
 

@@ -29,7 +29,8 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(if e.is_spec() { 2 } else { 1 })
+            // The `pmsm` command's exit-status policy lives in its main.rs; an example just fails.
+            ExitCode::FAILURE
         }
     }
 }

@@ -1,58 +1,43 @@
-//! The crate's error type: a bad tuning spec or base scenario (the CLI's exit-2 class), or a
-//! failure while running or writing results (exit-1 class).
+//! The crate's error type: a bad tuning spec or base scenario, or a failure while running or
+//! writing results. Which exit status each variant gets is the CLI's policy, not this crate's.
 //!
 //! A candidate gain set that makes the simulation invalid or diverge is *not* an error: it
 //! is penalised ([`crate::objective`]).
 
-use std::fmt;
+use std::path::PathBuf;
 
-/// Which class of failure.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ErrorKind {
-    /// The spec or its base scenario is unreadable or invalid (exit status 2 in the CLI).
-    /// The message starts with `FILE:LINE:COLUMN: ` and the key path when one is known.
-    Spec,
-    /// The tuning could not be carried out or its results not written (exit status 1).
-    Run,
-}
+use pmsm_output::OutputError;
+use pmsm_scenario::LocatedError;
 
 /// Why [`crate::tune`] failed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct TuneError {
-    /// Spec error or run failure.
-    pub kind: ErrorKind,
-    /// Complete, human-readable message (may span several lines).
-    pub message: String,
-}
-
-impl TuneError {
-    /// A spec (bad input) error.
-    pub fn spec(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::Spec, message: message.into() }
-    }
-
-    /// A run failure.
-    pub fn run(message: impl Into<String>) -> Self {
-        Self { kind: ErrorKind::Run, message: message.into() }
-    }
-
-    /// True for [`ErrorKind::Spec`].
-    pub fn is_spec(&self) -> bool {
-        self.kind == ErrorKind::Spec
-    }
-}
-
-impl fmt::Display for TuneError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
-    }
-}
-
-impl std::error::Error for TuneError {}
-
-/// A located spec or scenario error is a spec error (exit status 2 in the CLI).
-impl From<pmsm_scenario::LocatedError> for TuneError {
-    fn from(e: pmsm_scenario::LocatedError) -> Self {
-        TuneError::spec(e.to_string())
-    }
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    /// The spec or its base scenario is unreadable or invalid, located: the message starts
+    /// with `FILE:LINE:COLUMN: ` and the key path when one is known.
+    #[error(transparent)]
+    Spec(#[from] LocatedError),
+    /// The spec is invalid in a way no single key is to blame for (the budget override, the
+    /// start gains giving an invalid scenario).
+    #[error("{0}")]
+    InvalidSpec(String),
+    /// The worker threads could not be started.
+    #[error("cannot start threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    /// The output directory could not be created.
+    #[error("cannot create {}: {source}", path.display())]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// An output file could not be written or a plot drawn.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The results could not be serialised.
+    #[error("{0}")]
+    Json(#[from] serde_json::Error),
+    /// The tuned scenario could not be built or does not read back (a bug, not bad input).
+    #[error("{0}")]
+    Internal(String),
 }

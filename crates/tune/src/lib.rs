@@ -39,7 +39,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use error::{ErrorKind, TuneError};
+pub use error::TuneError;
 pub use problem::Problem;
 
 use crate::de::Stop;
@@ -113,9 +113,10 @@ pub struct TuneReport {
 ///   file path;
 /// * `opts`: threads, seed and budget overrides, progress on/off.
 ///
-/// Errors: [`ErrorKind::Spec`] for a bad spec or base scenario (message
-/// `FILE:LINE:COL: `key.path`: what is wrong`; the CLI's exit 2), [`ErrorKind::Run`] if the
-/// results cannot be written (exit 1). Candidates that diverge are penalised, not errors.
+/// Errors: [`TuneError::Spec`] / [`TuneError::InvalidSpec`] for a bad spec or base scenario
+/// (message `FILE:LINE:COL: `key.path`: what is wrong`), the other variants if the tuning
+/// cannot be carried out or its results written. Candidates that diverge are penalised, not
+/// errors.
 pub fn tune(
     spec_text: &str,
     spec_path: &Path,
@@ -127,9 +128,9 @@ pub fn tune(
     if let Some(j) = opts.jobs {
         builder = builder.num_threads(j.max(1));
     }
-    let pool = builder.build().map_err(|e| TuneError::run(format!("cannot start threads: {e}")))?;
+    let pool = builder.build()?;
     std::fs::create_dir_all(out_dir)
-        .map_err(|e| TuneError::run(format!("cannot create {}: {e}", out_dir.display())))?;
+        .map_err(|source| TuneError::CreateDir { path: out_dir.to_path_buf(), source })?;
 
     // Search.
     let t0 = Instant::now();
@@ -202,12 +203,12 @@ pub fn tune(
     };
 
     // tuned.toml, verified.
-    let mut doc = problem.document(&best, None).map_err(TuneError::run)?;
+    let mut doc = problem.document(&best, None).map_err(TuneError::Internal)?;
     let base_name = problem.base_config.name.clone();
     let tuned_name =
         format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name });
     doc.set(&[pmsm_scenario::key("name")], toml::Value::String(tuned_name))
-        .map_err(TuneError::run)?;
+        .map_err(TuneError::Internal)?;
     let mut text = String::new();
     let _ = writeln!(
         text,
@@ -285,7 +286,7 @@ pub fn tune(
     );
     put("comparison.md", summary.as_bytes())?;
     let json = serde_json::json!({ "start": s_start, "tuned": s_best, "evaluations": history.len(), "generations": result.generations, "search_seconds": search_seconds, "seed": problem.settings.seed });
-    let json = serde_json::to_string_pretty(&json).map_err(|e| TuneError::run(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&json)?;
     put("comparison.json", json.as_bytes())?;
 
     let (ta, ea) = pool.install(|| problem.trace(&start));
@@ -354,7 +355,7 @@ pub fn tune(
 /// Parses the tuned scenario back, validates it, and checks it holds the tuned values.
 fn verify_tuned(problem: &Problem, text: &str, best: &[f64]) -> Result<(), TuneError> {
     let bad = |m: String| {
-        TuneError::run(format!("internal error: the tuned scenario does not read back: {m}"))
+        TuneError::Internal(format!("internal error: the tuned scenario does not read back: {m}"))
     };
     let back =
         pmsm_scenario::Document::parse("tuned.toml", text).map_err(|e| bad(e.to_string()))?;

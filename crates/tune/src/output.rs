@@ -11,7 +11,7 @@ use crate::objective::{Cost, Outcome};
 /// Writes `bytes` to `path` atomically ([`pmsm_output::write_atomic`]: a temporary file in
 /// the same directory, synced, then renamed over the target).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TuneError> {
-    pmsm_output::write_atomic(path, bytes).map_err(|e| TuneError::run(e.0))
+    Ok(pmsm_output::write_atomic(path, bytes)?)
 }
 
 /// Shortest round-trip formatting of a float (`{}` of f64 round-trips in Rust).

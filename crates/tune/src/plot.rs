@@ -11,7 +11,7 @@ use crate::error::TuneError;
 const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<(), TuneError> {
-    pmsm_output::register_font().map_err(|e| TuneError::run(e.0))
+    Ok(pmsm_output::register_font()?)
 }
 
 /// Okabe–Ito colours.
@@ -71,7 +71,7 @@ pub fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> TuneError {
-    TuneError::run(format!("drawing a plot failed: {e:?}"))
+    TuneError::Output(pmsm_output::OutputError::draw(e))
 }
 
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -162,6 +162,6 @@ pub fn render(
     draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), title, panels)?;
     let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
     draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), title, panels)?;
-    let out = pmsm_output::png_from_rgb(&rgb, size.0, size.1).map_err(|e| TuneError::run(e.0))?;
+    let out = pmsm_output::png_from_rgb(&rgb, size.0, size.1)?;
     Ok((svg, out))
 }

@@ -305,7 +305,9 @@ impl Problem {
             max_evals = Some(200);
         }
         if max_evals == Some(0) || max_time.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
-            return Err(TuneError::spec("the budget override must be >= 1 evaluation and > 0 s"));
+            return Err(TuneError::InvalidSpec(
+                "the budget override must be >= 1 evaluation and > 0 s".into(),
+            ));
         }
         let seed = opts.seed.unwrap_or(spec.seed);
         let settings = DeSettings {
@@ -397,10 +399,16 @@ impl Problem {
         let start = problem.start_gains();
         for n in 0..problem.samples.len() {
             let doc = problem.document(&start, Some(n)).map_err(|m| {
-                TuneError::spec(format!("{}: with the start gains: {m}", problem.base.name()))
+                TuneError::InvalidSpec(format!(
+                    "{}: with the start gains: {m}",
+                    problem.base.name()
+                ))
             })?;
             let cfg = scenario_config(&doc).map_err(|m| {
-                TuneError::spec(format!("{}: with the start gains: {m}", problem.base.name()))
+                TuneError::InvalidSpec(format!(
+                    "{}: with the start gains: {m}",
+                    problem.base.name()
+                ))
             })?;
             Simulation::new(cfg).map_err(|e| {
                 let ctx = if n == 0 {

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use pmsm_tune::{tune, ErrorKind, TuneOptions, TuneReport};
+use pmsm_tune::{tune, TuneError, TuneOptions, TuneReport};
 
 /// Two-phase SMC (eq. 41) on a 1 rad step. At T_s = 1 ms the controller rejects
 /// (K̂_t/Ĵ)·k·T_s ≥ 2, i.e. k ≥ 2/(510·1e-3) = 3.92 A·s/rad.
@@ -66,11 +66,7 @@ max_evals = 48
     )
 }
 
-fn run(
-    spec_text: &str,
-    opts: &TuneOptions,
-    out: &Path,
-) -> Result<TuneReport, pmsm_tune::TuneError> {
+fn run(spec_text: &str, opts: &TuneOptions, out: &Path) -> Result<TuneReport, TuneError> {
     tune(spec_text, &spec_path(), opts, out)
 }
 
@@ -268,8 +264,8 @@ fn spec_errors_name_the_key_line_and_column_and_write_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
         let e = run(&text, &TuneOptions::default(), &out).unwrap_err();
-        assert_eq!(e.kind, ErrorKind::Spec, "{e}");
-        assert!(e.message.contains(needle), "expected `{needle}` in:\n{e}");
+        assert!(matches!(e, TuneError::Spec(_) | TuneError::InvalidSpec(_)), "{e}");
+        assert!(e.to_string().contains(needle), "expected `{needle}` in:\n{e}");
         assert!(!out.exists(), "output written for a bad spec");
     }
 }
@@ -279,9 +275,10 @@ fn an_invalid_start_point_is_a_spec_error_located_in_the_scenario() {
     // start k = 5 is inside the bounds but rejected by the controller at T_s = 1 ms.
     let text = spec("").replace("log = true", "log = true\nstart = 5.0");
     let e = run(&text, &TuneOptions::default(), Path::new("/nonexistent/out")).unwrap_err();
-    assert_eq!(e.kind, ErrorKind::Spec);
-    assert!(e.message.contains("small.toml:") && e.message.contains("`controllers[1].k`"), "{e}");
-    assert!(e.message.contains("start gains"), "{e}");
+    assert!(matches!(e, TuneError::Spec(_) | TuneError::InvalidSpec(_)), "{e:?}");
+    let m = e.to_string();
+    assert!(m.contains("small.toml:") && m.contains("`controllers[1].k`"), "{e}");
+    assert!(m.contains("start gains"), "{e}");
 }
 
 #[test]
