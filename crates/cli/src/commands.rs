@@ -7,10 +7,10 @@ use serde_json::{Map, Value};
 
 use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
 use crate::error::{CliError, Result};
-use crate::report::{Block, Report, Section, Table};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
 use crate::scenario::{load_builtin, load_file, slug};
 use pmsm_output::{create_dir, write_atomic};
+use pmsm_output::{Block, Report, Section, Table};
 
 /// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
 pub fn print(text: &str) {

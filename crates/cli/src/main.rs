@@ -8,7 +8,6 @@ mod csv;
 mod error;
 mod paper;
 mod plot;
-mod report;
 mod runs;
 mod scenario;
 mod studies;

@@ -6,7 +6,7 @@
 //! into an RGB buffer and encoded in memory, so that it can be written atomically like every
 //! other output.
 //!
-//! Long traces are decimated before drawing ([`decimate_min_max`]): each pixel-wide bucket
+//! Long traces are decimated before drawing ([`pmsm_output::decimate_min_max`]): each pixel-wide bucket
 //! of samples is replaced by its minimum and maximum, in time order, so a command that
 //! chatters between two levels still fills its band instead of being aliased away.
 
@@ -21,16 +21,6 @@ const FAMILY: &str = pmsm_output::FONT_FAMILY;
 fn register_font() -> Result<()> {
     Ok(pmsm_output::register_font()?)
 }
-
-/// Line colours, in series order (colour-blind-safe Okabe–Ito palette).
-pub const PALETTE: [RGBColor; 6] = [
-    RGBColor(0, 114, 178),   // blue
-    RGBColor(213, 94, 0),    // vermillion
-    RGBColor(0, 158, 115),   // bluish green
-    RGBColor(204, 121, 167), // reddish purple
-    RGBColor(230, 159, 0),   // orange
-    RGBColor(86, 180, 233),  // sky blue
-];
 
 /// One line in a panel.
 #[derive(Clone, Debug)]
@@ -82,45 +72,6 @@ impl Figure<'_> {
 }
 
 const TITLE_BAND: u32 = 40;
-
-/// Min/max decimation of `(t, y)` into at most `2 · buckets` points, in time order.
-///
-/// Samples are split into `buckets` consecutive groups of (nearly) equal count; each group
-/// contributes its minimum and maximum sample, in the order they occur. Non-finite samples
-/// are dropped. Traces with at most `2 · buckets` finite points are returned unchanged.
-pub fn decimate_min_max(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
-    let pts: Vec<(f64, f64)> = t
-        .iter()
-        .zip(y)
-        .filter(|(a, b)| a.is_finite() && b.is_finite())
-        .map(|(&a, &b)| (a, b))
-        .collect();
-    let buckets = buckets.max(1);
-    if pts.len() <= 2 * buckets {
-        return pts;
-    }
-    let mut out = Vec::with_capacity(2 * buckets);
-    for b in 0..buckets {
-        let lo = b * pts.len() / buckets;
-        let hi = ((b + 1) * pts.len() / buckets).max(lo + 1);
-        let Some(chunk) = pts.get(lo..hi) else { continue };
-        let (mut imin, mut imax) = (0, 0);
-        for (i, p) in chunk.iter().enumerate() {
-            if chunk.get(imin).is_some_and(|m| p.1 < m.1) {
-                imin = i;
-            }
-            if chunk.get(imax).is_some_and(|m| p.1 > m.1) {
-                imax = i;
-            }
-        }
-        let (first, second) = if imin <= imax { (imin, imax) } else { (imax, imin) };
-        out.extend(chunk.get(first).copied());
-        if second != first {
-            out.extend(chunk.get(second).copied());
-        }
-    }
-    out
-}
 
 /// Finite (min, max) over all series of a panel, padded by 5 % (or ±1 for a flat line).
 fn y_range(panel: &Panel<'_>) -> (f64, f64) {
@@ -192,7 +143,10 @@ where
             .draw()
             .map_err(draw_err)?;
         for s in &panel.series {
-            let pts = decimate_min_max(s.t, s.y, plot_width);
+            let pts = pmsm_output::decimate_min_max(
+                s.t.iter().copied().zip(s.y.iter().copied()),
+                plot_width,
+            );
             let color = s.color;
             chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(1)))
@@ -249,8 +203,8 @@ mod tests {
             caption: c.to_string(),
             y_label: "θ (rad)".into(),
             series: vec![
-                Series { label: "θ_d".into(), t, y: a, color: PALETTE[1] },
-                Series { label: "θ".into(), t, y: b, color: PALETTE[0] },
+                Series { label: "θ_d".into(), t, y: a, color: pmsm_output::PALETTE[1] },
+                Series { label: "θ".into(), t, y: b, color: pmsm_output::PALETTE[0] },
             ],
         };
         Figure {
@@ -304,31 +258,6 @@ mod tests {
         assert!(svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("Demo") && svg.contains("(c)"));
         assert_eq!(svg.matches("<svg").count(), 1);
-    }
-
-    #[test]
-    fn decimation_keeps_extremes_of_a_chattering_signal() {
-        // ±1 alternating every sample: any naive subsampling by an even stride sees one level.
-        let t: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
-        let y: Vec<f64> = (0..10_000).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        let d = decimate_min_max(&t, &y, 100);
-        assert!(d.len() <= 200);
-        assert_eq!(d.iter().filter(|p| p.1 == 1.0).count(), 100);
-        assert_eq!(d.iter().filter(|p| p.1 == -1.0).count(), 100);
-        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "not in time order");
-    }
-
-    #[test]
-    fn decimation_keeps_a_single_spike_and_drops_non_finite() {
-        let t: Vec<f64> = (0..1000).map(f64::from).collect();
-        let mut y = vec![0.0; 1000];
-        y[537] = 2000.0;
-        y[10] = f64::NAN;
-        let d = decimate_min_max(&t, &y, 10);
-        assert!(d.contains(&(537.0, 2000.0)));
-        assert!(d.iter().all(|p| p.1.is_finite()));
-        let short = decimate_min_max(&t[..15], &y[..15], 10);
-        assert_eq!(short.len(), 14, "short traces pass through, minus the NaN");
     }
 
     #[test]

@@ -8,8 +8,9 @@ use rayon::prelude::*;
 
 use crate::csv::{to_csv, Column};
 use crate::error::Result;
-use crate::plot::{render_png, render_svg, Figure, Panel, Series, PALETTE};
+use crate::plot::{render_png, render_svg, Figure, Panel, Series};
 use crate::scenario::{sim_error, slug, Loaded};
+use pmsm_output::PALETTE;
 use pmsm_output::{create_dir, write_atomic};
 
 /// One controller's run.

@@ -11,7 +11,7 @@ use pmsm_tune::TuneOptions;
 use crate::cli::{SweepAction, SweepArgs, TuneArgs};
 use crate::commands::print;
 use crate::error::{CliError, Result};
-use crate::report::html_page;
+use pmsm_output::html_page;
 use pmsm_output::write_atomic;
 
 /// A spec named on the command line: its text, its name for messages, its file (if any),

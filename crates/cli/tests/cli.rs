@@ -439,11 +439,15 @@ fn summary_has_five_computed_claims() {
         .lines()
         .filter(|l| l.starts_with("| ") && l.chars().nth(2).is_some_and(|c| c.is_ascii_digit()))
         .collect();
-    assert_eq!(rows.len(), 5, "{md}");
-    for r in rows {
+    // The verdicts (one line per claim, with its key number), then the folded table with
+    // the criteria and the full values: five claims each.
+    assert_eq!(rows.len(), 10, "{md}");
+    for (i, r) in rows.iter().enumerate() {
+        assert!(r.starts_with(&format!("| {} |", i % 5 + 1)), "{r}");
         let verdicts = r.matches("| holds |").count() + r.matches("| does not hold |").count();
         assert_eq!(verdicts, 2, "claim row without two verdicts: {r}");
     }
+    assert!(md.contains("**Criteria and full measured values**"));
     assert!(md.contains("## Metrics: the figures (with friction)"));
 }
 
@@ -453,6 +457,11 @@ fn report_is_self_contained_with_assumptions() {
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.matches("<svg").count() >= 5, "figures not inlined");
     assert!(html.contains("The paper&#39;s controllers in a real drive"));
+    // It reads like a report: the figures come first, then the verdicts; the criteria and
+    // the full values are folded away.
+    let first_figure = html.find("<figure").unwrap();
+    assert!(first_figure < html.find("<table").unwrap(), "a table comes before the figures");
+    assert!(html.contains("<details>\n<summary>Criteria and full measured values</summary>"));
     for needle in ["Assumptions", "2000 A", "K₃ s does", "WITH friction", "Pole pairs P = 2"] {
         assert!(html.contains(needle), "report lacks {needle:?}");
     }

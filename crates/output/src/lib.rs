@@ -6,7 +6,15 @@
 //! - [`register_font`] / [`FONT_FAMILY`]: the plot font (DejaVu Sans, Bitstream Vera licence,
 //!   `assets/DejaVuSans-LICENSE.txt`) is compiled into the binary, so no system font package
 //!   is needed;
-//! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into.
+//! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into;
+//! - [`PALETTE`]: the plot colours; [`decimate_min_max`]: min/max decimation of long traces
+//!   for plotting;
+//! - [`Report`], [`Table`], [`Block`], [`Section`], [`escape`], [`html_page`]: the one
+//!   document model, rendered as Markdown and as a self-contained HTML page.
+
+mod report;
+
+pub use report::{escape, html_page, Block, Report, Section, Table};
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -91,6 +99,60 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     tmp.as_file().sync_all().map_err(|e| fail("syncing", e))?;
     tmp.persist(path).map_err(|e| fail("renaming into place", e.error))?;
     Ok(())
+}
+
+/// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), in the order the plots use
+/// it: blue, vermillion, bluish green, reddish purple, orange, sky blue, black.
+pub const PALETTE: [plotters::style::RGBColor; 7] = {
+    use plotters::style::RGBColor;
+    [
+        RGBColor(0, 114, 178),
+        RGBColor(213, 94, 0),
+        RGBColor(0, 158, 115),
+        RGBColor(204, 121, 167),
+        RGBColor(230, 159, 0),
+        RGBColor(86, 180, 233),
+        RGBColor(0, 0, 0),
+    ]
+};
+
+/// Min/max decimation of `(x, y)` points into at most `2 · buckets` points, in x order, so
+/// that a chattering command keeps its band when drawn one bucket per pixel.
+///
+/// Non-finite points are dropped; the rest are split into `buckets` consecutive groups of
+/// (nearly) equal count, and each group contributes its minimum and maximum point in the
+/// order they occur. At most `2 · buckets` finite points are returned unchanged.
+pub fn decimate_min_max(
+    points: impl IntoIterator<Item = (f64, f64)>,
+    buckets: usize,
+) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> =
+        points.into_iter().filter(|(a, b)| a.is_finite() && b.is_finite()).collect();
+    let buckets = buckets.max(1);
+    if pts.len() <= 2 * buckets {
+        return pts;
+    }
+    let mut out = Vec::with_capacity(2 * buckets);
+    for b in 0..buckets {
+        let lo = b * pts.len() / buckets;
+        let hi = ((b + 1) * pts.len() / buckets).max(lo + 1);
+        let Some(chunk) = pts.get(lo..hi) else { continue };
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if chunk.get(imin).is_some_and(|m| p.1 < m.1) {
+                imin = i;
+            }
+            if chunk.get(imax).is_some_and(|m| p.1 > m.1) {
+                imax = i;
+            }
+        }
+        let (first, second) = if imin <= imax { (imin, imax) } else { (imax, imin) };
+        out.extend(chunk.get(first).copied());
+        if second != first {
+            out.extend(chunk.get(second).copied());
+        }
+    }
+    out
 }
 
 /// The embedded font file.
@@ -179,6 +241,35 @@ mod tests {
         assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), w);
         assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), h);
         assert!(png_from_rgb(&[0u8; 5], w, h).is_err(), "a short buffer is refused");
+    }
+
+    fn dec(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+        decimate_min_max(t.iter().copied().zip(y.iter().copied()), buckets)
+    }
+
+    #[test]
+    fn decimation_keeps_extremes_of_a_chattering_signal() {
+        // ±1 alternating every sample: any naive subsampling by an even stride sees one level.
+        let t: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
+        let y: Vec<f64> = (0..10_000).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let d = dec(&t, &y, 100);
+        assert!(d.len() <= 200);
+        assert_eq!(d.iter().filter(|p| p.1 == 1.0).count(), 100);
+        assert_eq!(d.iter().filter(|p| p.1 == -1.0).count(), 100);
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "not in time order");
+    }
+
+    #[test]
+    fn decimation_keeps_a_single_spike_and_drops_non_finite() {
+        let t: Vec<f64> = (0..1000).map(f64::from).collect();
+        let mut y = vec![0.0; 1000];
+        y[537] = 2000.0;
+        y[10] = f64::NAN;
+        let d = dec(&t, &y, 10);
+        assert!(d.contains(&(537.0, 2000.0)));
+        assert!(d.iter().all(|p| p.1.is_finite()));
+        let short = dec(&t[..15], &y[..15], 10);
+        assert_eq!(short.len(), 14, "short traces pass through, minus the NaN");
     }
 
     #[test]

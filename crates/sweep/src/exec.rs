@@ -17,6 +17,7 @@ use crate::record::{header, metric_index, metric_values, Record, Status, METRICS
 use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
+use pmsm_output::{escape, write_atomic};
 use pmsm_scenario::path::{format_path, set};
 
 /// Which slice of the runs to compute: run indices `i` with `i mod count = index − 1`
@@ -286,10 +287,6 @@ impl Progress {
 /// default is 0600; the umask still applies).
 use pmsm_output::temp_file_in as temp_in;
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    Ok(pmsm_output::write_atomic(path, bytes)?)
-}
-
 /// Rows per parallel block: results of a block are collected in order, then written. A
 /// block is large enough that the idle tail at its end is a small fraction of it.
 const BLOCK: usize = 2048;
@@ -462,42 +459,38 @@ fn finish(
     Ok(())
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
 /// The `<section>` the HTML report includes: the summary table and the plots inline.
 fn html_section(s: &Summary, svgs: &[String]) -> String {
     let m = &s.sweep;
     let mut h = format!(
         "<section id=\"sweep-{}\" class=\"sweep\">\n<h2>Robustness sweep <code>{}</code></h2>\n",
-        esc(&m.name),
-        esc(&m.name)
+        escape(&m.name),
+        escape(&m.name)
     );
     if !m.description.is_empty() {
-        h.push_str(&format!("<p>{}</p>\n", esc(&m.description)));
+        h.push_str(&format!("<p>{}</p>\n", escape(&m.description)));
     }
     h.push_str(&format!("<p>{} runs × {} grid point(s) × {} controller(s) = {} rows, seed {}. The controllers keep their nominal models; only the plant varies.</p>\n<ul>\n", m.runs, m.grid_labels.len(), m.controllers.len(), s.rows, m.seed));
     for p in &m.parameters {
         h.push_str(&format!(
             "<li><code>{}</code>: {}</li>\n",
-            esc(&p.paths.join(", ")),
-            esc(&p.distribution)
+            escape(&p.paths.join(", ")),
+            escape(&p.distribution)
         ));
     }
     h.push_str("</ul>\n<p>Pass: no divergence");
     for b in &m.pass {
-        h.push_str(&format!(", <code>{}</code> ≤ {}", esc(&b.metric), b.max));
+        h.push_str(&format!(", <code>{}</code> ≤ {}", escape(&b.metric), b.max));
     }
     h.push_str(". Cells: median [5 %, 95 %] (worst).</p>\n<table>\n<thead><tr><th>controller</th><th>runs</th><th>diverged</th><th>invalid</th><th>pass</th>");
     for (_, head) in SHOWN {
-        h.push_str(&format!("<th>{}</th>", esc(&head.replace("\\|", "|"))));
+        h.push_str(&format!("<th>{}</th>", escape(&head.replace("\\|", "|"))));
     }
     h.push_str("</tr></thead>\n<tbody>\n");
     for g in &s.groups {
         h.push_str(&format!(
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td>",
-            esc(&g.label),
+            escape(&g.label),
             g.runs,
             g.diverged,
             g.invalid,
@@ -510,7 +503,7 @@ fn html_section(s: &Summary, svgs: &[String]) -> String {
                 }
                 _ => "–".into(),
             };
-            h.push_str(&format!("<td>{}</td>", esc(&cell)));
+            h.push_str(&format!("<td>{}</td>", escape(&cell)));
         }
         h.push_str("</tr>\n");
     }

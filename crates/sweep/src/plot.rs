@@ -12,24 +12,13 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::summary::quantile;
-use pmsm_output::OutputError;
+use pmsm_output::{OutputError, PALETTE};
 
 const FAMILY: &str = pmsm_output::FONT_FAMILY;
 
 fn register_font() -> Result<(), OutputError> {
     pmsm_output::register_font()
 }
-
-/// Okabe–Ito colour-blind-safe palette.
-const PALETTE: [RGBColor; 7] = [
-    RGBColor(0, 114, 178),
-    RGBColor(213, 94, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
-    RGBColor(0, 0, 0),
-];
 
 fn color(i: usize) -> RGBColor {
     PALETTE.get(i % PALETTE.len()).copied().unwrap_or(BLACK)

@@ -43,8 +43,10 @@ pub use error::TuneError;
 pub use problem::Problem;
 
 use crate::de::Stop;
-use crate::output::{markdown, num, write_atomic, Side};
-use crate::plot::{Panel, Series, PALETTE};
+use crate::output::{markdown, num, Side};
+use crate::plot::{Panel, Series};
+use pmsm_output::write_atomic;
+use pmsm_output::PALETTE;
 
 /// Options of [`tune`] set by the caller (command line), overriding the spec.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -261,7 +263,7 @@ pub fn tune(
         series: vec![Series {
             label: "best J".into(),
             points: history.iter().map(|h| (h.eval as f64, h.best)).collect(),
-            color: PALETTE[2],
+            color: PALETTE[0],
         }],
     };
     let (svg, png) = plot::render(
@@ -303,7 +305,7 @@ pub fn tune(
                 Series {
                     label: "θ_d".into(),
                     points: pts(&tb.t, &tb.theta_ref),
-                    color: PALETTE[0],
+                    color: PALETTE[6],
                 },
                 Series {
                     label: format!("θ, start{}", tag(&ea)),
@@ -313,7 +315,7 @@ pub fn tune(
                 Series {
                     label: format!("θ, tuned{}", tag(&eb)),
                     points: pts(&tb.t, &tb.theta),
-                    color: PALETTE[2],
+                    color: PALETTE[0],
                 },
             ],
         },
@@ -324,7 +326,7 @@ pub fn tune(
             log_y: false,
             series: vec![
                 Series { label: "start".into(), points: pts(&ta.t, &ta.iq_ref), color: PALETTE[1] },
-                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[2] },
+                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[0] },
             ],
         },
     ];

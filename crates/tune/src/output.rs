@@ -1,18 +1,10 @@
 //! Result files: atomic writes, the history CSV, the comparison table (Markdown + JSON).
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use serde::Serialize;
 
-use crate::error::TuneError;
 use crate::objective::{Cost, Outcome};
-
-/// Writes `bytes` to `path` atomically ([`pmsm_output::write_atomic`]: a temporary file in
-/// the same directory, synced, then renamed over the target).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TuneError> {
-    Ok(pmsm_output::write_atomic(path, bytes)?)
-}
 
 /// Shortest round-trip formatting of a float (`{}` of f64 round-trips in Rust).
 pub fn num(x: f64) -> String {

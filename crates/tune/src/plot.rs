@@ -14,10 +14,6 @@ fn register_font() -> Result<(), TuneError> {
     Ok(pmsm_output::register_font()?)
 }
 
-/// Okabe–Ito colours.
-pub const PALETTE: [RGBColor; 4] =
-    [RGBColor(0, 0, 0), RGBColor(213, 94, 0), RGBColor(0, 114, 178), RGBColor(0, 158, 115)];
-
 /// One line.
 pub struct Series {
     /// Legend text.
@@ -40,34 +36,6 @@ pub struct Panel {
     pub log_y: bool,
     /// Lines.
     pub series: Vec<Series>,
-}
-
-/// Min/max decimation to at most `2·buckets` points per series, in x order (keeps the band
-/// of a chattering command visible).
-pub fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
-    let pts: Vec<(f64, f64)> =
-        points.iter().copied().filter(|(a, b)| a.is_finite() && b.is_finite()).collect();
-    if pts.len() <= 2 * buckets.max(1) {
-        return pts;
-    }
-    let mut out = Vec::with_capacity(2 * buckets);
-    for chunk in pts.chunks(pts.len().div_ceil(buckets)) {
-        let (mut lo, mut hi) = (0, 0);
-        for (i, p) in chunk.iter().enumerate() {
-            if chunk.get(lo).is_some_and(|m| p.1 < m.1) {
-                lo = i;
-            }
-            if chunk.get(hi).is_some_and(|m| p.1 > m.1) {
-                hi = i;
-            }
-        }
-        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        out.extend(chunk.get(a).copied());
-        if b != a {
-            out.extend(chunk.get(b).copied());
-        }
-    }
-    out
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> TuneError {
@@ -99,8 +67,11 @@ where
     let root = root.titled(title, (FAMILY, 20)).map_err(err)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas) {
-        let series: Vec<(Vec<(f64, f64)>, &Series)> =
-            panel.series.iter().map(|s| (decimate(&s.points, 800), s)).collect();
+        let series: Vec<(Vec<(f64, f64)>, &Series)> = panel
+            .series
+            .iter()
+            .map(|s| (pmsm_output::decimate_min_max(s.points.iter().copied(), 800), s))
+            .collect();
         let (x0, x1) = range(series.iter().flat_map(|(p, _)| p.iter().map(|q| q.0)));
         let (y0, y1) = range(series.iter().flat_map(|(p, _)| p.iter().map(|q| q.1)));
         let mut b = ChartBuilder::on(&area);

@@ -1,6 +1,7 @@
 //! Documents: one [`Report`] model rendered as Markdown (`summary.md`, the terminal) and as
 //! a self-contained HTML page (`report.html`: inline CSS and inline SVG figures, no external
-//! resource, so it can be mailed or archived as one file).
+//! resource, so it can be mailed or archived as one file). Used by the `pmsm` command and
+//! by `pmsm-sweep`'s HTML section ([`escape`], [`html_page`]).
 
 use std::fmt::Write as _;
 
@@ -82,6 +83,14 @@ pub enum Block {
         /// The SVG document.
         svg: String,
     },
+    /// Detail a reader opens on demand: `<details>` with `summary` as its label in HTML;
+    /// in Markdown the label in bold, then the blocks.
+    Details {
+        /// The label.
+        summary: String,
+        /// The folded content.
+        blocks: Vec<Block>,
+    },
 }
 
 /// A titled section.
@@ -125,26 +134,7 @@ impl Report {
         for s in &self.sections {
             let _ = write!(out, "\n## {}\n", s.heading);
             for b in &s.blocks {
-                match b {
-                    Block::Text(t) => {
-                        let _ = write!(out, "\n{t}\n");
-                    }
-                    Block::List(items) => {
-                        out.push('\n');
-                        for i in items {
-                            let _ = writeln!(out, "- {i}");
-                        }
-                    }
-                    Block::Table(t) => {
-                        out.push('\n');
-                        out.push_str(&t.to_markdown());
-                    }
-                    Block::Figure { caption, png, .. } => {
-                        if figures {
-                            let _ = write!(out, "\n![{caption}]({png})\n");
-                        }
-                    }
-                }
+                b.markdown(&mut out, figures);
             }
         }
         out
@@ -156,32 +146,74 @@ impl Report {
         for s in &self.sections {
             let _ = writeln!(out, "<section>\n<h2>{}</h2>", escape(&s.heading));
             for b in &s.blocks {
-                match b {
-                    Block::Text(t) => {
-                        let _ = writeln!(out, "<p>{}</p>", escape(t));
-                    }
-                    Block::List(items) => {
-                        out.push_str("<ul>\n");
-                        for i in items {
-                            let _ = writeln!(out, "<li>{}</li>", escape(i));
-                        }
-                        out.push_str("</ul>\n");
-                    }
-                    Block::Table(t) => out.push_str(&t.to_html()),
-                    Block::Figure { caption, svg, .. } => {
-                        let _ = write!(
-                            out,
-                            "<figure>\n{}\n<figcaption>{}</figcaption>\n</figure>\n",
-                            strip_xml_prolog(svg),
-                            escape(caption)
-                        );
-                    }
-                }
+                b.html(&mut out);
             }
             out.push_str("</section>\n");
         }
         out.push_str("</body>\n</html>\n");
         out
+    }
+}
+
+impl Block {
+    fn markdown(&self, out: &mut String, figures: bool) {
+        match self {
+            Block::Text(t) => {
+                let _ = write!(out, "\n{t}\n");
+            }
+            Block::List(items) => {
+                out.push('\n');
+                for i in items {
+                    let _ = writeln!(out, "- {i}");
+                }
+            }
+            Block::Table(t) => {
+                out.push('\n');
+                out.push_str(&t.to_markdown());
+            }
+            Block::Figure { caption, png, .. } => {
+                if figures {
+                    let _ = write!(out, "\n![{caption}]({png})\n");
+                }
+            }
+            Block::Details { summary, blocks } => {
+                let _ = write!(out, "\n**{summary}**\n");
+                for b in blocks {
+                    b.markdown(out, figures);
+                }
+            }
+        }
+    }
+
+    fn html(&self, out: &mut String) {
+        match self {
+            Block::Text(t) => {
+                let _ = writeln!(out, "<p>{}</p>", escape(t));
+            }
+            Block::List(items) => {
+                out.push_str("<ul>\n");
+                for i in items {
+                    let _ = writeln!(out, "<li>{}</li>", escape(i));
+                }
+                out.push_str("</ul>\n");
+            }
+            Block::Table(t) => out.push_str(&t.to_html()),
+            Block::Figure { caption, svg, .. } => {
+                let _ = write!(
+                    out,
+                    "<figure>\n{}\n<figcaption>{}</figcaption>\n</figure>\n",
+                    strip_xml_prolog(svg),
+                    escape(caption)
+                );
+            }
+            Block::Details { summary, blocks } => {
+                let _ = writeln!(out, "<details>\n<summary>{}</summary>", escape(summary));
+                for b in blocks {
+                    b.html(out);
+                }
+                out.push_str("</details>\n");
+            }
+        }
     }
 }
 
@@ -220,7 +252,8 @@ const CSS: &str =
 color:#222;line-height:1.45}table{border-collapse:collapse;margin:1em 0;font-size:.9em}\
 th,td{border:1px solid #ccc;padding:.25em .6em;text-align:left;vertical-align:top}\
 th{background:#f3f3f3}td.holds{background:#e3f4e3}td.fails{background:#fbe3e3}\
-figure{margin:1.5em 0}figure svg{max-width:100%;height:auto}figcaption{font-style:italic}";
+figure{margin:1.5em 0}figure svg{max-width:100%;height:auto}figcaption{font-style:italic}\
+details{margin:1em 0}summary{cursor:pointer;font-weight:600}";
 
 #[cfg(test)]
 mod tests {
@@ -243,6 +276,10 @@ mod tests {
                         png: "f/f.png".into(),
                         svg: "<?xml version=\"1.0\"?>\n<svg><text>z</text></svg>".into(),
                     },
+                    Block::Details {
+                        summary: "More <detail>".into(),
+                        blocks: vec![Block::Text("folded".into())],
+                    },
                 ],
             }],
         }
@@ -255,6 +292,7 @@ mod tests {
         assert!(md.contains("|---|---|"));
         assert!(md.contains("![Fig](f/f.png)"));
         assert!(!sample().to_markdown(false).contains("f.png"));
+        assert!(md.contains("\n**More <detail>**\n\nfolded\n"), "{md}");
     }
 
     #[test]
@@ -266,6 +304,14 @@ mod tests {
         assert!(html.contains("<figure>\n<svg><text>z</text></svg>"), "prolog not stripped");
         assert!(!html.contains("<?xml"));
         assert!(html.contains("class=\"holds\"") && html.contains("class=\"fails\""));
+        assert!(
+            html.contains(
+                "<details>\n<summary>More &lt;detail&gt;</summary>\n<p>folded</p>\n</details>"
+            ),
+            "{html}"
+        );
+        // Apostrophes are escaped too (names like `O'Brien's sweep` in attributes).
+        assert_eq!(escape("a'b"), "a&#39;b");
         // No external resources.
         for bad in ["src=\"http", "href=\"http", "<link", "<script src"] {
             assert!(!html.contains(bad), "{bad}");

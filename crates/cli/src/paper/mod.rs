@@ -1,0 +1,118 @@
+//! `pmsm paper`: the reproduction of the paper's Figs. 3–6, the five claims tested with
+//! numbers, and "the paper's controllers in a real drive" (fig3-drive).
+//!
+//! Runs (all from the embedded built-ins, with the user's `--set` applied to each):
+//! * `fig3` … `fig6` as written in `scenarios/` — **with** the paper's friction (eq. 12 as a
+//!   Karnopp stick–slip model). **\[assumed\]** The figures use these runs: §5 of the paper
+//!   lists the friction parameters (f_e = 2, f_c = 0.95, ω_s = 0.1) among the simulation
+//!   parameters, so we take them to be part of the simulated plant.
+//! * `fig3-nofriction` … `fig6-nofriction`: the same with `friction = { kind = "none" }`.
+//! * `fig3-k3` and `fig3-k3-nofriction`: the adaptive controller of Fig. 3 with
+//!   K₃ ∈ {2.5, 5, 10, 20} A·s/rad, for claim 4 (metrics only).
+//! * `fig3-drive`: SPEC §4's realistic drive with the Fig. 3 controllers.
+//!
+//! The claims are qualitative in the paper; each is tested here by a stated metric and a
+//! stated threshold ([`claims`]), computed from the runs, never asserted.
+
+use std::path::Path;
+
+use pmsm_sim::{ControllerLaw, Metrics, Simulation, Trace};
+use rayon::prelude::*;
+use serde_json::Value;
+
+use crate::cli::PaperArgs;
+use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, print};
+use crate::error::{CliError, Result};
+use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
+use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
+use pmsm_output::{create_dir, write_atomic};
+use pmsm_output::{Block, Report, Section, Table};
+
+mod claims;
+mod jobs;
+mod measures;
+mod report;
+
+use claims::*;
+use jobs::*;
+use measures::*;
+use report::*;
+
+/// The paper's figures, in order.
+pub const FIGURES: [&str; 4] = ["fig3", "fig4", "fig5", "fig6"];
+/// The drive scenario.
+pub const DRIVE: &str = "fig3-drive";
+/// K₃ values of the claim-4 sweep, A·s/rad (the paper's value is 5).
+pub const K3_SWEEP: [f64; 4] = [2.5, 5.0, 10.0, 20.0];
+/// Suffix of the frictionless variants.
+pub const NOFRICTION: &str = "-nofriction";
+
+/// Claim 1 threshold: the adaptive controller is "as robust as CVSC" if at every
+/// disturbance event the deviation the event causes (`max |e − e(t_event⁻)|`) is at most
+/// this factor times CVSC's, plus
+/// [`ROBUST_SLACK`].
+pub const ROBUST_FACTOR: f64 = 1.5;
+/// Claim 1 absolute slack, rad (1 mrad: well below any visible deviation on the paper's plots).
+pub const ROBUST_SLACK: f64 = 1e-3;
+/// Claims 2 and 4: "no chattering" if the steady-state total variation of the command per
+/// second is at most this fraction of CVSC's.
+pub const CHATTER_FRACTION: f64 = 0.1;
+
+/// Claim 4: "speeds up the response" if the mean rise time at the largest K₃ of the sweep is
+/// at least this fraction shorter than at the smallest (K₃ grows 8× over the sweep).
+pub const SPEEDUP: f64 = 0.1;
+
+/// `pmsm paper`.
+pub fn paper(args: &PaperArgs) -> Result<()> {
+    let jobs = jobs(&args.set.set)?;
+    let runs: Vec<(ScenarioRun, bool)> = jobs
+        .par_iter()
+        .map(|j| simulate(&j.loaded, &j.id, &j.title).map(|r| (r, j.files)))
+        .collect::<Result<_>>()?;
+    let results = Results::new(runs.iter().map(|(r, _)| r).collect());
+    let verdicts = claims(&results);
+    let notes = notes(&results);
+
+    // Only now, with every run complete, is anything written.
+    let out = &args.out;
+    create_dir(out)?;
+    let written: Vec<Written> = runs
+        .par_iter()
+        .filter(|(_, files)| *files)
+        .map(|(r, _)| write_scenario(out, r, true))
+        .collect::<Result<_>>()?;
+    let all: Vec<&ScenarioRun> = runs.iter().map(|(r, _)| r).collect();
+    let mut json = metrics_json(&all)?;
+    add_derived(&mut json, &results);
+    write_atomic(&out.join("metrics.json"), json_text(&json)?.as_bytes())?;
+
+    let report = build_report(&results, &verdicts, &notes, &written, out);
+    write_atomic(&out.join("summary.md"), report.to_markdown(true).as_bytes())?;
+    write_atomic(&out.join("report.html"), report.to_html().as_bytes())?;
+    print(&report.to_markdown(false));
+    print(&format!(
+        "\nWrote {} files under {}\n",
+        written.iter().map(|w| w.files.len()).sum::<usize>() + 3,
+        out.display()
+    ));
+    Ok(())
+}
+
+/// The runs, by id.
+pub struct Results<'a> {
+    runs: Vec<&'a ScenarioRun>,
+}
+
+impl<'a> Results<'a> {
+    fn new(runs: Vec<&'a ScenarioRun>) -> Self {
+        Results { runs }
+    }
+
+    fn scenario(&self, id: &str) -> Option<&'a ScenarioRun> {
+        self.runs.iter().copied().find(|r| r.id == id)
+    }
+
+    fn metrics(&self, id: &str, controller: &str) -> Option<&'a Metrics> {
+        self.scenario(id).and_then(|s| s.get(controller)).map(|r| &r.metrics)
+    }
+}
