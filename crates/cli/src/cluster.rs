@@ -12,8 +12,8 @@ use pmsm_sweep::{Shard, SweepReport};
 use crate::cli::{EmitKind, SweepAction, SweepArgs};
 use crate::commands::print;
 use crate::error::{CliError, Result};
-use crate::output::write_atomic;
 use crate::studies::open_spec;
+use pmsm_output::write_atomic;
 
 /// `--shard K/M` or `--shard auto` (with `--shards M`): the shard, and for `auto` where it
 /// came from.
@@ -26,7 +26,7 @@ pub fn shard(args: &SweepArgs) -> Result<(Option<Shard>, Option<String>)> {
         }
         Some(text) => {
             if args.shards.is_some() {
-                return Err(CliError::input(
+                return Err(CliError::usage(
                     "--shards M applies to --shard auto (--shard K/M already says M)",
                 ));
             }
@@ -69,10 +69,10 @@ pub fn merge(
         }
     }
     if wait.is_some() {
-        return Err(CliError::input("--wait needs the sweep's directory (the shards' parent)"));
+        return Err(CliError::usage("--wait needs the sweep's directory (the shards' parent)"));
     }
     let out = out.ok_or_else(|| {
-        CliError::input(
+        CliError::usage(
             "--out DIR is required when merging a list of shard directories (a sweep's \
              directory, the parent of shard-K-of-M, is merged into itself)",
         )
@@ -90,7 +90,7 @@ pub fn plan(action: &SweepAction) -> Result<()> {
     let (m, cpus) = (*shards, *cpus_per_task);
     for (flag, v) in [("--shards", Some(m)), ("--cpus-per-task", Some(cpus)), ("--runs", *runs)] {
         if v == Some(0) {
-            return Err(CliError::input(format!("{flag} must be >= 1")));
+            return Err(CliError::usage(format!("{flag} must be >= 1")));
         }
     }
     let spec_src = open_spec(Kind::Sweep, spec)?;
@@ -98,13 +98,13 @@ pub fn plan(action: &SweepAction) -> Result<()> {
     let checked = pmsm_sweep::check(&src.text, &src.name, src.path.as_deref())?;
     let n = runs.unwrap_or(checked.runs);
     if m > n {
-        return Err(CliError::input(format!(
+        return Err(CliError::usage(format!(
             "--shards {m} is more than the sweep's {n} runs: some shards would be empty"
         )));
     }
     let dir = out.clone().unwrap_or_else(|| default_dir(&spec_src.stem));
-    let dir =
-        std::path::absolute(&dir).map_err(|e| CliError::run(format!("{}: {e}", dir.display())))?;
+    let dir = std::path::absolute(&dir)
+        .map_err(|e| CliError::failed(format!("{}: {e}", dir.display())))?;
     let mut job = JobPlan {
         name: spec_src.stem.clone(),
         spec_arg: spec.clone(),
@@ -119,18 +119,18 @@ pub fn plan(action: &SweepAction) -> Result<()> {
     let how = match emit {
         EmitKind::Slurm => {
             if image.is_some() {
-                return Err(CliError::input(
+                return Err(CliError::usage(
                     "--image applies to --emit k8s (Slurm runs this binary)",
                 ));
             }
             if let Some(p) = &src.path {
                 job.spec_arg = std::fs::canonicalize(p)
-                    .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?
+                    .map_err(|e| CliError::usage(format!("{}: {e}", p.display())))?
                     .to_string_lossy()
                     .into_owned();
             }
             let exe = std::env::current_exe()
-                .map_err(|e| CliError::run(format!("cannot find this binary's path: {e}")))?;
+                .map_err(|e| CliError::failed(format!("cannot find this binary's path: {e}")))?;
             for (name, text) in job.slurm(&exe, &dir) {
                 files.push((dir.join(name), text));
             }
@@ -138,17 +138,17 @@ pub fn plan(action: &SweepAction) -> Result<()> {
         }
         EmitKind::K8s => {
             let image = image.as_deref().ok_or_else(|| {
-                CliError::input(
+                CliError::usage(
                     "--emit k8s needs --image IMAGE (a container image with pmsm on its PATH)",
                 )
             })?;
             if src.path.is_some() {
                 let doc = pmsm_scenario::Document::parse(&src.name, &src.text)
-                    .map_err(|e| CliError::input(e.to_string()))?;
+                    .map_err(|e| CliError::usage(e.to_string()))?;
                 let base = doc.get(&[pmsm_scenario::path::key("base")]);
                 let base = base.and_then(|v| v.as_str()).unwrap_or("");
                 if pmsm_scenario::builtin::is_file_reference(base) {
-                    return Err(CliError::input(format!(
+                    return Err(CliError::usage(format!(
                         "{}: `base` = \"{base}\" is a file; the Kubernetes manifest carries only \
                          the spec (in a ConfigMap): use a built-in base scenario, or an image \
                          that holds both files",
@@ -163,7 +163,7 @@ pub fn plan(action: &SweepAction) -> Result<()> {
         }
     };
     // Slurm opens the tasks' log files before they run: their directory must exist.
-    crate::output::create_dir(&if *emit == EmitKind::Slurm {
+    pmsm_output::create_dir(&if *emit == EmitKind::Slurm {
         dir.join("logs")
     } else {
         dir.clone()
@@ -187,11 +187,11 @@ fn make_executable(p: &Path) -> Result<()> {
     {
         use std::os::unix::fs::PermissionsExt;
         let mut perm = std::fs::metadata(p)
-            .map_err(|e| CliError::run(format!("{}: {e}", p.display())))?
+            .map_err(|e| CliError::failed(format!("{}: {e}", p.display())))?
             .permissions();
         perm.set_mode(perm.mode() | 0o111);
         std::fs::set_permissions(p, perm)
-            .map_err(|e| CliError::run(format!("{}: {e}", p.display())))?;
+            .map_err(|e| CliError::failed(format!("{}: {e}", p.display())))?;
     }
     #[cfg(not(unix))]
     let _ = p;

@@ -354,7 +354,7 @@ fn run_writes_the_contract_files() {
         let mut lines = csv.lines();
         assert_eq!(
             lines.next().unwrap(),
-            "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque"
+            "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,u_eq,u_sw,u_ks"
         );
         let rows: Vec<&str> = lines.collect();
         // Row k at t = k·T_s for k = 0 … n − 1, n = 1 s / 100 µs.
@@ -385,7 +385,7 @@ fn drive_csv_has_the_drive_columns() {
     let csv = std::fs::read_to_string(out.join("fig3-drive/adaptive.csv")).unwrap();
     assert_eq!(
         csv.lines().next().unwrap(),
-        "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,id,ud,uq,theta_meas,omega_meas"
+        "t,theta_ref,theta,omega,iq_ref,iq,s,e_hat,omega_ref,load_torque,id,ud,uq,theta_meas,omega_meas,u_eq,u_sw,u_ks"
     );
     // The drive clips every command to 11.1 A.
     for line in csv.lines().skip(1) {
@@ -439,11 +439,15 @@ fn summary_has_five_computed_claims() {
         .lines()
         .filter(|l| l.starts_with("| ") && l.chars().nth(2).is_some_and(|c| c.is_ascii_digit()))
         .collect();
-    assert_eq!(rows.len(), 5, "{md}");
-    for r in rows {
+    // The verdicts (one line per claim, with its key number), then the folded table with
+    // the criteria and the full values: five claims each.
+    assert_eq!(rows.len(), 10, "{md}");
+    for (i, r) in rows.iter().enumerate() {
+        assert!(r.starts_with(&format!("| {} |", i % 5 + 1)), "{r}");
         let verdicts = r.matches("| holds |").count() + r.matches("| does not hold |").count();
         assert_eq!(verdicts, 2, "claim row without two verdicts: {r}");
     }
+    assert!(md.contains("**Criteria and full measured values**"));
     assert!(md.contains("## Metrics: the figures (with friction)"));
 }
 
@@ -453,6 +457,11 @@ fn report_is_self_contained_with_assumptions() {
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.matches("<svg").count() >= 5, "figures not inlined");
     assert!(html.contains("The paper&#39;s controllers in a real drive"));
+    // It reads like a report: the figures come first, then the verdicts; the criteria and
+    // the full values are folded away.
+    let first_figure = html.find("<figure").unwrap();
+    assert!(first_figure < html.find("<table").unwrap(), "a table comes before the figures");
+    assert!(html.contains("<details>\n<summary>Criteria and full measured values</summary>"));
     for needle in ["Assumptions", "2000 A", "K₃ s does", "WITH friction", "Pole pairs P = 2"] {
         assert!(html.contains(needle), "report lacks {needle:?}");
     }
