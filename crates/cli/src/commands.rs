@@ -8,9 +8,10 @@ use serde_json::{Map, Value};
 use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
-use crate::scenario::{load_builtin, load_file, slug};
+use crate::scenario::{load_builtin, load_file};
 use pmsm_output::{create_dir, write_atomic};
 use pmsm_output::{Block, Report, Section, Table};
+use pmsm_sim::file_stem;
 
 /// Prints to stdout; a closed pipe (`pmsm ... | head`) is not an error worth a panic.
 pub fn print(text: &str) {
@@ -138,7 +139,7 @@ pub fn json_text(v: &Value) -> Result<String> {
 pub fn run(args: &RunArgs) -> Result<()> {
     let loaded = load_file(&args.scenario, &args.set.set)?;
     let cfg = loaded.config();
-    let id = slug(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
+    let id = file_stem(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
     let head = cfg.description.split(';').next().unwrap_or("").trim();
     let title = if head.is_empty() { cfg.name.clone() } else { head.to_string() };
     let run = simulate(&loaded, &id, &title)?;

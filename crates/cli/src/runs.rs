@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::csv::{to_csv, Column};
 use crate::error::Result;
 use crate::plot::{render_png, render_svg, Figure, Panel, Series};
-use crate::scenario::{sim_error, slug, Loaded};
+use crate::scenario::{sim_error, Loaded};
 use pmsm_output::PALETTE;
 use pmsm_output::{create_dir, write_atomic};
 
@@ -19,7 +19,7 @@ pub struct ControllerRun {
     /// The controller's name in the scenario.
     pub name: String,
     /// Its file-name form.
-    pub slug: String,
+    pub stem: String,
     /// The trace (every sample unless `output.decimation` says otherwise).
     pub trace: Trace,
     /// The metrics (over every sample).
@@ -63,7 +63,7 @@ pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
             let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| {
                 sim_error(&loaded.doc, e).context(format!("(scenario `{id}`, controller `{name}`)"))
             })?;
-            Ok(ControllerRun { slug: slug(&name), name, trace, metrics })
+            Ok(ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics })
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(ScenarioRun { id: id.to_string(), title: title.to_string(), config: cfg.clone(), runs })
@@ -150,7 +150,7 @@ pub fn write_scenario(root: &Path, run: &ScenarioRun, plots: bool) -> Result<Wri
     let csvs: Vec<(String, String)> = run
         .runs
         .par_iter()
-        .map(|r| (format!("{}.csv", r.slug), to_csv(&csv_columns(&r.trace, drive))))
+        .map(|r| (format!("{}.csv", r.stem), to_csv(&csv_columns(&r.trace, drive))))
         .collect();
     let mut written = Written::default();
     for (name, text) in &csvs {

@@ -34,11 +34,6 @@ pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded> {
     Ok(loaded)
 }
 
-/// A file-name-safe form of a controller or scenario name ([`pmsm_sim::file_stem`]).
-pub fn slug(name: &str) -> String {
-    pmsm_sim::file_stem(name)
-}
-
 /// Traces are kept in memory (≈ 240 B per row and controller) until they are written: a
 /// scenario whose traces would exceed this many rows per controller is refused, naming
 /// `output.decimation`, instead of exhausting memory.
@@ -68,14 +63,6 @@ pub fn check_trace_size(loaded: &Loaded) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn slugs_are_file_names() {
-        assert_eq!(slug("P-PI"), "p-pi");
-        assert_eq!(slug("adaptive two-phase (K3=5)"), "adaptive-two-phase-k3-5");
-        assert_eq!(slug("../x"), "x");
-        assert_eq!(slug("///"), "unnamed");
-    }
 
     #[test]
     fn unknown_builtin_is_an_input_error_listing_the_names() {

@@ -27,7 +27,7 @@ fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
         Some(p) => p.file_stem().map_or("spec".into(), |s| s.to_string_lossy().into_owned()),
         None => reference.to_string(),
     };
-    Ok(Spec { source, stem: crate::scenario::slug(&stem) })
+    Ok(Spec { source, stem: pmsm_sim::file_stem(&stem) })
 }
 
 /// `pmsm sweep` and `pmsm sweep merge`.

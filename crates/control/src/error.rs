@@ -61,7 +61,6 @@ impl fmt::Display for ConfigError {
 impl core::error::Error for ConfigError {}
 
 /// Validation helpers used by every `new(config, ts)`.
-#[allow(dead_code)] // some helpers are used by only some controllers
 pub(crate) mod check {
     use super::{ConfigError, ConfigErrorKind};
     use crate::Real;

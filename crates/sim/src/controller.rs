@@ -276,6 +276,8 @@ mod tests {
         assert_eq!(file_stem("P-PI"), "p-pi");
         assert_eq!(file_stem("adaptive two-phase (K3=5)"), "adaptive-two-phase-k3-5");
         assert_eq!(file_stem("¿?"), "unnamed");
+        assert_eq!(file_stem("../x"), "x");
+        assert_eq!(file_stem("///"), "unnamed");
         let cfg = crate::SimConfig {
             controllers: vec![
                 ControllerConfig::new("A b", ControllerLaw::Pid(PidConfig::default())),

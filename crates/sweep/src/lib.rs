@@ -159,7 +159,7 @@ pub fn merge(
     exec::merge(shard_dirs, out_dir, no_plots)
 }
 
-/// Validates a spec without running it (for `pmsm sweep --check` or `validate`).
+/// Reads and validates a spec without running anything: the [`Plan`] a run would follow.
 pub fn check(
     spec_source: &str,
     spec_name: &str,

@@ -43,7 +43,7 @@ pub use error::TuneError;
 pub use problem::Problem;
 
 use crate::de::Stop;
-use crate::output::{markdown, num, Side};
+use crate::output::{markdown, round_trip, Side};
 use crate::plot::{Panel, Series};
 use pmsm_output::write_atomic;
 use pmsm_output::PALETTE;
@@ -225,7 +225,7 @@ pub fn tune(
         problem.spec.controller, s_start.objective, s_best.objective
     );
     for (p, (a, b)) in paths.iter().zip(start.iter().zip(&best)) {
-        let _ = writeln!(text, "#   {p}: {} -> {}", num(*a), num(*b));
+        let _ = writeln!(text, "#   {p}: {} -> {}", round_trip(*a), round_trip(*b));
     }
     text.push_str(&doc.to_toml());
     verify_tuned(&problem, &text, &best)?;
@@ -243,12 +243,12 @@ pub fn tune(
             "{},{},{},{},{}",
             h.eval,
             h.generation,
-            num(h.objective),
-            num(h.best),
+            round_trip(h.objective),
+            round_trip(h.best),
             h.failed_samples
         );
         for g in &h.gains {
-            let _ = write!(csv, ",{}", num(*g));
+            let _ = write!(csv, ",{}", round_trip(*g));
         }
         csv.push('\n');
     }

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::objective::{Cost, Outcome};
 
 /// Shortest round-trip formatting of a float (`{}` of f64 round-trips in Rust).
-pub fn num(x: f64) -> String {
+pub fn round_trip(x: f64) -> String {
     format!("{x}")
 }
 
@@ -117,7 +117,7 @@ type Row = (&'static str, fn(&Side) -> Option<f64>);
 pub fn markdown(title: &str, start: &Side, tuned: &Side, notes: &[String]) -> String {
     let mut s = format!("# {title}\n\n| | start | tuned |\n|---|---:|---:|\n");
     for ((k, a), (_, b)) in start.gains.iter().zip(&tuned.gains) {
-        let _ = writeln!(s, "| `{k}` | {} | {} |", num(*a), num(*b));
+        let _ = writeln!(s, "| `{k}` | {} | {} |", round_trip(*a), round_trip(*b));
     }
     let _ = writeln!(s, "| **objective J** | {:.6} | {:.6} |", start.objective, tuned.objective);
     let rows: [Row; 13] = [
