@@ -260,14 +260,68 @@ pub fn load(
         return Err(loc.err(&[key("runs")], "must be an integer >= 1, got 0"));
     }
 
-    // Base scenario: a built-in name, or a path relative to the spec file.
+    let base = load_base(&loc, &raw, spec_path)?;
+    let selected = select_controllers(&loc, &raw.controllers, &base.cfg)?;
+    let controllers: Vec<String> = selected
+        .iter()
+        .filter_map(|&c| base.cfg.controllers.get(c).map(|c| c.name.clone()))
+        .collect();
+    let mut vary: Vec<Vary> = Vec::new();
+    for (k, v) in raw.vary.iter().enumerate() {
+        let parsed = parse_vary(&loc, k, v, &base.nominal, &vary)?;
+        vary.push(parsed);
+    }
+    let (grid_paths, grid_segs) = parse_grid(&loc, &raw.grid)?;
+    let (grid_labels, docs) = expand_grid(&loc, &raw.grid, &grid_segs, &base.nominal, &selected)?;
+    check_extremes(&loc, &vary, &docs)?;
+    let pass = parse_pass(&loc, &raw.pass)?;
+    let scatter = parse_plots(&loc, &raw.plots, &vary)?;
+    let base_text = base.text;
+
+    let fingerprint = fnv1a(&[
+        spec_source.as_bytes(),
+        base_text.as_bytes(),
+        &runs.to_le_bytes(),
+        &seed.to_le_bytes(),
+    ]);
+    Ok(Plan {
+        name: if raw.name.is_empty() { spec_name.to_string() } else { raw.name },
+        description: raw.description,
+        runs,
+        seed,
+        vary,
+        grid_paths,
+        grid_labels,
+        controllers,
+        docs,
+        pass,
+        scatter,
+        fingerprint,
+    })
+}
+
+/// The base scenario after the spec's `[set]` overrides, validated, and its nominal document
+/// (every field explicit, so relative variations have a nominal value even where the base
+/// file relies on a default).
+struct Base {
+    /// The base scenario's text (for the fingerprint).
+    text: String,
+    /// Its configuration.
+    cfg: SimConfig,
+    /// Its nominal document.
+    nominal: Table,
+}
+
+/// Reads the base scenario (a built-in name, or a path relative to the spec file), applies
+/// `[set]` and validates it.
+fn load_base(loc: &Document, raw: &RawSpec, spec_path: Option<&Path>) -> Result<Base, SweepError> {
     let base_key = [key("base")];
     let source = pmsm_scenario::open(Kind::Scenario, &raw.base, spec_path.and_then(Path::parent))
         .map_err(|m| loc.err(&base_key, format!("base scenario: {m}")))?;
     let base_text = source.text;
     let mut base = Document::parse(&source.name, &base_text)?;
     let mut sets = Vec::new();
-    flatten_set(&mut Vec::new(), &mut vec![key("set")], &raw.set, &mut sets, &loc)?;
+    flatten_set(&mut Vec::new(), &mut vec![key("set")], &raw.set, &mut sets, loc)?;
     for (p, sp, v) in &sets {
         base.set(p, v.clone()).map_err(|m| loc.err(sp, m))?;
     }
@@ -286,13 +340,25 @@ pub fn load(
     if cfg.controllers.is_empty() {
         return Err(base.err(&[], "the base scenario has no [[controllers]]"));
     }
-    // The controllers to run, as indices into the base scenario's list (grid paths such as
-    // `controllers[3].k` use the base scenario's indices, whatever the subset).
+    let nominal = Table::try_from(&cfg)
+        .map_err(|e| base.err(&[], format!("cannot re-serialise the scenario: {e}")))?;
+
+    Ok(Base { text: base_text, cfg, nominal })
+}
+
+/// The controllers to run, as indices into the base scenario's list (grid paths such as
+/// `controllers[3].k` use the base scenario's indices, whatever the subset); all of them if
+/// the spec names none.
+fn select_controllers(
+    loc: &Document,
+    names: &[String],
+    cfg: &SimConfig,
+) -> Result<Vec<usize>, SweepError> {
     let mut selected: Vec<usize> = Vec::new();
-    if raw.controllers.is_empty() {
+    if names.is_empty() {
         selected.extend(0..cfg.controllers.len());
     }
-    for (i, name) in raw.controllers.iter().enumerate() {
+    for (i, name) in names.iter().enumerate() {
         let at = [key("controllers"), Seg::Index(i)];
         let c = cfg.controllers.iter().position(|c| c.name == *name).ok_or_else(|| {
             let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
@@ -309,127 +375,123 @@ pub fn load(
         }
         selected.push(c);
     }
-    let controllers: Vec<String> =
-        selected.iter().filter_map(|&c| cfg.controllers.get(c).map(|c| c.name.clone())).collect();
-    // The nominal document: every field explicit, so relative variations have a nominal
-    // value even where the base file relies on a default.
-    let nominal = Table::try_from(&cfg)
-        .map_err(|e| base.err(&[], format!("cannot re-serialise the scenario: {e}")))?;
+    Ok(selected)
+}
 
-    // Uncertain parameters.
-    let mut vary: Vec<Vary> = Vec::new();
-    for (k, v) in raw.vary.iter().enumerate() {
-        let at = |f: &str| vec![key("vary"), Seg::Index(k), key(f)];
-        let texts: Vec<(String, Vec<Seg>)> = match (&v.path, &v.paths) {
-            (Some(p), None) => vec![(p.clone(), at("path"))],
-            (None, Some(ps)) if !ps.is_empty() => ps
-                .iter()
-                .enumerate()
-                .map(|(j, p)| {
-                    (p.clone(), vec![key("vary"), Seg::Index(k), key("paths"), Seg::Index(j)])
-                })
-                .collect(),
-            _ => {
+/// One `[[vary]]` entry (index `k`), checked against the nominal document and the entries
+/// before it (`earlier`).
+fn parse_vary(
+    loc: &Document,
+    k: usize,
+    v: &RawVary,
+    nominal: &Table,
+    earlier: &[Vary],
+) -> Result<Vary, SweepError> {
+    let at = |f: &str| vec![key("vary"), Seg::Index(k), key(f)];
+    let texts: Vec<(String, Vec<Seg>)> = match (&v.path, &v.paths) {
+        (Some(p), None) => vec![(p.clone(), at("path"))],
+        (None, Some(ps)) if !ps.is_empty() => ps
+            .iter()
+            .enumerate()
+            .map(|(j, p)| {
+                (p.clone(), vec![key("vary"), Seg::Index(k), key("paths"), Seg::Index(j)])
+            })
+            .collect(),
+        _ => {
+            return Err(loc.err(
+                &[key("vary"), Seg::Index(k)],
+                "give exactly one of `path` (a key path) or `paths` (a non-empty list)",
+            ))
+        }
+    };
+    let mut paths = Vec::new();
+    let mut nominals = Vec::new();
+    for (text, sp) in &texts {
+        let p = parse_path(text).ok_or_else(|| {
+            loc.err(sp, format!("`{text}` is not a key path (expected e.g. `motor.j`)"))
+        })?;
+        if !is_plant_path(&p) {
+            return Err(loc.err(sp, format!(
+                "`{text}` is not a plant parameter: the controllers keep their nominal models, only the plant varies \
+                 (motor.*, friction.*, load.*, initial.*, events[i].action.value|factor, current.v_dc); sweep controller gains with [[grid]]"
+            )));
+        }
+        let nominal_v = match get(nominal, &p) {
+            Some(Value::Float(x)) => *x,
+            Some(other) => {
                 return Err(loc.err(
-                    &[key("vary"), Seg::Index(k)],
-                    "give exactly one of `path` (a key path) or `paths` (a non-empty list)",
+                    sp,
+                    format!(
+                        "`{text}` is a {} in the scenario, not a real number",
+                        other.type_str()
+                    ),
+                ))
+            }
+            None => {
+                return Err(loc.err(
+                    sp,
+                    format!("`{text}` is not a value of the base scenario (with its defaults)"),
                 ))
             }
         };
-        let mut paths = Vec::new();
-        let mut nominals = Vec::new();
-        for (text, sp) in &texts {
-            let p = parse_path(text).ok_or_else(|| {
-                loc.err(sp, format!("`{text}` is not a key path (expected e.g. `motor.j`)"))
-            })?;
-            if !is_plant_path(&p) {
-                return Err(loc.err(sp, format!(
-                    "`{text}` is not a plant parameter: the controllers keep their nominal models, only the plant varies \
-                     (motor.*, friction.*, load.*, initial.*, events[i].action.value|factor, current.v_dc); sweep controller gains with [[grid]]"
-                )));
-            }
-            let nominal_v = match get(&nominal, &p) {
-                Some(Value::Float(x)) => *x,
-                Some(other) => {
-                    return Err(loc.err(
-                        sp,
-                        format!(
-                            "`{text}` is a {} in the scenario, not a real number",
-                            other.type_str()
-                        ),
-                    ))
-                }
-                None => {
-                    return Err(loc.err(
-                        sp,
-                        format!("`{text}` is not a value of the base scenario (with its defaults)"),
-                    ))
-                }
-            };
-            if v.mode == Mode::Relative && nominal_v == 0.0 {
-                return Err(loc.err(&at("mode"), format!("`{text}` is 0 in the base scenario, so a relative variation is always 0; use mode = \"absolute\"")));
-            }
-            if vary.iter().any(|o| o.paths.contains(&p)) || paths.contains(&p) {
-                return Err(loc.err(sp, format!("`{text}` is varied twice")));
-            }
-            paths.push(p);
-            nominals.push(nominal_v);
+        if v.mode == Mode::Relative && nominal_v == 0.0 {
+            return Err(loc.err(&at("mode"), format!("`{text}` is 0 in the base scenario, so a relative variation is always 0; use mode = \"absolute\"")));
         }
-        for (f, x) in [("low", v.low), ("high", v.high)] {
-            if !x.is_finite() {
-                return Err(loc.err(&at(f), format!("must be a finite number, got {x}")));
-            }
+        if earlier.iter().any(|o| o.paths.contains(&p)) || paths.contains(&p) {
+            return Err(loc.err(sp, format!("`{text}` is varied twice")));
         }
-        if !(v.low <= v.high) {
-            return Err(loc.err(&at("high"), format!("must be >= low = {}, got {}", v.low, v.high)));
-        }
-        let dist = match v.dist {
-            DistKind::Uniform => {
-                for (f, x) in [("mean", v.mean), ("sd", v.sd)] {
-                    if x.is_some() {
-                        return Err(loc.err(&at(f), "applies to dist = \"normal\" only"));
-                    }
-                }
-                Dist::Uniform { low: v.low, high: v.high }
-            }
-            DistKind::Normal => {
-                let mean = v.mean.ok_or_else(|| {
-                    loc.err(
-                        &[key("vary"), Seg::Index(k)],
-                        "dist = \"normal\" needs `mean` and `sd`",
-                    )
-                })?;
-                let sd = v.sd.ok_or_else(|| {
-                    loc.err(
-                        &[key("vary"), Seg::Index(k)],
-                        "dist = \"normal\" needs `mean` and `sd`",
-                    )
-                })?;
-                if !mean.is_finite() {
-                    return Err(
-                        loc.err(&at("mean"), format!("must be a finite number, got {mean}"))
-                    );
-                }
-                if !(sd > 0.0 && sd.is_finite()) {
-                    return Err(loc.err(&at("sd"), format!("must be > 0 and finite, got {sd}")));
-                }
-                Dist::Normal { mean, sd, low: v.low, high: v.high }
-            }
-        };
-        let name = v
-            .name
-            .clone()
-            .unwrap_or_else(|| texts.first().map(|t| t.0.clone()).unwrap_or_default());
-        if vary.iter().any(|o| o.name == name) {
-            return Err(loc.err(&at("name"), format!("column name `{name}` is used twice")));
-        }
-        vary.push(Vary { name, paths, nominal: nominals, mode: v.mode, dist });
+        paths.push(p);
+        nominals.push(nominal_v);
     }
+    for (f, x) in [("low", v.low), ("high", v.high)] {
+        if !x.is_finite() {
+            return Err(loc.err(&at(f), format!("must be a finite number, got {x}")));
+        }
+    }
+    if !(v.low <= v.high) {
+        return Err(loc.err(&at("high"), format!("must be >= low = {}, got {}", v.low, v.high)));
+    }
+    let dist = match v.dist {
+        DistKind::Uniform => {
+            for (f, x) in [("mean", v.mean), ("sd", v.sd)] {
+                if x.is_some() {
+                    return Err(loc.err(&at(f), "applies to dist = \"normal\" only"));
+                }
+            }
+            Dist::Uniform { low: v.low, high: v.high }
+        }
+        DistKind::Normal => {
+            let mean = v.mean.ok_or_else(|| {
+                loc.err(&[key("vary"), Seg::Index(k)], "dist = \"normal\" needs `mean` and `sd`")
+            })?;
+            let sd = v.sd.ok_or_else(|| {
+                loc.err(&[key("vary"), Seg::Index(k)], "dist = \"normal\" needs `mean` and `sd`")
+            })?;
+            if !mean.is_finite() {
+                return Err(loc.err(&at("mean"), format!("must be a finite number, got {mean}")));
+            }
+            if !(sd > 0.0 && sd.is_finite()) {
+                return Err(loc.err(&at("sd"), format!("must be > 0 and finite, got {sd}")));
+            }
+            Dist::Normal { mean, sd, low: v.low, high: v.high }
+        }
+    };
+    let name =
+        v.name.clone().unwrap_or_else(|| texts.first().map(|t| t.0.clone()).unwrap_or_default());
+    if earlier.iter().any(|o| o.name == name) {
+        return Err(loc.err(&at("name"), format!("column name `{name}` is used twice")));
+    }
+    Ok(Vary { name, paths, nominal: nominals, mode: v.mode, dist })
+}
 
-    // Grid.
+/// The `[[grid]]` paths: their text form and parsed form, in spec order.
+fn parse_grid(
+    loc: &Document,
+    grid: &[RawGrid],
+) -> Result<(Vec<String>, Vec<Vec<Seg>>), SweepError> {
     let mut grid_paths = Vec::new();
     let mut grid_segs = Vec::new();
-    for (j, g) in raw.grid.iter().enumerate() {
+    for (j, g) in grid.iter().enumerate() {
         let sp = vec![key("grid"), Seg::Index(j), key("path")];
         let p = parse_path(&g.path).ok_or_else(|| {
             loc.err(
@@ -456,8 +518,20 @@ pub fn load(
         grid_paths.push(format_path(&p));
         grid_segs.push(p);
     }
-    let n_grid: usize = raw
-        .grid
+    Ok((grid_paths, grid_segs))
+}
+
+/// Every grid point (mixed radix, last grid fastest): its labels and, per selected
+/// controller, the scenario document to run; each point must be a valid scenario.
+#[allow(clippy::type_complexity)]
+fn expand_grid(
+    loc: &Document,
+    grid: &[RawGrid],
+    grid_segs: &[Vec<Seg>],
+    nominal: &Table,
+    selected: &[usize],
+) -> Result<(Vec<Vec<String>>, Vec<Table>), SweepError> {
+    let n_grid: usize = grid
         .iter()
         .map(|g| g.values.len())
         .try_fold(1usize, |a, n| a.checked_mul(n))
@@ -466,12 +540,12 @@ pub fn load(
         return Err(loc.err(&[key("grid")], format!("{n_grid} grid points; at most 100000")));
     }
     let mut grid_labels = Vec::with_capacity(n_grid);
-    let mut docs = Vec::with_capacity(n_grid * controllers.len());
+    let mut docs = Vec::with_capacity(n_grid * selected.len());
     for gi in 0..n_grid {
         // Mixed radix, last grid fastest.
         let mut rem = gi;
-        let mut choice = vec![0usize; raw.grid.len()];
-        for (j, g) in raw.grid.iter().enumerate().rev() {
+        let mut choice = vec![0usize; grid.len()];
+        for (j, g) in grid.iter().enumerate().rev() {
             if let Some(c) = choice.get_mut(j) {
                 *c = rem % g.values.len();
             }
@@ -479,7 +553,7 @@ pub fn load(
         }
         let mut doc = nominal.clone();
         let mut labels = Vec::new();
-        for (j, g) in raw.grid.iter().enumerate() {
+        for (j, g) in grid.iter().enumerate() {
             let vi = choice.get(j).copied().unwrap_or(0);
             let vp = vec![key("grid"), Seg::Index(j), key("values"), Seg::Index(vi)];
             let value = g.values.get(vi).cloned().unwrap_or(Value::Boolean(false));
@@ -521,7 +595,7 @@ pub fn load(
             Some(Value::Array(a)) => a.clone(),
             _ => Vec::new(),
         };
-        for &c in &selected {
+        for &c in selected {
             let mut d = doc.clone();
             d.insert("controllers".into(), Value::Array(all.get(c).cloned().into_iter().collect()));
             docs.push(d);
@@ -529,8 +603,12 @@ pub fn load(
         grid_labels.push(labels);
     }
 
-    // The extremes of each parameter must give a valid plant (others nominal), and so must
-    // all parameters at their low ends together and at their high ends together.
+    Ok((grid_labels, docs))
+}
+
+/// The extremes of each parameter must give a valid plant (others nominal), and so must
+/// all parameters at their low ends together and at their high ends together.
+fn check_extremes(loc: &Document, vary: &[Vary], docs: &[Table]) -> Result<(), SweepError> {
     let check_at = |which: &[(usize, bool)]| -> Result<(), (usize, bool, String)> {
         let mut d = docs.first().cloned().unwrap_or_default();
         for &(k, hi) in which {
@@ -577,9 +655,13 @@ pub fn load(
         }
     }
 
-    // Pass/fail spec.
+    Ok(())
+}
+
+/// The `[pass]` bounds as (metric index, upper bound), in metric order.
+fn parse_pass(loc: &Document, pass_table: &Table) -> Result<Vec<(usize, f64)>, SweepError> {
     let mut pass = Vec::new();
-    for (name, v) in &raw.pass {
+    for (name, v) in pass_table {
         let sp = [key("pass"), key(name)];
         let m = metric_index(name).ok_or_else(|| {
             loc.err(&sp, format!("unknown metric `{name}`; expected one of {}", METRICS.join(", ")))
@@ -601,8 +683,17 @@ pub fn load(
     }
     pass.sort_by_key(|&(m, _)| m);
 
-    // Plots.
-    let scatter_y = match &raw.plots.scatter_y {
+    Ok(pass)
+}
+
+/// The scatter plot's axes: (varied parameter index, metric index), `None` without a
+/// varied parameter.
+fn parse_plots(
+    loc: &Document,
+    plots: &RawPlots,
+    vary: &[Vary],
+) -> Result<Option<(usize, usize)>, SweepError> {
+    let scatter_y = match &plots.scatter_y {
         Some(n) => metric_index(n).ok_or_else(|| {
             loc.err(
                 &[key("plots"), key("scatter_y")],
@@ -611,7 +702,7 @@ pub fn load(
         })?,
         None => 0,
     };
-    let scatter_x = match &raw.plots.scatter_x {
+    let scatter_x = match &plots.scatter_x {
         Some(n) => Some(vary.iter().position(|v| v.name == *n).ok_or_else(|| {
             let names: Vec<&str> = vary.iter().map(|v| v.name.as_str()).collect();
             loc.err(
@@ -622,24 +713,131 @@ pub fn load(
         None => (!vary.is_empty()).then_some(0),
     };
 
-    let fingerprint = fnv1a(&[
-        spec_source.as_bytes(),
-        base_text.as_bytes(),
-        &runs.to_le_bytes(),
-        &seed.to_le_bytes(),
-    ]);
-    Ok(Plan {
-        name: if raw.name.is_empty() { spec_name.to_string() } else { raw.name },
-        description: raw.description,
-        runs,
-        seed,
-        vary,
-        grid_paths,
-        grid_labels,
-        controllers,
-        docs,
-        pass,
-        scatter: scatter_x.map(|x| (x, scatter_y)),
-        fingerprint,
-    })
+    Ok(scatter_x.map(|x| (x, scatter_y)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(spec: &str) -> Result<Plan, SweepError> {
+        load(spec, "t.toml", None, None, None)
+    }
+
+    fn spec_error(spec: &str) -> LocatedError {
+        match plan(spec) {
+            Err(SweepError::Spec(l)) => l,
+            other => panic!("expected a spec error, got {other:?}"),
+        }
+    }
+
+    const HEAD: &str = "base = \"fig3\"\nruns = 3\nseed = 1\n";
+
+    #[test]
+    fn a_minimal_spec_runs_every_controller_of_the_base() {
+        let p = plan(HEAD).unwrap();
+        assert_eq!((p.runs, p.seed, p.name.as_str()), (3, 1, "t.toml"));
+        assert_eq!(p.controllers, ["P-PI", "CVSC", "two-phase", "adaptive"]);
+        assert_eq!((p.n_grid(), p.docs.len()), (1, 4));
+        assert!(p.vary.is_empty() && p.scatter.is_none() && p.pass.is_empty());
+    }
+
+    #[test]
+    fn controllers_are_selected_by_name_and_checked() {
+        let p = plan(&format!("{HEAD}controllers = [\"adaptive\", \"CVSC\"]\n")).unwrap();
+        assert_eq!(p.controllers, ["adaptive", "CVSC"]);
+        let e = spec_error(&format!("{HEAD}controllers = [\"adaptive\", \"PID\"]\n"));
+        assert_eq!(e.path, "controllers[1]");
+        assert!(e.message.contains("P-PI, CVSC, two-phase, adaptive"), "{e}");
+        let e = spec_error(&format!("{HEAD}controllers = [\"CVSC\", \"CVSC\"]\n"));
+        assert!(e.message.contains("listed twice"), "{e}");
+    }
+
+    #[test]
+    fn a_relative_vary_takes_its_nominal_from_the_base_with_defaults() {
+        let spec = format!(
+            "{HEAD}[[vary]]\npath = \"motor.j\"\nmode = \"relative\"\ndist = \"uniform\"\nlow = -0.5\nhigh = 0.5\n"
+        );
+        let p = plan(&spec).unwrap();
+        let v = &p.vary[0];
+        let j = pmsm_sim::MotorParams::table1().j;
+        assert_eq!((v.name.as_str(), v.nominal.as_slice()), ("motor.j", &[j][..]));
+        // value = nominal·(1 + x) at both ends.
+        assert_eq!((v.value(0, -0.5), v.value(0, 0.5)), (0.5 * j, 1.5 * j));
+        assert_eq!(p.scatter, Some((0, 0)), "defaults: the first parameter against IAE");
+    }
+
+    #[test]
+    fn vary_errors_name_the_field() {
+        let vary = |body: &str| {
+            let dist = if body.contains("dist") { "" } else { "dist = \"uniform\"\n" };
+            format!("{HEAD}[[vary]]\nmode = \"absolute\"\n{dist}{body}")
+        };
+        let cases = [
+            (
+                "path = \"controllers[0].k\"\nlow = 0.0\nhigh = 1.0\n",
+                "vary[0].path",
+                "not a plant parameter",
+            ),
+            ("path = \"motor.j\"\nlow = 1.0\nhigh = 0.5\n", "vary[0].high", "must be >= low"),
+            (
+                "path = \"motor.j\"\npaths = [\"motor.b\"]\nlow = 0.0\nhigh = 1.0\n",
+                "vary[0]",
+                "exactly one of",
+            ),
+            (
+                "path = \"motor.j\"\ndist = \"normal\"\nlow = 0.0\nhigh = 1.0\n",
+                "vary[0]",
+                "needs `mean` and `sd`",
+            ),
+            (
+                "path = \"motor.j\"\nlow = 0.0\nhigh = 1.0\nmean = 0.1\n",
+                "vary[0].mean",
+                "normal\" only",
+            ),
+        ];
+        for (body, path, needle) in cases {
+            let e = spec_error(&vary(body));
+            assert_eq!(e.path, path, "{e}");
+            assert!(e.message.contains(needle), "{e}");
+        }
+        // The same parameter twice, across entries.
+        let twice = format!(
+            "{HEAD}{v}{v}",
+            v = "[[vary]]\npath = \"motor.j\"\nmode = \"relative\"\ndist = \"uniform\"\nlow = 0.0\nhigh = 0.1\n"
+        );
+        assert!(spec_error(&twice).message.contains("varied twice"));
+    }
+
+    #[test]
+    fn the_grid_is_a_cartesian_product_last_fastest() {
+        let spec = format!(
+            "{HEAD}controllers = [\"adaptive\"]\n[[grid]]\npath = \"controllers[3].k\"\nvalues = [1.0, 2.0]\n\
+             [[grid]]\npath = \"controllers[3].c\"\nvalues = [50.0, 100.0, 200.0]\n"
+        );
+        let p = plan(&spec).unwrap();
+        assert_eq!(p.grid_paths, ["controllers[3].k", "controllers[3].c"]);
+        let labels: Vec<String> = p.grid_labels.iter().map(|l| l.join(" ")).collect();
+        assert_eq!(
+            labels,
+            ["1.0 50.0", "1.0 100.0", "1.0 200.0", "2.0 50.0", "2.0 100.0", "2.0 200.0"]
+        );
+        assert_eq!(p.docs.len(), 6, "one document per grid point and selected controller");
+        // Each document holds only the selected controller, with that point's gains.
+        let c = |d: &Table, f: &str| d["controllers"][0][f].as_float().unwrap();
+        assert_eq!((c(&p.docs[4], "k"), c(&p.docs[4], "c")), (2.0, 100.0));
+        let e = spec_error(&format!("{HEAD}[[grid]]\npath = \"motor.j\"\nvalues = [1.0]\n"));
+        assert_eq!(e.path, "grid[0].path");
+    }
+
+    #[test]
+    fn pass_bounds_and_plots_are_checked() {
+        let p = plan(&format!("{HEAD}[pass]\niae = 0.5\nsettling_time = 1\n")).unwrap();
+        let names: Vec<(&str, f64)> = p.pass.iter().map(|&(m, x)| (METRICS[m], x)).collect();
+        assert!(names.contains(&("iae", 0.5)) && names.contains(&("settling_time", 1.0)));
+        assert_eq!(spec_error(&format!("{HEAD}[pass]\nnope = 1.0\n")).path, "pass.nope");
+        assert_eq!(spec_error(&format!("{HEAD}[pass]\niae = -1.0\n")).path, "pass.iae");
+        let e = spec_error(&format!("{HEAD}[plots]\nscatter_x = \"motor.j\"\n"));
+        assert_eq!(e.path, "plots.scatter_x", "no varied parameter of that name");
+    }
 }
