@@ -165,225 +165,11 @@ impl Problem {
             )
         })?;
 
-        // Gains.
-        if spec.gains.is_empty() {
-            return Err(at("gains", "at least one [[gains]] table is required"));
-        }
-        let mut gains: Vec<Gain> = Vec::new();
-        for (i, g) in spec.gains.iter().enumerate() {
-            let p = |f: &str| format!("gains[{i}].{f}");
-            let path = parse_path(&g.path).ok_or_else(|| {
-                at(
-                    &p("path"),
-                    &format!("`{}` is not a key path (e.g. `controllers[{controller}].k`)", g.path),
-                )
-            })?;
-            // A gain is a key of the tuned controller: tuning plant or reference values would
-            // make the before/after comparison meaningless (sweeps vary the plant).
-            match path.as_slice() {
-                [Seg::Key(k), Seg::Index(j), _, ..] if k == "controllers" && *j == controller => {}
-                [Seg::Key(k), Seg::Index(j), ..] if k == "controllers" => {
-                    return Err(at(&p("path"), &format!(
-                        "`{}` belongs to controller {j}, but the tuned controller `{}` is controllers[{controller}]",
-                        g.path, spec.controller
-                    )));
-                }
-                _ => {
-                    return Err(at(
-                        &p("path"),
-                        &format!(
-                            "`{}` is not a gain of the tuned controller: gain paths start with \
-                         `controllers[{controller}].` (e.g. `controllers[{controller}].k`)",
-                            g.path
-                        ),
-                    ));
-                }
-            }
-            let label = format_path(&path);
-            if gains.iter().any(|o| o.label == label) {
-                return Err(at(&p("path"), &format!("`{label}` is tuned twice")));
-            }
-            if !g.min.is_finite() {
-                return Err(at(&p("min"), &format!("must be a finite number, got {}", g.min)));
-            }
-            if !g.max.is_finite() || !(g.max > g.min) {
-                return Err(at(
-                    &p("max"),
-                    &format!("must be a finite number > min = {}, got {}", g.min, g.max),
-                ));
-            }
-            if g.log && !(g.min > 0.0) {
-                return Err(at(&p("min"), &format!("must be > 0 with log = true, got {}", g.min)));
-            }
-            let found = base.number(&path).map_err(|m| at(&p("path"), &m))?;
-            let int = matches!(found, Some(Number::Int(_)));
-            let start = match (g.start, found) {
-                (Some(s), _) => s,
-                (None, Some(n)) => n.value(),
-                (None, None) => {
-                    return Err(at(
-                        &p("path"),
-                        &format!("`{label}` is not set in {scen_name}; give `start`"),
-                    ))
-                }
-            };
-            if !(start >= g.min && start <= g.max) {
-                let key = if g.start.is_some() { p("start") } else { p("path") };
-                return Err(at(
-                    &key,
-                    &format!("start value {start} is outside [min, max] = [{}, {}]", g.min, g.max),
-                ));
-            }
-            gains.push(Gain { path, label, min: g.min, max: g.max, log: g.log, int, start });
-        }
-
-        // Objective.
-        let o = &spec.objective;
-        for (name, w) in [
-            ("w_tracking", o.w_tracking),
-            ("w_chattering", o.w_chattering),
-            ("w_peak_current", o.w_peak_current),
-            ("w_violation", o.w_violation),
-        ] {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(at(
-                    &format!("objective.{name}"),
-                    &format!("must be a finite number >= 0, got {w}"),
-                ));
-            }
-        }
-        if !(o.divergence_penalty.is_finite() && o.divergence_penalty > 0.0) {
-            return Err(at(
-                "objective.divergence_penalty",
-                &format!("must be a finite number > 0, got {}", o.divergence_penalty),
-            ));
-        }
-        for (name, l) in
-            [("peak_command", o.limits.peak_command), ("peak_current", o.limits.peak_current)]
-        {
-            if let Some(l) = l {
-                if !(l.is_finite() && l > 0.0) {
-                    return Err(at(
-                        &format!("objective.limits.{name}"),
-                        &format!("must be a finite number > 0, got {l}"),
-                    ));
-                }
-            }
-        }
-
-        // Optimiser and budget.
-        let d = gains.len();
-        let population = spec.optimizer.population.unwrap_or((10 * d).clamp(8, 40));
-        if !(4..=10_000).contains(&population) {
-            return Err(at(
-                "optimizer.population",
-                &format!("must be an integer in [4, 10000], got {population}"),
-            ));
-        }
-        let mutation = spec.optimizer.mutation.unwrap_or(0.7);
-        if !(mutation > 0.0 && mutation <= 2.0) {
-            return Err(at("optimizer.mutation", &format!("must be in (0, 2], got {mutation}")));
-        }
-        let crossover = spec.optimizer.crossover.unwrap_or(0.9);
-        if !(0.0..=1.0).contains(&crossover) {
-            return Err(at("optimizer.crossover", &format!("must be in [0, 1], got {crossover}")));
-        }
-        if spec.budget.max_evals == Some(0) {
-            return Err(at("budget.max_evals", "must be an integer >= 1, got 0"));
-        }
-        if let Some(t) = spec.budget.max_time {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(at(
-                    "budget.max_time",
-                    &format!("must be a finite number > 0 (s), got {t}"),
-                ));
-            }
-        }
-        let mut max_evals = opts.max_evals.or(spec.budget.max_evals);
-        let max_time = opts.max_time.or(spec.budget.max_time);
-        if max_evals.is_none() && max_time.is_none() {
-            max_evals = Some(200);
-        }
-        if max_evals == Some(0) || max_time.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
-            return Err(TuneError::InvalidSpec(
-                "the budget override must be >= 1 evaluation and > 0 s".into(),
-            ));
-        }
-        let seed = opts.seed.unwrap_or(spec.seed);
-        let settings = DeSettings {
-            population,
-            mutation,
-            crossover,
-            seed,
-            max_evals,
-            max_time: max_time.map(Duration::from_secs_f64),
-        };
-
-        // Plant samples.
-        let mut samples = vec![Vec::new()];
-        let mut aggregate = Aggregate::Mean;
-        if let Some(r) = &spec.robust {
-            if !(1..=10_000).contains(&r.samples) {
-                return Err(at(
-                    "robust.samples",
-                    &format!("must be an integer in [1, 10000], got {}", r.samples),
-                ));
-            }
-            aggregate = r.aggregate;
-            let mut unc = Vec::new();
-            for (i, u) in r.uncertain.iter().enumerate() {
-                let p = |f: &str| format!("robust.uncertain[{i}].{f}");
-                let path = parse_path(&u.path).ok_or_else(|| {
-                    at(&p("path"), &format!("`{}` is not a key path (e.g. `motor.j`)", u.path))
-                })?;
-                if gains.iter().any(|g| g.path == path) {
-                    return Err(at(&p("path"), "is also a tuned gain"));
-                }
-                let n = base.number(&path).map_err(|m| at(&p("path"), &m))?.ok_or_else(|| {
-                    at(
-                        &p("path"),
-                        &format!(
-                            "`{}` is not set in {scen_name}: write its nominal value there",
-                            u.path
-                        ),
-                    )
-                })?;
-                if !(u.rel >= 0.0 && u.rel < 1.0) {
-                    return Err(at(&p("rel"), &format!("must be in [0, 1), got {}", u.rel)));
-                }
-                unc.push((path, n, u.rel));
-            }
-            let noise_path = seg_path("noise.seed");
-            let noise_seed = base_config.noise.seed;
-            let rseed = r.seed.unwrap_or(spec.seed);
-            samples = (0..r.samples)
-                .map(|n| {
-                    let mut v = Vec::new();
-                    if !(n == 0 && r.include_nominal) {
-                        // Sample n's own stream: the same plants for every candidate.
-                        let mut rng =
-                            Rng::new(rseed ^ (n as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                        for (path, nominal, rel) in &unc {
-                            let f = 1.0 + rel * (2.0 * rng.uniform() - 1.0);
-                            v.push((
-                                path.clone(),
-                                nominal.value() * f,
-                                matches!(nominal, Number::Int(_)),
-                            ));
-                        }
-                    }
-                    if r.vary_noise_seed {
-                        v.push((
-                            noise_path.clone(),
-                            noise_seed.wrapping_add(n as u64) as f64,
-                            true,
-                        ));
-                    }
-                    v
-                })
-                .collect();
-        }
-
+        let gains = parse_gains(&at, &spec, &base, controller, &scen_name)?;
+        check_objective(&at, &spec.objective)?;
+        let settings = settings(&at, &spec, opts, gains.len())?;
+        let (samples, aggregate) =
+            plant_samples(&at, &spec, &base, &base_config, &gains, &scen_name)?;
         let problem = Problem {
             spec,
             spec_src,
@@ -395,7 +181,13 @@ impl Problem {
             settings,
             aggregate,
         };
-        // The start point must be a valid scenario for every sample.
+        problem.check_start()?;
+        Ok(problem)
+    }
+
+    /// The start point must be a valid scenario for every plant sample.
+    fn check_start(&self) -> Result<(), TuneError> {
+        let problem = self;
         let start = problem.start_gains();
         for n in 0..problem.samples.len() {
             let doc = problem.document(&start, Some(n)).map_err(|m| {
@@ -419,7 +211,7 @@ impl Problem {
                 sim_invalid(&problem.base, &e, &ctx)
             })?;
         }
-        Ok(problem)
+        Ok(())
     }
 
     /// The start gains.
@@ -528,5 +320,363 @@ impl Problem {
             })
             .collect();
         outcomes.chunks(ns.max(1)).map(|o| (self.score(o), o.to_vec())).collect()
+    }
+}
+
+/// A spec error at a key path of the spec (`gains[0].min`), located in the spec file.
+type At<'a> = dyn Fn(&str, &str) -> TuneError + 'a;
+
+/// The `[[gains]]`: each a key of the tuned controller (`controller`), within finite bounds,
+/// with a start value inside them (given, or the base scenario's value).
+fn parse_gains(
+    at: &At<'_>,
+    spec: &Spec,
+    base: &Document,
+    controller: usize,
+    scen_name: &str,
+) -> Result<Vec<Gain>, TuneError> {
+    if spec.gains.is_empty() {
+        return Err(at("gains", "at least one [[gains]] table is required"));
+    }
+    let mut gains: Vec<Gain> = Vec::new();
+    for (i, g) in spec.gains.iter().enumerate() {
+        let p = |f: &str| format!("gains[{i}].{f}");
+        let path = parse_path(&g.path).ok_or_else(|| {
+            at(
+                &p("path"),
+                &format!("`{}` is not a key path (e.g. `controllers[{controller}].k`)", g.path),
+            )
+        })?;
+        // A gain is a key of the tuned controller: tuning plant or reference values would
+        // make the before/after comparison meaningless (sweeps vary the plant).
+        match path.as_slice() {
+            [Seg::Key(k), Seg::Index(j), _, ..] if k == "controllers" && *j == controller => {}
+            [Seg::Key(k), Seg::Index(j), ..] if k == "controllers" => {
+                return Err(at(&p("path"), &format!(
+                    "`{}` belongs to controller {j}, but the tuned controller `{}` is controllers[{controller}]",
+                    g.path, spec.controller
+                )));
+            }
+            _ => {
+                return Err(at(
+                    &p("path"),
+                    &format!(
+                        "`{}` is not a gain of the tuned controller: gain paths start with \
+                     `controllers[{controller}].` (e.g. `controllers[{controller}].k`)",
+                        g.path
+                    ),
+                ));
+            }
+        }
+        let label = format_path(&path);
+        if gains.iter().any(|o| o.label == label) {
+            return Err(at(&p("path"), &format!("`{label}` is tuned twice")));
+        }
+        if !g.min.is_finite() {
+            return Err(at(&p("min"), &format!("must be a finite number, got {}", g.min)));
+        }
+        if !g.max.is_finite() || !(g.max > g.min) {
+            return Err(at(
+                &p("max"),
+                &format!("must be a finite number > min = {}, got {}", g.min, g.max),
+            ));
+        }
+        if g.log && !(g.min > 0.0) {
+            return Err(at(&p("min"), &format!("must be > 0 with log = true, got {}", g.min)));
+        }
+        let found = base.number(&path).map_err(|m| at(&p("path"), &m))?;
+        let int = matches!(found, Some(Number::Int(_)));
+        let start = match (g.start, found) {
+            (Some(s), _) => s,
+            (None, Some(n)) => n.value(),
+            (None, None) => {
+                return Err(at(
+                    &p("path"),
+                    &format!("`{label}` is not set in {scen_name}; give `start`"),
+                ))
+            }
+        };
+        if !(start >= g.min && start <= g.max) {
+            let key = if g.start.is_some() { p("start") } else { p("path") };
+            return Err(at(
+                &key,
+                &format!("start value {start} is outside [min, max] = [{}, {}]", g.min, g.max),
+            ));
+        }
+        gains.push(Gain { path, label, min: g.min, max: g.max, log: g.log, int, start });
+    }
+
+    Ok(gains)
+}
+
+/// The objective's weights, penalty and limits.
+fn check_objective(at: &At<'_>, o: &crate::spec::ObjectiveSpec) -> Result<(), TuneError> {
+    for (name, w) in [
+        ("w_tracking", o.w_tracking),
+        ("w_chattering", o.w_chattering),
+        ("w_peak_current", o.w_peak_current),
+        ("w_violation", o.w_violation),
+    ] {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(at(
+                &format!("objective.{name}"),
+                &format!("must be a finite number >= 0, got {w}"),
+            ));
+        }
+    }
+    if !(o.divergence_penalty.is_finite() && o.divergence_penalty > 0.0) {
+        return Err(at(
+            "objective.divergence_penalty",
+            &format!("must be a finite number > 0, got {}", o.divergence_penalty),
+        ));
+    }
+    for (name, l) in
+        [("peak_command", o.limits.peak_command), ("peak_current", o.limits.peak_current)]
+    {
+        if let Some(l) = l {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(at(
+                    &format!("objective.limits.{name}"),
+                    &format!("must be a finite number > 0, got {l}"),
+                ));
+            }
+        }
+    }
+
+    Ok(())
+}
+
+/// The optimiser's settings and the budget, with the command-line overrides (`opts`) for a
+/// search over `d` gains.
+fn settings(
+    at: &At<'_>,
+    spec: &Spec,
+    opts: &TuneOptions,
+    d: usize,
+) -> Result<DeSettings, TuneError> {
+    let population = spec.optimizer.population.unwrap_or((10 * d).clamp(8, 40));
+    if !(4..=10_000).contains(&population) {
+        return Err(at(
+            "optimizer.population",
+            &format!("must be an integer in [4, 10000], got {population}"),
+        ));
+    }
+    let mutation = spec.optimizer.mutation.unwrap_or(0.7);
+    if !(mutation > 0.0 && mutation <= 2.0) {
+        return Err(at("optimizer.mutation", &format!("must be in (0, 2], got {mutation}")));
+    }
+    let crossover = spec.optimizer.crossover.unwrap_or(0.9);
+    if !(0.0..=1.0).contains(&crossover) {
+        return Err(at("optimizer.crossover", &format!("must be in [0, 1], got {crossover}")));
+    }
+    if spec.budget.max_evals == Some(0) {
+        return Err(at("budget.max_evals", "must be an integer >= 1, got 0"));
+    }
+    if let Some(t) = spec.budget.max_time {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(at(
+                "budget.max_time",
+                &format!("must be a finite number > 0 (s), got {t}"),
+            ));
+        }
+    }
+    let mut max_evals = opts.max_evals.or(spec.budget.max_evals);
+    let max_time = opts.max_time.or(spec.budget.max_time);
+    if max_evals.is_none() && max_time.is_none() {
+        max_evals = Some(200);
+    }
+    if max_evals == Some(0) || max_time.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
+        return Err(TuneError::InvalidSpec(
+            "the budget override must be >= 1 evaluation and > 0 s".into(),
+        ));
+    }
+    let seed = opts.seed.unwrap_or(spec.seed);
+    Ok(DeSettings {
+        population,
+        mutation,
+        crossover,
+        seed,
+        max_evals,
+        max_time: max_time.map(Duration::from_secs_f64),
+    })
+}
+
+/// The plant samples of `[robust]` (one nominal sample without it) and their aggregation.
+#[allow(clippy::type_complexity)]
+fn plant_samples(
+    at: &At<'_>,
+    spec: &Spec,
+    base: &Document,
+    base_config: &SimConfig,
+    gains: &[Gain],
+    scen_name: &str,
+) -> Result<(Vec<Vec<(Vec<Seg>, f64, bool)>>, Aggregate), TuneError> {
+    let mut samples = vec![Vec::new()];
+    let mut aggregate = Aggregate::Mean;
+    if let Some(r) = &spec.robust {
+        if !(1..=10_000).contains(&r.samples) {
+            return Err(at(
+                "robust.samples",
+                &format!("must be an integer in [1, 10000], got {}", r.samples),
+            ));
+        }
+        aggregate = r.aggregate;
+        let mut unc = Vec::new();
+        for (i, u) in r.uncertain.iter().enumerate() {
+            let p = |f: &str| format!("robust.uncertain[{i}].{f}");
+            let path = parse_path(&u.path).ok_or_else(|| {
+                at(&p("path"), &format!("`{}` is not a key path (e.g. `motor.j`)", u.path))
+            })?;
+            if gains.iter().any(|g| g.path == path) {
+                return Err(at(&p("path"), "is also a tuned gain"));
+            }
+            let n = base.number(&path).map_err(|m| at(&p("path"), &m))?.ok_or_else(|| {
+                at(
+                    &p("path"),
+                    &format!(
+                        "`{}` is not set in {scen_name}: write its nominal value there",
+                        u.path
+                    ),
+                )
+            })?;
+            if !(u.rel >= 0.0 && u.rel < 1.0) {
+                return Err(at(&p("rel"), &format!("must be in [0, 1), got {}", u.rel)));
+            }
+            unc.push((path, n, u.rel));
+        }
+        let noise_path = seg_path("noise.seed");
+        let noise_seed = base_config.noise.seed;
+        let rseed = r.seed.unwrap_or(spec.seed);
+        samples = (0..r.samples)
+            .map(|n| {
+                let mut v = Vec::new();
+                if !(n == 0 && r.include_nominal) {
+                    // Sample n's own stream: the same plants for every candidate.
+                    let mut rng = Rng::new(rseed ^ (n as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                    for (path, nominal, rel) in &unc {
+                        let f = 1.0 + rel * (2.0 * rng.uniform() - 1.0);
+                        v.push((
+                            path.clone(),
+                            nominal.value() * f,
+                            matches!(nominal, Number::Int(_)),
+                        ));
+                    }
+                }
+                if r.vary_noise_seed {
+                    v.push((noise_path.clone(), noise_seed.wrapping_add(n as u64) as f64, true));
+                }
+                v
+            })
+            .collect();
+    }
+
+    Ok((samples, aggregate))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "scenario = \"fig3\"\ncontroller = \"adaptive\"\nseed = 3\n";
+    const GAIN: &str = "[[gains]]\npath = \"controllers[3].k\"\nmin = 1.0\nmax = 20.0\n";
+
+    fn load(text: &str, opts: &TuneOptions) -> Result<Problem, TuneError> {
+        Problem::load(text, Path::new("spec.toml"), opts)
+    }
+
+    fn spec_error(text: &str) -> pmsm_scenario::LocatedError {
+        match load(text, &TuneOptions::default()) {
+            Err(TuneError::Spec(l)) => l,
+            other => panic!("expected a located spec error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn defaults_follow_the_documented_rules() {
+        let p = load(&format!("{HEAD}{GAIN}"), &TuneOptions::default()).unwrap();
+        assert_eq!(p.controller, 3, "fig3's fourth controller");
+        let g = &p.gains[0];
+        // The start is the base scenario's K₃ = 5 (Fig. 3, eq. 42); a float, not an integer.
+        assert_eq!(
+            (g.label.as_str(), g.start, g.int, g.log),
+            ("controllers[3].k", 5.0, false, false)
+        );
+        // population = clamp(10·d, 8, 40) with d = 1; DE/rand/1/bin defaults; 200 evaluations.
+        let s = &p.settings;
+        assert_eq!((s.population, s.mutation, s.crossover, s.seed), (10, 0.7, 0.9, 3));
+        assert_eq!((s.max_evals, s.max_time), (Some(200), None));
+        assert_eq!(p.samples, vec![Vec::new()], "one nominal sample without [robust]");
+    }
+
+    #[test]
+    fn command_line_overrides_win() {
+        let opts = TuneOptions { seed: Some(9), max_evals: Some(12), ..Default::default() };
+        let p = load(&format!("{HEAD}{GAIN}[budget]\nmax_evals = 500\n"), &opts).unwrap();
+        assert_eq!((p.settings.seed, p.settings.max_evals), (9, Some(12)));
+        let zero = TuneOptions { max_evals: Some(0), ..Default::default() };
+        let e = load(&format!("{HEAD}{GAIN}"), &zero).unwrap_err();
+        assert!(matches!(e, TuneError::InvalidSpec(_)), "{e:?}");
+    }
+
+    #[test]
+    fn gain_errors_name_the_field() {
+        let gain = |body: &str| format!("{HEAD}[[gains]]\n{body}");
+        let cases = [
+            (
+                "path = \"controllers[0].k\"\nmin = 1.0\nmax = 2.0\n",
+                "gains[0].path",
+                "belongs to controller 0",
+            ),
+            (
+                "path = \"motor.j\"\nmin = 1.0\nmax = 2.0\n",
+                "gains[0].path",
+                "not a gain of the tuned controller",
+            ),
+            ("path = \"controllers[3].k\"\nmin = 2.0\nmax = 2.0\n", "gains[0].max", "> min = 2"),
+            (
+                "path = \"controllers[3].k\"\nmin = 0.0\nmax = 2.0\nlog = true\n",
+                "gains[0].min",
+                "log = true",
+            ),
+            (
+                "path = \"controllers[3].k\"\nmin = 6.0\nmax = 9.0\n",
+                "gains[0].path",
+                "outside [min, max]",
+            ),
+            (
+                "path = \"controllers[3].k\"\nmin = 1.0\nmax = 9.0\nstart = 10.0\n",
+                "gains[0].start",
+                "outside",
+            ),
+        ];
+        for (body, path, needle) in cases {
+            let e = spec_error(&gain(body));
+            assert_eq!(e.path, path, "{e}");
+            assert!(e.message.contains(needle), "{e}");
+        }
+        assert!(spec_error(&format!("{HEAD}{GAIN}{GAIN}")).message.contains("tuned twice"));
+        assert_eq!(
+            spec_error(&format!("{HEAD}[optimizer]\npopulation = 2\n{GAIN}")).path,
+            "optimizer.population"
+        );
+    }
+
+    #[test]
+    fn robust_samples_are_seeded_draws_within_the_relative_band() {
+        let robust = "[robust]\nsamples = 4\n[[robust.uncertain]]\npath = \"motor.j\"\nrel = 0.2\n";
+        let text = format!("{HEAD}{GAIN}{robust}");
+        let p = load(&text, &TuneOptions::default()).unwrap();
+        assert_eq!(p.samples.len(), 4);
+        assert!(p.samples[0].is_empty(), "sample 0 is the nominal plant (include_nominal)");
+        let j = pmsm_sim::MotorParams::table1().j;
+        for s in &p.samples[1..] {
+            let [(path, x, int)] = s.as_slice() else { panic!("{s:?}") };
+            assert_eq!((format_path(path).as_str(), *int), ("motor.j", false));
+            assert!((x / j - 1.0).abs() <= 0.2 && *x != j, "{x} vs {j}");
+        }
+        // The same spec gives the same plants (each sample has its own seeded stream).
+        assert_eq!(load(&text, &TuneOptions::default()).unwrap().samples, p.samples);
+        let bad = format!("{HEAD}{GAIN}[robust]\nsamples = 2\n[[robust.uncertain]]\npath = \"controllers[3].k\"\nrel = 0.1\n");
+        assert!(spec_error(&bad).message.contains("also a tuned gain"));
     }
 }
