@@ -294,6 +294,49 @@ impl SimConfig {
     /// metrics); the error names the dotted key path of the first bad one.
     pub fn validate(&self) -> Result<(), SimError> {
         let t = &self.timing;
+        self.validate_timing()?;
+        self.motor.validate("motor")?;
+        if t.integrator == Integrator::Exact
+            && !(matches!(self.current, CurrentMode::Ideal(_))
+                && matches!(self.friction, Friction::None))
+        {
+            return Err(SimError::invalid(
+                "timing.integrator",
+                "\"exact\" needs current.kind = \"ideal\" and friction.kind = \"none\" \
+                 (the mechanics must be linear); use \"rk4\"",
+            ));
+        }
+        let h = t.ts / t.substeps as f64;
+        self.friction.validate("friction", h, self.motor.j)?;
+        check::finite("load.torque", self.load.torque)?;
+        check::finite("initial.theta", self.initial.theta)?;
+        check::finite("initial.omega", self.initial.omega)?;
+        self.validate_current()?;
+        self.validate_sensors()?;
+        check::non_negative("noise.theta", self.noise.theta)?;
+        check::non_negative("noise.omega", self.noise.omega)?;
+        check::non_negative("noise.current", self.noise.current)?;
+        pmsm_control::ReferenceGenerator::new(self.reference)
+            .map_err(|e| SimError::from_control("reference", e))?;
+        if let Some(sc) = self.supervisor {
+            pmsm_control::Supervisor::new(sc, t.ts)
+                .map_err(|e| SimError::from_control("supervisor", e))?;
+        }
+        self.validate_controllers()?;
+        self.validate_events(h)?;
+        self.metrics.validate("metrics", t.ts)?;
+        check::positive("limits.omega", self.limits.omega)?;
+        check::positive("limits.theta", self.limits.theta)?;
+        check::positive("limits.current", self.limits.current)?;
+        if self.output.decimation == 0 {
+            return Err(SimError::invalid("output.decimation", "must be an integer >= 1, got 0"));
+        }
+        Ok(())
+    }
+
+    /// `[timing]`: the sample period, the substeps and the duration.
+    fn validate_timing(&self) -> Result<(), SimError> {
+        let t = &self.timing;
         if !(t.ts > 0.0 && t.ts <= 1.0) {
             return Err(SimError::invalid(
                 "timing.ts",
@@ -316,22 +359,12 @@ impl SimConfig {
         if self.n_ticks() > 1_000_000_000 {
             return Err(SimError::invalid("timing.duration", "more than 1e9 samples"));
         }
-        self.motor.validate("motor")?;
-        if t.integrator == Integrator::Exact
-            && !(matches!(self.current, CurrentMode::Ideal(_))
-                && matches!(self.friction, Friction::None))
-        {
-            return Err(SimError::invalid(
-                "timing.integrator",
-                "\"exact\" needs current.kind = \"ideal\" and friction.kind = \"none\" \
-                 (the mechanics must be linear); use \"rk4\"",
-            ));
-        }
-        let h = t.ts / t.substeps as f64;
-        self.friction.validate("friction", h, self.motor.j)?;
-        check::finite("load.torque", self.load.torque)?;
-        check::finite("initial.theta", self.initial.theta)?;
-        check::finite("initial.omega", self.initial.omega)?;
+        Ok(())
+    }
+
+    /// `[current]`: the limit; for the dq drive its rates, DC link and current loop.
+    fn validate_current(&self) -> Result<(), SimError> {
+        let t = &self.timing;
         match &self.current {
             CurrentMode::Ideal(c) => {
                 if let Some(l) = c.limit {
@@ -362,6 +395,12 @@ impl SimConfig {
                     .map_err(|e| SimError::from_control("current.current_loop", e))?;
             }
         }
+        Ok(())
+    }
+
+    /// `[sensors]`: the encoder and its speed estimator (built once to validate them).
+    fn validate_sensors(&self) -> Result<(), SimError> {
+        let t = &self.timing;
         match &self.sensors {
             Sensors::Ideal => {}
             Sensors::Encoder(e) => {
@@ -380,15 +419,12 @@ impl SimConfig {
                 }
             }
         }
-        check::non_negative("noise.theta", self.noise.theta)?;
-        check::non_negative("noise.omega", self.noise.omega)?;
-        check::non_negative("noise.current", self.noise.current)?;
-        pmsm_control::ReferenceGenerator::new(self.reference)
-            .map_err(|e| SimError::from_control("reference", e))?;
-        if let Some(sc) = self.supervisor {
-            pmsm_control::Supervisor::new(sc, t.ts)
-                .map_err(|e| SimError::from_control("supervisor", e))?;
-        }
+        Ok(())
+    }
+
+    /// `[[controllers]]`: each builds at `ts`, and no two write the same output file.
+    fn validate_controllers(&self) -> Result<(), SimError> {
+        let t = &self.timing;
         let mut names = std::collections::HashMap::new();
         for (i, c) in self.controllers.iter().enumerate() {
             let prefix = format!("controllers[{i}]");
@@ -405,6 +441,13 @@ impl SimConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `[[events]]`: their schedule, and the RK4 stiffness bound on the friction for the
+    /// smallest J an event sets (`h`: the integration step).
+    fn validate_events(&self, h: f64) -> Result<(), SimError> {
+        let t = &self.timing;
         let base =
             crate::plant::PlantParams::new(&self.motor, self.friction.clone(), self.load.torque);
         let order = crate::events::schedule(&self.events, t.ts, &base)?;
@@ -420,13 +463,6 @@ impl SimConfig {
                     )
                 })?;
             }
-        }
-        self.metrics.validate("metrics", t.ts)?;
-        check::positive("limits.omega", self.limits.omega)?;
-        check::positive("limits.theta", self.limits.theta)?;
-        check::positive("limits.current", self.limits.current)?;
-        if self.output.decimation == 0 {
-            return Err(SimError::invalid("output.decimation", "must be an integer >= 1, got 0"));
         }
         Ok(())
     }
