@@ -134,45 +134,7 @@ pub fn tune(
     std::fs::create_dir_all(out_dir)
         .map_err(|source| TuneError::CreateDir { path: out_dir.to_path_buf(), source })?;
 
-    // Search.
-    let t0 = Instant::now();
-    let mut failed: Vec<usize> = Vec::new();
-    let mut prog = progress::Progress::new(opts.progress, problem.settings.max_evals);
-    let dim = problem.gains.len();
-    let start_u = problem.start_unit();
-    let result = pool.install(|| {
-        de::minimise(
-            dim,
-            Some(&start_u),
-            &problem.settings,
-            &mut |pts| {
-                let gains: Vec<Vec<f64>> = pts.iter().map(|u| problem.gains_at(u)).collect();
-                problem
-                    .evaluate(&gains)
-                    .into_iter()
-                    .map(|(s, _)| {
-                        failed.push(s.failed);
-                        s.objective
-                    })
-                    .collect()
-            },
-            &mut |done, best| prog.update(done, best),
-        )
-    });
-    prog.finish();
-    let search_seconds = t0.elapsed().as_secs_f64();
-    let history: Vec<HistoryRow> = result
-        .history
-        .iter()
-        .map(|e| HistoryRow {
-            eval: e.index,
-            generation: e.generation,
-            gains: problem.gains_at(&e.x),
-            objective: e.f,
-            best: e.best,
-            failed_samples: failed.get(e.index as usize).copied().unwrap_or(0),
-        })
-        .collect();
+    let (result, history, search_seconds) = search(&problem, &pool, opts.progress);
     let start = problem.start_gains();
     let best = problem.gains_at(&result.best_x);
     let paths: Vec<String> = problem.gains.iter().map(|g| g.label.clone()).collect();
@@ -204,54 +166,11 @@ pub fn tune(
         Ok(())
     };
 
-    // tuned.toml, verified.
-    let mut doc = problem.document(&best, None).map_err(TuneError::Internal)?;
     let base_name = problem.base_config.name.clone();
-    let tuned_name =
-        format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name });
-    doc.set(&[pmsm_scenario::key("name")], toml::Value::String(tuned_name))
-        .map_err(TuneError::Internal)?;
-    let mut text = String::new();
-    let _ = writeln!(
-        text,
-        "# Tuned by `pmsm tune {}` (seed {}, {} evaluations).",
-        problem.spec_src.name(),
-        problem.settings.seed,
-        history.len()
-    );
-    let _ = writeln!(
-        text,
-        "# Controller `{}`; objective {} (start) -> {} (tuned).",
-        problem.spec.controller, s_start.objective, s_best.objective
-    );
-    for (p, (a, b)) in paths.iter().zip(start.iter().zip(&best)) {
-        let _ = writeln!(text, "#   {p}: {} -> {}", round_trip(*a), round_trip(*b));
-    }
-    text.push_str(&doc.to_toml());
-    verify_tuned(&problem, &text, &best)?;
+    let text = tuned_toml(&problem, &start, &best, &paths, history.len(), (&s_start, &s_best))?;
     put("tuned.toml", text.as_bytes())?;
 
-    // history.csv
-    let mut csv = String::from("eval,generation,objective,best,failed_samples");
-    for p in &paths {
-        let _ = write!(csv, ",{p}");
-    }
-    csv.push('\n');
-    for h in &history {
-        let _ = write!(
-            csv,
-            "{},{},{},{},{}",
-            h.eval,
-            h.generation,
-            round_trip(h.objective),
-            round_trip(h.best),
-            h.failed_samples
-        );
-        for g in &h.gains {
-            let _ = write!(csv, ",{}", round_trip(*g));
-        }
-        csv.push('\n');
-    }
+    let csv = history_csv(&paths, &history);
     put("history.csv", csv.as_bytes())?;
 
     // convergence plot
@@ -352,6 +271,116 @@ pub fn tune(
         summary,
         files,
     })
+}
+
+/// The differential-evolution search on `pool`, with its history (gains, objective, failed
+/// samples per evaluation) and its wall time in seconds.
+fn search(
+    problem: &Problem,
+    pool: &rayon::ThreadPool,
+    progress: bool,
+) -> (de::DeResult, Vec<HistoryRow>, f64) {
+    let t0 = Instant::now();
+    let mut failed: Vec<usize> = Vec::new();
+    let mut prog = progress::Progress::new(progress, problem.settings.max_evals);
+    let dim = problem.gains.len();
+    let start_u = problem.start_unit();
+    let result = pool.install(|| {
+        de::minimise(
+            dim,
+            Some(&start_u),
+            &problem.settings,
+            &mut |pts| {
+                let gains: Vec<Vec<f64>> = pts.iter().map(|u| problem.gains_at(u)).collect();
+                problem
+                    .evaluate(&gains)
+                    .into_iter()
+                    .map(|(s, _)| {
+                        failed.push(s.failed);
+                        s.objective
+                    })
+                    .collect()
+            },
+            &mut |done, best| prog.update(done, best),
+        )
+    });
+    prog.finish();
+    let search_seconds = t0.elapsed().as_secs_f64();
+    let history: Vec<HistoryRow> = result
+        .history
+        .iter()
+        .map(|e| HistoryRow {
+            eval: e.index,
+            generation: e.generation,
+            gains: problem.gains_at(&e.x),
+            objective: e.f,
+            best: e.best,
+            failed_samples: failed.get(e.index as usize).copied().unwrap_or(0),
+        })
+        .collect();
+    (result, history, search_seconds)
+}
+
+/// `tuned.toml`: the base scenario with the tuned gains, renamed `<name>-tuned`, headed by
+/// how it was tuned; verified to read back with the tuned values.
+fn tuned_toml(
+    problem: &Problem,
+    start: &[f64],
+    best: &[f64],
+    paths: &[String],
+    evaluations: usize,
+    sides: (&Side, &Side),
+) -> Result<String, TuneError> {
+    let mut doc = problem.document(best, None).map_err(TuneError::Internal)?;
+    let base_name = problem.base_config.name.clone();
+    let tuned_name =
+        format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name });
+    doc.set(&[pmsm_scenario::key("name")], toml::Value::String(tuned_name))
+        .map_err(TuneError::Internal)?;
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "# Tuned by `pmsm tune {}` (seed {}, {} evaluations).",
+        problem.spec_src.name(),
+        problem.settings.seed,
+        evaluations
+    );
+    let _ = writeln!(
+        text,
+        "# Controller `{}`; objective {} (start) -> {} (tuned).",
+        problem.spec.controller, sides.0.objective, sides.1.objective
+    );
+    for (p, (a, b)) in paths.iter().zip(start.iter().zip(best)) {
+        let _ = writeln!(text, "#   {p}: {} -> {}", round_trip(*a), round_trip(*b));
+    }
+    text.push_str(&doc.to_toml());
+    verify_tuned(problem, &text, best)?;
+    Ok(text)
+}
+
+/// `history.csv`: one row per evaluation, the gains last.
+fn history_csv(paths: &[String], history: &[HistoryRow]) -> String {
+    let mut csv = String::from("eval,generation,objective,best,failed_samples");
+    for p in paths {
+        let _ = write!(csv, ",{p}");
+    }
+    csv.push('\n');
+    for h in history {
+        let _ = write!(
+            csv,
+            "{},{},{},{},{}",
+            h.eval,
+            h.generation,
+            round_trip(h.objective),
+            round_trip(h.best),
+            h.failed_samples
+        );
+        for g in &h.gains {
+            let _ = write!(csv, ",{}", round_trip(*g));
+        }
+        csv.push('\n');
+    }
+    csv
 }
 
 /// Parses the tuned scenario back, validates it, and checks it holds the tuned values.
