@@ -166,7 +166,7 @@ pub fn merge(
     merge_dir::merge(shard_dirs, None, out_dir, no_plots)
 }
 
-/// Validates a spec without running it (for `pmsm sweep --check` or `validate`).
+/// Reads and validates a spec without running anything: the [`Plan`] a run would follow.
 pub fn check(
     spec_source: &str,
     spec_name: &str,
