@@ -104,14 +104,16 @@ fn merge(dir: &Path) -> assert_cmd::assert::Assert {
     pmsm(&[]).args(["sweep", "merge"]).arg(dir).arg("--no-plots").assert()
 }
 
-/// Expects `pmsm sweep merge DIR` to exit 2 with every needle in stderr, writing nothing.
-fn merge_refuses(dir: &Path, needles: &[&str]) {
+/// Expects `pmsm sweep merge DIR` to exit 2 with every needle in stderr, writing nothing;
+/// returns stderr.
+fn merge_refuses(dir: &Path, needles: &[&str]) -> String {
     let a = merge(dir).code(2);
     let stderr = String::from_utf8(a.get_output().stderr.clone()).unwrap();
     for n in needles {
         assert!(stderr.contains(n), "stderr lacks {n:?}:\n{stderr}");
     }
     assert!(!dir.join("runs.csv").exists(), "a refused merge wrote runs.csv");
+    stderr
 }
 
 const COMPARED: [&str; 3] = ["runs.csv", "summary.json", "summary.md"];
@@ -189,10 +191,12 @@ fn merge_names_missing_duplicated_and_foreign_shards_and_writes_nothing() {
 
     // Another seed, another spec, another version: named with both values, all at once.
     auto_shard(&f, &sw, &[("JOB_COMPLETION_INDEX", "2")], &["--shards", "3", "--seed", "4"]);
-    merge_refuses(&sw, &["shard-3-of-3: seed 4 differs from seed 3"]);
+    let e = merge_refuses(&sw, &["shard-3-of-3: another sweep: seed 4 differs from seed 3"]);
+    // The reference is the sweep of most shards: the good ones are not called missing.
+    assert!(!e.contains("missing") && !e.contains("shard-1-of-3:"), "{e}");
     std::fs::write(&f.spec, SPEC.replace("high = 0.4", "high = 0.3")).unwrap();
     auto_shard(&f, &sw, &[("JOB_COMPLETION_INDEX", "2")], &["--shards", "3"]);
-    merge_refuses(&sw, &["shard-3-of-3: from another spec", "fingerprint"]);
+    merge_refuses(&sw, &["shard-3-of-3: another sweep: from another spec", "fingerprint"]);
     std::fs::write(&f.spec, SPEC).unwrap();
     auto_shard(&f, &sw, &[("JOB_COMPLETION_INDEX", "2")], &["--shards", "3"]);
     let m = s2.join("sweep.json");

@@ -90,7 +90,12 @@ pub(crate) fn check(dirs: &[PathBuf], parent: Option<&Path>) -> Problems {
             Err(e) => p.other.push(e),
         }
     }
-    let Some((d0, m0)) = metas.first().cloned() else {
+    // The reference is the sweep most shards belong to (the first of them), so that one
+    // foreign shard is named as such and the others' missing shards are still found.
+    let key = |m: &Meta| (m.version.clone(), m.seed, m.runs, m.fingerprint.clone());
+    let votes = |m: &Meta| metas.iter().filter(|(_, o)| key(o) == key(m)).count();
+    let best = metas.iter().map(|(_, m)| votes(m)).max().unwrap_or(0);
+    let Some((d0, m0)) = metas.iter().find(|(_, m)| votes(m) == best).cloned() else {
         if p.is_empty() {
             let at = parent.map_or(String::new(), |d| format!(" in {}", d.display()));
             p.missing.push(format!("no shard has finished{at} (no shard-K-of-M/sweep.json)"));
@@ -108,13 +113,13 @@ pub(crate) fn check(dirs: &[PathBuf], parent: Option<&Path>) -> Problems {
                 if m.version.is_empty() { "(unknown)" } else { &m.version }
             ))
         } else if m.seed != m0.seed {
-            Some(format!("seed {} differs from seed {} of {d0s}", m.seed, m0.seed))
+            Some(format!("another sweep: seed {} differs from seed {} of {d0s}", m.seed, m0.seed))
         } else if m.runs != m0.runs {
-            Some(format!("{} runs differ from {} runs of {d0s}", m.runs, m0.runs))
+            Some(format!("another sweep: {} runs differ from {} runs of {d0s}", m.runs, m0.runs))
         } else if m.fingerprint != m0.fingerprint || m.name != m0.name {
             Some(format!(
-                "from another spec than {d0s} (fingerprint {} vs {}: the spec or base scenario \
-                 text differs)",
+                "another sweep: from another spec than {d0s} (fingerprint {} vs {}: the spec or \
+                 base scenario text differs)",
                 m.fingerprint, m0.fingerprint
             ))
         } else {
