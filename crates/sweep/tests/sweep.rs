@@ -202,8 +202,9 @@ fn shards_merge_into_exactly_the_single_run() {
         true,
     )
     .unwrap_err();
-    // merge names what differs (every problem at once, see merge_dir.rs).
-    assert!(e.to_string().contains("seed 42 differs from seed 1"), "{e}");
+    // merge names what differs (every problem at once, see merge_dir.rs), measured against
+    // the sweep most of the shards belong to (seed 42): the odd one out is the seed-1 shard.
+    assert!(e.to_string().contains("another sweep: seed 1 differs from seed 42"), "{e}");
     assert_eq!(e.exit_code(), 2);
 }
 
