@@ -6,24 +6,67 @@
 //! - [`register_font`] / [`FONT_FAMILY`]: the plot font (DejaVu Sans, Bitstream Vera licence,
 //!   `assets/DejaVuSans-LICENSE.txt`) is compiled into the binary, so no system font package
 //!   is needed;
-//! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into.
+//! - [`png_from_rgb`]: PNG encoding of the RGB buffer plotters' bitmap backend draws into;
+//! - [`PALETTE`]: the plot colours; [`decimate_min_max`]: min/max decimation of long traces
+//!   for plotting;
+//! - [`Report`], [`Table`], [`Block`], [`Section`], [`escape`], [`html_page`]: the one
+//!   document model, rendered as Markdown and as a self-contained HTML page.
 
-use std::fmt;
+mod report;
+
+pub use report::{escape, html_page, Block, Report, Section, Table};
+
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// An output could not be produced; the message says which file or step and why.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct OutputError(pub String);
+/// An output could not be produced: which file or step, and the cause as
+/// [`std::error::Error::source`] (also part of the message).
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// Writing `path` failed at `step` (creating the temporary file, writing, syncing,
+    /// renaming into place).
+    #[error("cannot write {}: {step}: {source}", path.display())]
+    Write {
+        /// The file that was to be written.
+        path: PathBuf,
+        /// Which step of the atomic write failed.
+        step: &'static str,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// An output directory could not be created.
+    #[error("cannot create directory {}: {source}", path.display())]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The embedded plot font could not be registered.
+    #[error("the embedded plot font could not be loaded")]
+    Font,
+    /// PNG encoding failed.
+    #[error("encoding a PNG failed: {0}")]
+    Png(#[from] png::EncodingError),
+    /// The plotting library failed to draw (its error, in its debug form: plotters' drawing
+    /// errors are generic over the backend).
+    #[error("drawing a plot failed: {0}")]
+    Draw(String),
+}
 
-impl fmt::Display for OutputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+impl OutputError {
+    /// A [`OutputError::Draw`] from a plotters error.
+    pub fn draw(e: impl std::fmt::Debug) -> Self {
+        OutputError::Draw(format!("{e:?}"))
     }
 }
 
-impl std::error::Error for OutputError {}
+/// Creates `dir` and its parents (no error if it exists).
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|source| OutputError::CreateDir { path: dir.to_path_buf(), source })
+}
 
 /// A named temporary file in `dir` (prefix `.pmsm-tmp-`), mode 0644 before the umask (plain
 /// `tempfile` files are 0600), to be filled and then persisted with a rename.
@@ -42,18 +85,74 @@ pub fn temp_file_in(dir: &Path) -> std::io::Result<tempfile::NamedTempFile> {
 /// disk, then renamed over `path`. On any error nothing is left at `path` that was not there
 /// before (an existing file is untouched) and the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let fail = |what: &str, e: &dyn fmt::Display| {
-        OutputError(format!("cannot write {}: {what}: {e}", path.display()))
+    let fail = |step: &'static str, source: std::io::Error| OutputError::Write {
+        path: path.to_path_buf(),
+        step,
+        source,
     };
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", &e))?;
-    tmp.write_all(bytes).map_err(|e| fail("writing", &e))?;
-    tmp.as_file().sync_all().map_err(|e| fail("syncing", &e))?;
-    tmp.persist(path).map_err(|e| fail("renaming into place", &e.error))?;
+    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", e))?;
+    tmp.write_all(bytes).map_err(|e| fail("writing", e))?;
+    tmp.as_file().sync_all().map_err(|e| fail("syncing", e))?;
+    tmp.persist(path).map_err(|e| fail("renaming into place", e.error))?;
     Ok(())
+}
+
+/// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), in the order the plots use
+/// it: blue, vermillion, bluish green, reddish purple, orange, sky blue, black.
+pub const PALETTE: [plotters::style::RGBColor; 7] = {
+    use plotters::style::RGBColor;
+    [
+        RGBColor(0, 114, 178),
+        RGBColor(213, 94, 0),
+        RGBColor(0, 158, 115),
+        RGBColor(204, 121, 167),
+        RGBColor(230, 159, 0),
+        RGBColor(86, 180, 233),
+        RGBColor(0, 0, 0),
+    ]
+};
+
+/// Min/max decimation of `(x, y)` points into at most `2 · buckets` points, in x order, so
+/// that a chattering command keeps its band when drawn one bucket per pixel.
+///
+/// Non-finite points are dropped; the rest are split into `buckets` consecutive groups of
+/// (nearly) equal count, and each group contributes its minimum and maximum point in the
+/// order they occur. At most `2 · buckets` finite points are returned unchanged.
+pub fn decimate_min_max(
+    points: impl IntoIterator<Item = (f64, f64)>,
+    buckets: usize,
+) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> =
+        points.into_iter().filter(|(a, b)| a.is_finite() && b.is_finite()).collect();
+    let buckets = buckets.max(1);
+    if pts.len() <= 2 * buckets {
+        return pts;
+    }
+    let mut out = Vec::with_capacity(2 * buckets);
+    for b in 0..buckets {
+        let lo = b * pts.len() / buckets;
+        let hi = ((b + 1) * pts.len() / buckets).max(lo + 1);
+        let Some(chunk) = pts.get(lo..hi) else { continue };
+        let (mut imin, mut imax) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if chunk.get(imin).is_some_and(|m| p.1 < m.1) {
+                imin = i;
+            }
+            if chunk.get(imax).is_some_and(|m| p.1 > m.1) {
+                imax = i;
+            }
+        }
+        let (first, second) = if imin <= imax { (imin, imax) } else { (imax, imin) };
+        out.extend(chunk.get(first).copied());
+        if second != first {
+            out.extend(chunk.get(second).copied());
+        }
+    }
+    out
 }
 
 /// The embedded font file.
@@ -73,7 +172,7 @@ pub fn register_font() -> Result<(), OutputError> {
     if ok {
         Ok(())
     } else {
-        Err(OutputError("the embedded plot font could not be loaded".into()))
+        Err(OutputError::Font)
     }
 }
 
@@ -86,10 +185,9 @@ pub fn png_from_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, Outp
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Balanced);
-        let e = |e: png::EncodingError| OutputError(format!("encoding a PNG failed: {e}"));
-        let mut writer = enc.write_header().map_err(e)?;
-        writer.write_image_data(rgb).map_err(e)?;
-        writer.finish().map_err(e)?;
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(rgb)?;
+        writer.finish()?;
     }
     Ok(out)
 }
@@ -117,7 +215,8 @@ mod tests {
         std::fs::create_dir(&target).unwrap();
         std::fs::write(target.join("x"), b"x").unwrap();
         let err = write_atomic(&target, b"data").unwrap_err();
-        assert!(err.0.contains("occupied"), "{err}");
+        assert!(err.to_string().contains("occupied"), "{err}");
+        assert!(std::error::Error::source(&err).is_some(), "the I/O error is the source");
         let names: Vec<_> =
             std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("occupied")], "temporary file left behind");
@@ -128,7 +227,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("no/such/dir/out.txt");
         let e = write_atomic(&target, b"x").unwrap_err();
-        assert!(e.0.contains("out.txt") && e.0.contains("temporary"), "{e}");
+        let m = e.to_string();
+        assert!(m.contains("out.txt") && m.contains("temporary"), "{e}");
         assert!(!target.exists());
     }
 
@@ -141,6 +241,35 @@ mod tests {
         assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), w);
         assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), h);
         assert!(png_from_rgb(&[0u8; 5], w, h).is_err(), "a short buffer is refused");
+    }
+
+    fn dec(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+        decimate_min_max(t.iter().copied().zip(y.iter().copied()), buckets)
+    }
+
+    #[test]
+    fn decimation_keeps_extremes_of_a_chattering_signal() {
+        // ±1 alternating every sample: any naive subsampling by an even stride sees one level.
+        let t: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
+        let y: Vec<f64> = (0..10_000).map(|k| if k % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let d = dec(&t, &y, 100);
+        assert!(d.len() <= 200);
+        assert_eq!(d.iter().filter(|p| p.1 == 1.0).count(), 100);
+        assert_eq!(d.iter().filter(|p| p.1 == -1.0).count(), 100);
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "not in time order");
+    }
+
+    #[test]
+    fn decimation_keeps_a_single_spike_and_drops_non_finite() {
+        let t: Vec<f64> = (0..1000).map(f64::from).collect();
+        let mut y = vec![0.0; 1000];
+        y[537] = 2000.0;
+        y[10] = f64::NAN;
+        let d = dec(&t, &y, 10);
+        assert!(d.contains(&(537.0, 2000.0)));
+        assert!(d.iter().all(|p| p.1.is_finite()));
+        let short = dec(&t[..15], &y[..15], 10);
+        assert_eq!(short.len(), 14, "short traces pass through, minus the NaN");
     }
 
     #[test]

@@ -33,7 +33,7 @@ use crate::run::{ReferenceSource, Simulation};
 use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use pmsm_control::{
-    clamp_or, Command, CurrentLoop, Dq, Measurement, PositionController, Reference,
+    clamp_or, Command, CurrentLoop, Dq, Fault, Measurement, PositionController, Reference,
     ReferenceGenerator, Supervisor, Telemetry,
 };
 use std::borrow::Cow;
@@ -326,7 +326,7 @@ where
                 let tel = self.controller.telemetry();
                 self.last = row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, p);
                 sink.record(&self.last);
-                if sent.fault != 0 {
+                if !sent.fault.is_none() {
                     return Err(faulted(t, sent.fault));
                 }
                 match zoh {
@@ -364,7 +364,7 @@ where
                         let tel = self.controller.telemetry();
                         self.last = row(&at, &sent, &tel, *x, u, p);
                         sink.record(&self.last);
-                        if sent.fault != 0 {
+                        if !sent.fault.is_none() {
                             return Err(faulted(t, sent.fault));
                         }
                     }
@@ -402,7 +402,7 @@ struct Sent {
     /// Clipped by the controller's own limit or by the drive's.
     saturated: bool,
     /// The controller's fault bits.
-    fault: u16,
+    fault: Fault,
 }
 
 impl Sent {
@@ -411,7 +411,7 @@ impl Sent {
         Sent {
             iq_ref: clamp_or(cmd.iq_ref, -imax, imax, 0.0),
             saturated: cmd.saturated || cmd.iq_ref.abs() > imax,
-            fault: cmd.fault.0,
+            fault: cmd.fault,
         }
     }
 }
@@ -453,6 +453,9 @@ fn row(
         uq: u.q,
         s: tel.s.unwrap_or(f64::NAN),
         e_hat: tel.e_hat.unwrap_or(f64::NAN),
+        u_eq: tel.u_eq.unwrap_or(f64::NAN),
+        u_sw: tel.u_sw.unwrap_or(f64::NAN),
+        u_ks: tel.u_ks.unwrap_or(f64::NAN),
         load_torque: p.load_torque,
         p_copper: 1.5 * p.r * (x[2] * x[2] + x[3] * x[3]),
         saturated: sent.saturated,
@@ -483,7 +486,7 @@ fn supervise(
 /// The error that stops a run at the first faulted sample (off the hot path).
 #[cold]
 #[inline(never)]
-fn faulted(t: f64, fault: u16) -> SimError {
+fn faulted(t: f64, fault: Fault) -> SimError {
     SimError::controller_fault(t, fault)
 }
 

@@ -17,6 +17,7 @@ use crate::record::{header, metric_index, metric_values, Record, Status, METRICS
 use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
+use pmsm_output::{escape, write_atomic};
 use pmsm_scenario::path::{format_path, set};
 
 /// Which slice of the runs to compute: run indices `i` with `i mod count = index − 1`
@@ -190,10 +191,12 @@ pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) ->
             Ok(m) => Ok(m),
             Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
             // A controller fault stops the run like a divergence: recorded, not dropped.
-            Err(SimError::ControllerFault { time, message, .. }) => {
-                Err(Status::Diverged { time, message: format!("controller fault: {message}") })
+            Err(SimError::ControllerFault { time, fault }) => {
+                Err(Status::Diverged { time, message: format!("controller fault: {fault}") })
             }
-            Err(e @ SimError::Invalid { .. }) => Err(Status::Invalid { message: e.to_string() }),
+            Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
+                Err(Status::Invalid { message: e.to_string() })
+            }
         },
     };
     match status_metrics {
@@ -285,10 +288,6 @@ impl Progress {
 /// default is 0600; the umask still applies).
 use pmsm_output::temp_file_in as temp_in;
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    pmsm_output::write_atomic(path, bytes).map_err(|e| SweepError::Io(e.0))
-}
-
 /// Rows per parallel block: results of a block are collected in order, then written. A
 /// block is large enough that the idle tail at its end is a small fraction of it.
 const BLOCK: usize = 2048;
@@ -312,7 +311,7 @@ pub fn run(
         .num_threads(jobs)
         .build()
         .map_err(|e| SweepError::Usage(format!("cannot start {jobs} threads: {e}")))?;
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
 
     // This shard's run indices, generated block by block (never a list of all N).
     let shard = opts.shard.unwrap_or(Shard { index: 1, count: 1 });
@@ -329,9 +328,9 @@ pub fn run(
     // beside new rows. Each file is replaced by a rename; nothing outside `out_dir` is touched.
     crate::merge_dir::remove_manifest(out_dir)?;
     let csv_path = out_dir.join("runs.csv");
-    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(csv_path.display(), e))?;
+    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(&csv_path, e))?;
     let mut w = BufWriter::new(tmp);
-    let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
+    let io = |e: std::io::Error| SweepError::io(&csv_path, e);
     writeln!(
         w,
         "{}",
@@ -373,8 +372,8 @@ pub fn run(
     tmp.persist(&csv_path).map_err(|e| io(e.error))?;
     let mut files = vec![csv_path];
     let manifest = out_dir.join("sweep.json");
-    let mut js =
-        serde_json::to_string_pretty(&m).map_err(|e| SweepError::io(manifest.display(), e))?;
+    let mut js = serde_json::to_string_pretty(&m)
+        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
     js.push('\n');
     write_atomic(&manifest, js.as_bytes())?;
     files.push(manifest);
@@ -445,7 +444,7 @@ fn finish(
             ));
         }
         for (stem, fig) in figs {
-            let fig = fig.map_err(SweepError::Io)?;
+            let fig = fig?;
             let png = out_dir.join(format!("{stem}.png"));
             write_atomic(&png, &fig.png)?;
             let svg = out_dir.join(format!("{stem}.svg"));
@@ -465,42 +464,38 @@ fn finish(
     Ok(())
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
 /// The `<section>` the HTML report includes: the summary table and the plots inline.
 fn html_section(s: &Summary, svgs: &[String]) -> String {
     let m = &s.sweep;
     let mut h = format!(
         "<section id=\"sweep-{}\" class=\"sweep\">\n<h2>Robustness sweep <code>{}</code></h2>\n",
-        esc(&m.name),
-        esc(&m.name)
+        escape(&m.name),
+        escape(&m.name)
     );
     if !m.description.is_empty() {
-        h.push_str(&format!("<p>{}</p>\n", esc(&m.description)));
+        h.push_str(&format!("<p>{}</p>\n", escape(&m.description)));
     }
     h.push_str(&format!("<p>{} runs × {} grid point(s) × {} controller(s) = {} rows, seed {}. The controllers keep their nominal models; only the plant varies.</p>\n<ul>\n", m.runs, m.grid_labels.len(), m.controllers.len(), s.rows, m.seed));
     for p in &m.parameters {
         h.push_str(&format!(
             "<li><code>{}</code>: {}</li>\n",
-            esc(&p.paths.join(", ")),
-            esc(&p.distribution)
+            escape(&p.paths.join(", ")),
+            escape(&p.distribution)
         ));
     }
     h.push_str("</ul>\n<p>Pass: no divergence");
     for b in &m.pass {
-        h.push_str(&format!(", <code>{}</code> ≤ {}", esc(&b.metric), b.max));
+        h.push_str(&format!(", <code>{}</code> ≤ {}", escape(&b.metric), b.max));
     }
     h.push_str(". Cells: median [5 %, 95 %] (worst).</p>\n<table>\n<thead><tr><th>controller</th><th>runs</th><th>diverged</th><th>invalid</th><th>pass</th>");
     for (_, head) in SHOWN {
-        h.push_str(&format!("<th>{}</th>", esc(&head.replace("\\|", "|"))));
+        h.push_str(&format!("<th>{}</th>", escape(&head.replace("\\|", "|"))));
     }
     h.push_str("</tr></thead>\n<tbody>\n");
     for g in &s.groups {
         h.push_str(&format!(
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td>",
-            esc(&g.label),
+            escape(&g.label),
             g.runs,
             g.diverged,
             g.invalid,
@@ -513,7 +508,7 @@ fn html_section(s: &Summary, svgs: &[String]) -> String {
                 }
                 _ => "–".into(),
             };
-            h.push_str(&format!("<td>{}</td>", esc(&cell)));
+            h.push_str(&format!("<td>{}</td>", escape(&cell)));
         }
         h.push_str("</tr>\n");
     }
@@ -581,8 +576,7 @@ pub fn merge(
         let f = std::fs::File::open(&p)
             .map_err(|e| SweepError::Usage(format!("{}: {e}", p.display())))?;
         let mut it = std::io::BufReader::new(f).lines();
-        let h =
-            it.next().transpose().map_err(|e| SweepError::io(p.display(), e))?.unwrap_or_default();
+        let h = it.next().transpose().map_err(|e| SweepError::io(&p, e))?.unwrap_or_default();
         match &header_line {
             Some(h0) if *h0 != h => {
                 return Err(SweepError::Usage(format!(
@@ -598,13 +592,13 @@ pub fn merge(
         return Err(SweepError::Usage(format!("shard {}/{count} is missing", missing + 1)));
     }
     let per_run = first.grid_labels.len() * first.controllers.len();
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir.display(), e))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
     let scatter = first.scatter.as_ref().and_then(|[x, y]| {
         Some((first.parameters.iter().position(|p| p.name == *x)?, metric_index(y)?))
     });
     let mut acc = Accumulator::new(per_run, first.controllers.len(), scatter);
     let csv_path = out_dir.join("runs.csv");
-    let io = |e: std::io::Error| SweepError::io(csv_path.display(), e);
+    let io = |e: std::io::Error| SweepError::io(&csv_path, e);
     let mut w = BufWriter::new(temp_in(out_dir).map_err(io)?);
     writeln!(w, "{}", header_line.as_deref().unwrap_or("")).map_err(io)?;
     let (mut diverged, mut invalid) = (0, 0);
@@ -617,7 +611,7 @@ pub fn merge(
             let (n, line) = rows.next().ok_or_else(|| {
                 SweepError::Usage(format!("{}: ends before the rows of run {i}", p.display()))
             })?;
-            let line = line.map_err(|e| SweepError::io(p.display(), e))?;
+            let line = line.map_err(|e| SweepError::io(p, e))?;
             let bad = |e: String| SweepError::Usage(format!("{}:{}: {e}", p.display(), n + 2));
             let r = Record::parse(
                 &line,
@@ -650,8 +644,8 @@ pub fn merge(
     let mut m = first.clone();
     m.shard = None;
     let manifest = out_dir.join("sweep.json");
-    let mut js =
-        serde_json::to_string_pretty(&m).map_err(|e| SweepError::io(manifest.display(), e))?;
+    let mut js = serde_json::to_string_pretty(&m)
+        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
     js.push('\n');
     write_atomic(&manifest, js.as_bytes())?;
     let mut report = SweepReport {

@@ -213,7 +213,7 @@ pub fn merge_parent(
 pub(crate) fn remove_manifest(dir: &Path) -> Result<(), SweepError> {
     let p = dir.join("sweep.json");
     match std::fs::remove_file(&p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SweepError::io(p.display(), e)),
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(SweepError::io(&p, e)),
         _ => Ok(()),
     }
 }
