@@ -481,6 +481,30 @@ fn probes(c: Option<f32>) -> [(&'static str, PmsmReference, PmsmMeasurement, Opt
     ]
 }
 
+/// The controllers to probe: the scenario's, then a preset of every kind it lacks
+/// (paper gains; super-twisting: the comparison preset), so that every kind is shown.
+fn probe_controllers(loaded: &pmsm_scenario::Loaded) -> Vec<(String, McuConfig)> {
+    let mut list: Vec<(String, McuConfig)> = loaded
+        .config()
+        .controllers
+        .iter()
+        .map(|c| (c.name.clone(), McuConfig::from_law(&c.law)))
+        .collect();
+    let presets = [
+        ("adaptive (paper preset)", McuConfig::Smc(pmsm_ffi::pmsm_smc_config_paper_adaptive())),
+        ("super-twisting (preset)", McuConfig::Stw(pmsm_ffi::pmsm_stw_config_paper_comparison())),
+        ("PID (paper preset)", McuConfig::Pid(pmsm_ffi::pmsm_pid_config_paper())),
+        ("P-PI cascade (paper preset)", McuConfig::Cascade(pmsm_ffi::pmsm_cascade_config_paper())),
+    ];
+    for (name, p) in presets {
+        let same_kind = |c: &McuConfig| core::mem::discriminant(c) == core::mem::discriminant(&p);
+        if !list.iter().any(|(_, c)| same_kind(c)) {
+            list.push((name.to_string(), p));
+        }
+    }
+    list
+}
+
 /// Instructions per update of every controller of the scenario in each input class: fresh
 /// init, the probe sent three times, the third counted (state primed).
 fn cost_probes(
@@ -499,8 +523,7 @@ fn cost_probes(
         "spread (max − min)",
     ]);
     let mut all = serde_json::Map::new();
-    for c in &cfg.controllers {
-        let base = McuConfig::from_law(&c.law);
+    for (name, base) in probe_controllers(loaded) {
         let mut counts = Vec::new();
         let mut per = serde_json::Map::new();
         for (label, r, m, limit) in probes(base.c()) {
@@ -518,11 +541,11 @@ fn cost_probes(
             );
         }
         let (lo, hi) = counts.iter().fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
-        let mut row = vec![c.name.clone()];
+        let mut row = vec![name.clone()];
         row.extend(counts.iter().map(|x| format!("{x:.0}")));
         row.push(format!("{:.0}", hi - lo));
         t.push(row);
-        all.insert(c.name.clone(), Value::Object(per));
+        all.insert(name, Value::Object(per));
     }
     Ok((t, Value::Object(all)))
 }

@@ -13,6 +13,12 @@
 //! firmware calls it and no code is moved across the timer reads.
 #![no_std]
 #![no_main]
+// Images with some controller kinds left out (the per-controller size builds) leave some
+// imports and helpers unused.
+#![cfg_attr(
+    not(all(feature = "smc", feature = "stw", feature = "pid", feature = "cascade")),
+    allow(unused_imports, dead_code)
+)]
 
 use core::hint::black_box;
 use core::mem::MaybeUninit;
@@ -122,45 +128,80 @@ fn timed<S>(
     (out, elapsed(t0, t1))
 }
 
-/// The controller being served: storages of every kind (a few hundred bytes of stack).
+/// The controller being served: one storage per kind linked in (static, so that `size`
+/// counts it as RAM).
 struct Controllers {
     kind: u8,
+    #[cfg(feature = "smc")]
     smc: MaybeUninit<PmsmSmc>,
+    #[cfg(feature = "stw")]
     stw: MaybeUninit<PmsmStw>,
+    #[cfg(feature = "pid")]
     pid: MaybeUninit<PmsmPid>,
+    #[cfg(feature = "cascade")]
     cascade: MaybeUninit<PmsmCascade>,
 }
 
+/// An init frame's outcome when the kind is not linked in or the config is short.
+const UNSUPPORTED: PmsmInitResult =
+    PmsmInitResult::error(PmsmStatus::UnknownKind, pmsm_ffi::PmsmField::Config);
+
 impl Controllers {
+    const EMPTY: Self = Self {
+        kind: u8::MAX,
+        #[cfg(feature = "smc")]
+        smc: MaybeUninit::zeroed(),
+        #[cfg(feature = "stw")]
+        stw: MaybeUninit::zeroed(),
+        #[cfg(feature = "pid")]
+        pid: MaybeUninit::zeroed(),
+        #[cfg(feature = "cascade")]
+        cascade: MaybeUninit::zeroed(),
+    };
+
     fn init(&mut self, kind: u8, ts: f32, cfg: &mut Reader<'_>) -> PmsmInitResult {
-        let bad = PmsmInitResult::error(PmsmStatus::NullPointer, pmsm_ffi::PmsmField::Config);
         self.kind = kind;
-        // SAFETY: the storages are this struct's own, the configs locals.
-        unsafe {
-            match kind {
-                wire::KIND_SMC => cfg.get::<PmsmSmcConfig>().map_or(bad, |c| {
-                    pmsm_ffi::pmsm_smc_init(self.smc.as_mut_ptr(), &c, ts)
-                }),
-                wire::KIND_STW => cfg.get::<PmsmStwConfig>().map_or(bad, |c| {
-                    pmsm_ffi::pmsm_stw_init(self.stw.as_mut_ptr(), &c, ts)
-                }),
-                wire::KIND_PID => cfg.get::<PmsmPidConfig>().map_or(bad, |c| {
-                    pmsm_ffi::pmsm_pid_init(self.pid.as_mut_ptr(), &c, ts)
-                }),
-                wire::KIND_CASCADE => cfg.get::<PmsmCascadeConfig>().map_or(bad, |c| {
-                    pmsm_ffi::pmsm_cascade_init(self.cascade.as_mut_ptr(), &c, ts)
-                }),
-                _ => bad,
+        // SAFETY (every arm): the storages are this struct's own, the configs locals.
+        match kind {
+            #[cfg(feature = "smc")]
+            wire::KIND_SMC => cfg.get::<PmsmSmcConfig>().map_or(UNSUPPORTED, |c| unsafe {
+                pmsm_ffi::pmsm_smc_init(self.smc.as_mut_ptr(), &c, ts)
+            }),
+            #[cfg(feature = "stw")]
+            wire::KIND_STW => cfg.get::<PmsmStwConfig>().map_or(UNSUPPORTED, |c| unsafe {
+                pmsm_ffi::pmsm_stw_init(self.stw.as_mut_ptr(), &c, ts)
+            }),
+            #[cfg(feature = "pid")]
+            wire::KIND_PID => cfg.get::<PmsmPidConfig>().map_or(UNSUPPORTED, |c| unsafe {
+                pmsm_ffi::pmsm_pid_init(self.pid.as_mut_ptr(), &c, ts)
+            }),
+            #[cfg(feature = "cascade")]
+            wire::KIND_CASCADE => cfg.get::<PmsmCascadeConfig>().map_or(UNSUPPORTED, |c| unsafe {
+                pmsm_ffi::pmsm_cascade_init(self.cascade.as_mut_ptr(), &c, ts)
+            }),
+            _ => {
+                let _ = (ts, cfg);
+                UNSUPPORTED
             }
         }
     }
 
     fn update(&mut self, r: &PmsmReference, m: &PmsmMeasurement) -> (PmsmOutput, u32) {
         match self.kind {
+            #[cfg(feature = "smc")]
             wire::KIND_SMC => timed(pmsm_ffi::pmsm_smc_update, self.smc.as_mut_ptr(), r, m),
+            #[cfg(feature = "stw")]
             wire::KIND_STW => timed(pmsm_ffi::pmsm_stw_update, self.stw.as_mut_ptr(), r, m),
+            #[cfg(feature = "pid")]
             wire::KIND_PID => timed(pmsm_ffi::pmsm_pid_update, self.pid.as_mut_ptr(), r, m),
-            _ => timed(pmsm_ffi::pmsm_cascade_update, self.cascade.as_mut_ptr(), r, m),
+            #[cfg(feature = "cascade")]
+            wire::KIND_CASCADE => {
+                timed(pmsm_ffi::pmsm_cascade_update, self.cascade.as_mut_ptr(), r, m)
+            }
+            _ => {
+                let _ = (r, m);
+                (PmsmOutput::api_fault(), 0)
+            }
         }
     }
 }
@@ -175,6 +216,8 @@ fn init_len(kind: u8) -> usize {
     }
 }
 
+/// Not inlined: 2000 bytes of `nop`s inside `main` would put its literal pools out of reach.
+#[inline(never)]
 fn calibrate() -> (u32, u32) {
     let t0 = now();
     let t1 = now();
@@ -187,15 +230,11 @@ fn calibrate() -> (u32, u32) {
 
 #[entry]
 fn main() -> ! {
+    // cortex-m-rt turns this into a safe `&'static mut` (main runs once, no interrupts).
+    static mut CTL: Controllers = Controllers::EMPTY;
+    let ctl: &'static mut Controllers = CTL;
     uart_init();
     systick_start();
-    let mut ctl = Controllers {
-        kind: wire::KIND_SMC,
-        smc: MaybeUninit::zeroed(),
-        stw: MaybeUninit::zeroed(),
-        pid: MaybeUninit::zeroed(),
-        cascade: MaybeUninit::zeroed(),
-    };
     let mut buf = [0u8; 160];
     let mut reply = [0u8; 64];
     loop {
