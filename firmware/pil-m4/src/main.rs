@@ -35,7 +35,16 @@ const UART0: usize = 0x4000_4000;
 const UART_DATA: usize = UART0;
 const UART_STATE: usize = UART0 + 0x04;
 const UART_CTRL: usize = UART0 + 0x08;
+const UART_INTCLEAR: usize = UART0 + 0x0C;
 const UART_BAUDDIV: usize = UART0 + 0x10;
+/// CTRL: TX enable, RX enable, RX interrupt enable.
+const CTRL_TX_RX_RXINT: u32 = 0b1011;
+/// INTSTATUS/INTCLEAR: the RX interrupt.
+const INT_RX: u32 = 2;
+/// NVIC: set-enable and clear-pending of IRQ 0..31; UART0 RX is IRQ 0 on mps2-an386.
+const NVIC_ISER0: usize = 0xE000_E100;
+const NVIC_ICPR0: usize = 0xE000_E280;
+const IRQ_UART0_RX: u32 = 1 << 0;
 const STATE_TX_FULL: u32 = 1;
 const STATE_RX_FULL: u32 = 2;
 
@@ -47,20 +56,34 @@ fn reg(addr: usize) -> *mut u32 {
     addr as *mut u32
 }
 
+/// UART0 on, with its RX interrupt enabled in the NVIC but masked by PRIMASK: the handler
+/// never runs, the pending interrupt only wakes `wfi` (ARMv7-M: WFI wakes on a pending
+/// interrupt even when PRIMASK masks it). Waiting in `wfi` rather than spinning halts the
+/// emulated CPU, so QEMU delivers the next byte at once instead of after its time slice.
 fn uart_init() {
-    // SAFETY: documented CMSDK UART registers of the board; this is the only code that
-    // touches them. BAUDDIV >= 16 is required for QEMU's model to transmit.
+    // SAFETY: documented CMSDK UART and NVIC registers of the board, touched only here and
+    // in getc/putc; `cpsid i` masks every configurable interrupt (there are no handlers).
+    // BAUDDIV >= 16 is required for QEMU's model to transmit.
     unsafe {
+        core::arch::asm!("cpsid i", options(nomem, nostack));
         write_volatile(reg(UART_BAUDDIV), 16);
-        write_volatile(reg(UART_CTRL), 0b11); // TX and RX enable
+        write_volatile(reg(UART_CTRL), CTRL_TX_RX_RXINT);
+        write_volatile(reg(NVIC_ISER0), IRQ_UART0_RX);
     }
 }
 
 fn getc() -> u8 {
-    // SAFETY: UART registers as above; DATA is read only once RX is full.
+    // SAFETY: UART and NVIC registers as above; DATA is read only once RX is full; `wfi`
+    // only waits. A byte arriving between the check and `wfi` leaves the interrupt pending,
+    // so `wfi` returns at once: no byte is missed.
     unsafe {
-        while read_volatile(reg(UART_STATE)) & STATE_RX_FULL == 0 {}
-        read_volatile(reg(UART_DATA)) as u8
+        while read_volatile(reg(UART_STATE)) & STATE_RX_FULL == 0 {
+            core::arch::asm!("wfi", options(nomem, nostack));
+        }
+        let b = read_volatile(reg(UART_DATA)) as u8;
+        write_volatile(reg(UART_INTCLEAR), INT_RX);
+        write_volatile(reg(NVIC_ICPR0), IRQ_UART0_RX);
+        b
     }
 }
 
