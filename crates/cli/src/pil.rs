@@ -10,7 +10,7 @@
 //! bit expected, and the loop must go on), and every controller of the scenario is probed
 //! for its instruction count per update in four input classes.
 //!
-//! Instruction counts: QEMU runs with `-icount shift=10`, so its virtual clock advances
+//! Instruction counts: QEMU runs with `-icount shift=10,sleep=on`, so its virtual clock advances
 //! 1024 ns per guest instruction; the firmware times each update with SysTick (processor
 //! clock) and the host converts ticks to instructions with the calibration frame (an empty
 //! measurement and 1000 `nop`s), see `firmware/pil-m4`.
@@ -174,7 +174,7 @@ impl Qemu {
         let mut child = Process::new(qemu)
             .args(["-M", "mps2-an386", "-display", "none", "-monitor", "none"])
             .args(["-serial", "stdio", "-icount"])
-            .arg(format!("shift={ICOUNT_SHIFT},sleep=off"))
+            .arg(format!("shift={ICOUNT_SHIFT},sleep=on"))
             .arg("-kernel")
             .arg(firmware)
             .stdin(Stdio::piped())
@@ -720,4 +720,46 @@ pub fn pil(args: &PilArgs) -> Result<()> {
 /// Default firmware image: the release build of `firmware/pil-m4` in its own target dir.
 pub fn default_firmware() -> PathBuf {
     PathBuf::from("firmware/pil-m4/target/thumbv7em-none-eabihf/release/pil-m4")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn out(iq: f32, fault: u16) -> (PmsmOutput, u32) {
+        (PmsmOutput { iq_ref: iq, fault, ..PmsmOutput::default() }, 0)
+    }
+
+    #[test]
+    fn one_ulp_is_a_mismatch_located_in_time() {
+        let a = [out(1.0, 0), out(2.0, 0), out(3.0, 0)];
+        assert_eq!(compare(&a, &a, 1e-4)["identical"], true);
+        let mut b = a;
+        b[1].0.iq_ref = f32::from_bits(2.0f32.to_bits() + 1);
+        let c = compare(&a, &b, 1e-4);
+        assert_eq!(c["identical"], false);
+        assert_eq!(c["first_mismatch"]["sample"], 1);
+        assert!((c["first_mismatch"]["time_s"].as_f64().unwrap() - 1e-4).abs() < 1e-12);
+        assert!(c["max_abs_iq_ref_difference_A"].as_f64().unwrap() > 0.0);
+        // Same current, different fault bits: also a mismatch; a shorter run too.
+        assert_eq!(compare(&a, &[out(1.0, 1), a[1], a[2]], 1e-4)["identical"], false);
+        assert_eq!(compare(&a, &a[..2], 1e-4)["identical"], false);
+    }
+
+    #[test]
+    fn calibration_converts_ticks_to_instructions() {
+        // Board clock 25 MHz, 1024 ns per instruction: 25.6 ticks per instruction.
+        let cal = Calibration::new((26, 26 + 25_600)).unwrap();
+        assert!((cal.per_instruction - 25.6).abs() < 1e-12);
+        assert_eq!(cal.instructions(26 + 250 * 256 / 10), 250.0); // 6400 ticks
+        assert!(Calibration::new((5, 5)).is_err());
+    }
+
+    #[test]
+    fn the_surface_probe_is_exactly_on_the_surface() {
+        for c in [100.0f32, 37.3, 1e3] {
+            let (_, r, m, _) = probes(Some(c))[2];
+            assert_eq!(c * (r.theta - m.theta) + (r.omega - m.omega), 0.0, "C = {c}");
+        }
+    }
 }
