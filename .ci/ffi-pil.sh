@@ -71,8 +71,9 @@ for kind in none smc stw pid cascade all; do
     all) feats=() ;;
     *) feats=(--no-default-features --features "$kind") ;;
   esac
-  cargo build --quiet --locked --release --manifest-path "$fw/Cargo.toml" --target-dir "$fwt" "${feats[@]}" 2>&1 \
-    | grep -v 'dropping unsupported crate type\|generated 1 warning' || true
+  # From the firmware's directory: its .cargo/config.toml (target, link script) applies.
+  (cd "$fw" && cargo build --quiet --locked --release --target-dir target "${feats[@]}") \
+    > "$work/fw-$kind.log" 2>&1 || { cat "$work/fw-$kind.log"; die "firmware build ($kind) failed"; }
   arm-none-eabi-size "$elf" | awk -v k="$kind" 'NR==2 { printf "| %s | %d | %d | %d | %d | %d |\n", k, $1, $2, $3, $1+$2, $2+$3 }' >> "$work/sizes.md"
 done
 cat "$work/sizes.md"
