@@ -1,24 +1,3 @@
-//! A small supervisor that runs beside the position controller, in the spirit of ODrive's
-//! latched error bits (`axis.error`, `controller.error`): following-error bound, overspeed
-//! trip and a stale-measurement watchdog. Faults latch until an explicit [`Supervisor::clear`];
-//! while any is latched, [`Supervisor::gate`] replaces the controller's command by the safe
-//! output ([`Command::safe`], zero current).
-//!
-//! Per sample the drive calls [`Supervisor::check`] with the reference, the measurement and
-//! whether that measurement is fresh (a new encoder/ADC sample arrived since the last
-//! call), then passes the controller's command through [`Supervisor::gate`]:
-//!
-//! * `FOLLOWING_ERROR` when `|θ_d − θ| > max_following_error` (rad);
-//! * `OVERSPEED` when `|ω| > max_speed` (rad/s);
-//! * `STALE_MEASUREMENT` when more than `watchdog_timeout` (s) has passed without a fresh
-//!   measurement, counted in samples: the trip comes at the first sample with
-//!   `k · ts > watchdog_timeout`, `k` = samples since the last fresh one;
-//! * a non-finite θ, θ_d or ω latches `NON_FINITE_INPUT` (the comparisons above are false on
-//!   NaN and would otherwise let it through).
-//!
-//! Any bound may be `∞` to disable it. Integer sample counter with saturating add: no
-//! overflow, no loop.
-
 use crate::error::check;
 use crate::{Command, ConfigError, ConfigErrorKind, Fault, Measurement, Real, Reference};
 
@@ -55,7 +34,30 @@ impl<T: Real> Default for SupervisorConfig<T> {
     }
 }
 
-/// Latched-fault supervisor (see the [module docs](self)).
+/// Latched-fault supervisor.
+///
+/// # Design notes
+///
+/// A small supervisor that runs beside the position controller, in the spirit of ODrive's
+/// latched error bits (`axis.error`, `controller.error`): following-error bound, overspeed
+/// trip and a stale-measurement watchdog. Faults latch until an explicit [`Supervisor::clear`];
+/// while any is latched, [`Supervisor::gate`] replaces the controller's command by the safe
+/// output ([`Command::safe`], zero current).
+///
+/// Per sample the drive calls [`Supervisor::check`] with the reference, the measurement and
+/// whether that measurement is fresh (a new encoder/ADC sample arrived since the last
+/// call), then passes the controller's command through [`Supervisor::gate`]:
+///
+/// * `FOLLOWING_ERROR` when `|θ_d − θ| > max_following_error` (rad);
+/// * `OVERSPEED` when `|ω| > max_speed` (rad/s);
+/// * `STALE_MEASUREMENT` when more than `watchdog_timeout` (s) has passed without a fresh
+///   measurement, counted in samples: the trip comes at the first sample with
+///   `k · ts > watchdog_timeout`, `k` = samples since the last fresh one;
+/// * a non-finite θ, θ_d or ω latches `NON_FINITE_INPUT` (the comparisons above are false on
+///   NaN and would otherwise let it through).
+///
+/// Any bound may be `∞` to disable it. Integer sample counter with saturating add: no
+/// overflow, no loop.
 #[derive(Clone, Copy, Debug)]
 pub struct Supervisor<T> {
     cfg: SupervisorConfig<T>,
@@ -177,6 +179,46 @@ mod tests {
             assert!(s.check(&r, &Measurement::new(1.0, 0.0), true).is_none());
             assert_eq!(s.gate(ok_cmd()), ok_cmd());
         }
+    }
+
+    #[test]
+    fn thresholds_are_strict_and_latched_reports_exactly_the_tripped_bits() {
+        // |e| = 0.5 and |ω| = 100 exactly at the bounds (binary-exact values): no trip.
+        let mut s = sup();
+        for m in [Measurement::new(0.5, 100.0), Measurement::new(1.5, -100.0)] {
+            assert!(s.check(&Reference::hold(1.0), &m, true).is_none(), "{m:?}");
+        }
+        assert_eq!(s.latched(), Fault::NONE);
+        // One step beyond each: exactly those two bits, reported by check, latched and gate.
+        let m = Measurement::new(0.5 - 1e-12, 100.0 + 1e-9);
+        let both = Fault::FOLLOWING_ERROR | Fault::OVERSPEED;
+        assert_eq!(s.check(&Reference::hold(1.0), &m, true), both);
+        assert_eq!(s.latched(), both);
+        assert_eq!(s.gate(ok_cmd()), Command::safe(both));
+        // Still latched after healthy samples; a command's own fault bit is kept by gate.
+        s.check(&Reference::hold(0.0), &Measurement::new(0.0, 0.0), true);
+        assert_eq!(s.latched(), both);
+        let own = Command { fault: Fault::ABSURD_INPUT, ..ok_cmd() };
+        assert_eq!(s.gate(own), Command::safe(both | Fault::ABSURD_INPUT));
+        s.clear();
+        assert_eq!(s.latched(), Fault::NONE);
+        assert_eq!(s.config().max_speed, 100.0);
+    }
+
+    #[test]
+    fn clear_restarts_the_watchdog_count() {
+        // 10 stale samples are allowed (1 ms at 100 µs). After 10 stale ones and a clear,
+        // another 10 are allowed again, the 11th trips.
+        let mut s = sup();
+        let (r, m) = (Reference::hold(0.0), Measurement::new(0.0, 0.0));
+        for _ in 0..10 {
+            assert!(s.check(&r, &m, false).is_none());
+        }
+        s.clear();
+        for _ in 0..10 {
+            assert!(s.check(&r, &m, false).is_none());
+        }
+        assert_eq!(s.check(&r, &m, false), Fault::STALE_MEASUREMENT);
     }
 
     #[test]
