@@ -805,3 +805,17 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
         core::hint::spin_loop();
     }
 }
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_inside_an_entry_becomes_the_fallback() {
+        let r = guard(|| PmsmStatus::Panic, || -> PmsmStatus { panic!("injected") });
+        assert_eq!(r, PmsmStatus::Panic);
+        let mut out = PmsmOutput::default();
+        assert_eq!(panicked(&mut out, PmsmOutput::api_fault()), PmsmStatus::Panic);
+        assert_eq!((out.iq_ref, out.fault), (0.0, PMSM_FAULT_API));
+    }
+}
