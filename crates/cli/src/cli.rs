@@ -65,6 +65,18 @@ pub enum Command {
     /// `history.csv` (every evaluation), `convergence.png|.svg`, `comparison.md|.json`
     /// and `comparison.png|.svg` (start vs tuned gains). The comparison is printed.
     Tune(TuneArgs),
+    /// Write an FMI 2.0 co-simulation FMU of one controller of a scenario.
+    ///
+    /// `--part controller`: the position controller alone, a sampled block at the
+    /// scenario's T_s (inputs theta_ref, omega_ref, alpha_ref, theta, omega; outputs iq_ref,
+    /// s, e_hat, saturated, fault; its gains and nominal model as parameters).
+    /// `--part closed-loop`: the whole scenario (plant, drive, sensors, controller, events;
+    /// inputs: reference override, extra load torque, current command override; outputs
+    /// theta, omega, i_d, i_q, iq_ref, u_d, u_q, s, e_hat). The archive holds
+    /// modelDescription.xml, resources/pmsm.toml (the scenario) and
+    /// binaries/linux64/MODEL.so, copied from libpmsm_fmu.so next to this executable
+    /// (`cargo build --release` builds it) or from $PMSM_FMU_LIB.
+    Fmu(FmuArgs),
     /// List or print the built-in scenarios, sweeps and tuning specs.
     Scenario {
         /// What to do with the built-ins.
@@ -103,6 +115,35 @@ pub struct RunArgs {
     /// Output directory (default: `out`).
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
+    /// Overrides.
+    #[command(flatten)]
+    pub set: SetArgs,
+}
+
+/// Which part of the scenario an FMU holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FmuPart {
+    /// The position controller alone.
+    Controller,
+    /// Plant, drive, sensors, controller and events.
+    ClosedLoop,
+}
+
+/// Arguments of `pmsm fmu`.
+#[derive(Debug, Args)]
+pub struct FmuArgs {
+    /// The scenario: a file (ends in .toml or contains /) or a built-in name such as fig3.
+    #[arg(value_name = "SCENARIO.toml|NAME")]
+    pub scenario: String,
+    /// The controller, by its `name` in the scenario.
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// What the FMU holds.
+    #[arg(long, value_enum)]
+    pub part: FmuPart,
+    /// The archive to write (default: `<modelIdentifier>.fmu` in the working directory).
+    #[arg(long, value_name = "X.fmu")]
+    pub out: Option<PathBuf>,
     /// Overrides.
     #[command(flatten)]
     pub set: SetArgs,

@@ -6,6 +6,7 @@ mod cli;
 mod commands;
 mod csv;
 mod error;
+mod fmu;
 mod output;
 mod paper;
 mod plot;
@@ -46,6 +47,7 @@ where
         Command::Validate(a) => commands::validate(a),
         Command::Sweep(a) => studies::sweep(a),
         Command::Tune(a) => studies::tune(a),
+        Command::Fmu(a) => fmu::fmu(a),
         Command::Scenario { action } => commands::scenario(action),
     };
     match result {
