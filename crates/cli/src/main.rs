@@ -7,6 +7,7 @@ mod cluster;
 mod commands;
 mod csv;
 mod error;
+mod fmu;
 mod paper;
 mod pil;
 mod plot;
@@ -47,6 +48,7 @@ where
         Command::Sweep(a) => studies::sweep(a),
         Command::Tune(a) => studies::tune(a),
         Command::Pil(a) => pil::pil(a),
+        Command::Fmu(a) => fmu::fmu(a),
         Command::Scenario { action } => commands::scenario(action),
     };
     match result {

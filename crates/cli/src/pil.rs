@@ -38,8 +38,9 @@ use crate::cli::PilArgs;
 use crate::commands::{json_text, write_run_outputs};
 use crate::error::{CliError, Result};
 use crate::runs::{ControllerRun, ScenarioRun};
-use crate::scenario::{check_trace_size, sim_error, slug};
+use crate::scenario::{check_trace_size, sim_error};
 use pmsm_output::{Block, Section, Table};
+use pmsm_sim::file_stem;
 
 /// `-icount shift`: 2^10 ns of virtual time per instruction, i.e. 25.6 SysTick ticks of the
 /// board's 25 MHz clock, so one instruction is resolved.
@@ -367,7 +368,8 @@ fn run_one<B: Backend>(
         return Err(e);
     }
     res.map_err(|e| sim_error(&loaded.doc, e))?;
-    let run = ControllerRun { slug: slug(&name), name, trace: sink.0, metrics: sink.1.finish() };
+    let run =
+        ControllerRun { stem: file_stem(&name), name, trace: sink.0, metrics: sink.1.finish() };
     Ok((run, ctl.log))
 }
 
@@ -694,7 +696,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
             "probes": probe_json,
         },
     });
-    let id = slug(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
+    let id = file_stem(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
     let run = ScenarioRun {
         id,
         title: format!("{}: PIL on QEMU mps2-an386 vs SIL", cfg.name),
