@@ -439,8 +439,8 @@ fn summary_has_five_computed_claims() {
         .lines()
         .filter(|l| l.starts_with("| ") && l.chars().nth(2).is_some_and(|c| c.is_ascii_digit()))
         .collect();
-    // The verdicts (one line per claim, with its key number), then the folded table with
-    // the criteria and the full values: five claims each.
+    // The verdicts (one line per claim, with its key number), then the table with the
+    // criteria and the full values (folded in the HTML): five claims each.
     assert_eq!(rows.len(), 10, "{md}");
     for (i, r) in rows.iter().enumerate() {
         assert!(r.starts_with(&format!("| {} |", i % 5 + 1)), "{r}");
@@ -457,11 +457,17 @@ fn report_is_self_contained_with_assumptions() {
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.matches("<svg").count() >= 5, "figures not inlined");
     assert!(html.contains("The paper&#39;s controllers in a real drive"));
-    // It reads like a report: the figures come first, then the verdicts; the criteria and
-    // the full values are folded away.
+    // It reads like a report: one short verdict table, the criteria and full values folded
+    // away, then the figures (before any other table).
+    let details = html.find("<details>\n<summary>Criteria and full measured values</summary>");
     let first_figure = html.find("<figure").unwrap();
-    assert!(first_figure < html.find("<table").unwrap(), "a table comes before the figures");
-    assert!(html.contains("<details>\n<summary>Criteria and full measured values</summary>"));
+    let after_details = html.find("</details>").unwrap();
+    assert!(details.is_some_and(|d| d < first_figure), "criteria not folded before the figures");
+    assert!(
+        html[after_details..first_figure].find("<table").is_none(),
+        "a table before the figures"
+    );
+    assert_eq!(html[..first_figure].matches("<section>").count(), 2, "figures not second");
     for needle in ["Assumptions", "2000 A", "K₃ s does", "WITH friction", "Pole pairs P = 2"] {
         assert!(html.contains(needle), "report lacks {needle:?}");
     }

@@ -148,10 +148,9 @@ pub(super) fn build_report(
     });
     Report {
         title: "Reproduction of Sayed Ahmed, Zhang & Wu (2008): adaptive two-phase sliding-mode position control of a PMSM".into(),
-        // A report, not a wall of numbers: the figures first, then one verdict per claim
-        // with its key number; the criteria and the full values are folded.
+        // A report, not a wall of numbers: one short verdict per claim with its key number
+        // (the criteria and the full values folded), then the figures.
         sections: vec![
-            Section { heading: "Figures".into(), blocks: figures },
             Section {
                 heading: "The paper's claims".into(),
                 blocks: vec![
@@ -169,6 +168,7 @@ pub(super) fn build_report(
                     },
                 ],
             },
+            Section { heading: "Figures".into(), blocks: figures },
             Section {
                 heading: "What was run".into(),
                 blocks: vec![Block::Text(format!(
