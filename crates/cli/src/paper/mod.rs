@@ -12,7 +12,7 @@
 //! * `fig3-drive`: SPEC §4's realistic drive with the Fig. 3 controllers.
 //!
 //! The claims are qualitative in the paper; each is tested here by a stated metric and a
-//! stated threshold ([`claims`]), computed from the runs, never asserted.
+//! stated threshold ([`claims()`]), computed from the runs, never asserted.
 
 use std::path::Path;
 
