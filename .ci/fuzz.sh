@@ -27,6 +27,7 @@ targets=$(cargo +nightly fuzz list --fuzz-dir fuzz)
 cargo +nightly fuzz build --fuzz-dir fuzz --sanitizer none || die "the fuzz targets do not build"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
+export TMPDIR="$work" # the merge target's shard directory goes here and is removed with it
 for t in $targets; do
   echo "==== fuzz $t for ${secs}s ===="
   mkdir -p "$work/$t"
@@ -36,6 +37,6 @@ for t in $targets; do
     tail -n 40 "$log" >&2
     die "target $t failed; the input is in fuzz/artifacts/$t/"
   fi
-  grep -E '^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::new_units_added)' "$log" || tail -n 3 "$log"
+  grep -aE '^(#[0-9]+[[:space:]]+DONE|stat::number_of_executed_units|stat::new_units_added)' "$log" || tail -n 3 "$log"
 done
 echo "fuzz: all targets ran ${secs}s without a finding"

@@ -10,8 +10,8 @@
 use libfuzzer_sys::fuzz_target;
 use pmsm_control::{
     AdaptiveConfig, Cascade, CascadeConfig, DerivativeOn, Fault, Measurement, OutputLimit, Pid,
-    PidConfig, PositionController, Real, Reference, SlidingMode, SlidingModeConfig,
-    SuperTwisting, SuperTwistingConfig, Switching,
+    PidConfig, PositionController, Real, Reference, SlidingMode, SlidingModeConfig, SuperTwisting,
+    SuperTwistingConfig, Switching,
 };
 
 /// Reads one value of the precision from little-endian bytes.
@@ -55,7 +55,12 @@ fn run<T: Raw>(which: u8, max: T, data: &[u8]) {
     let ts = T::lit(1e-4);
     let limit = OutputLimit::new(max).unwrap();
     let smc = |switching: Switching<T>, k: f64| {
-        let cfg = SlidingModeConfig { switching, k: T::lit(k), limit, ..SlidingModeConfig::paper_adaptive() };
+        let cfg = SlidingModeConfig {
+            switching,
+            k: T::lit(k),
+            limit,
+            ..SlidingModeConfig::paper_adaptive()
+        };
         SlidingMode::new(cfg, ts).unwrap()
     };
     let mut guarded = AdaptiveConfig::new(T::lit(2000.0));
@@ -70,16 +75,22 @@ fn run<T: Raw>(which: u8, max: T, data: &[u8]) {
         3 => Box::new(smc(Switching::Saturation { q: T::lit(10.0), phi: T::lit(0.5) }, 0.5)),
         4 => Box::new(smc(Switching::PowerRate { q: T::lit(10.0), alpha: T::lit(0.5) }, 0.5)),
         5 => Box::new(
-            SuperTwisting::new(SuperTwistingConfig { limit, ..SuperTwistingConfig::paper_comparison() }, ts)
-                .unwrap(),
+            SuperTwisting::new(
+                SuperTwistingConfig { limit, ..SuperTwistingConfig::paper_comparison() },
+                ts,
+            )
+            .unwrap(),
         ),
         6 => {
             let on = [DerivativeOn::Error, DerivativeOn::Measurement, DerivativeOn::Rate]
                 [usize::from(which / CONTROLLERS) % 3];
-            let cfg = PidConfig { limit, derivative_on: on, tf: T::lit(1e-3), ..PidConfig::default() };
+            let cfg =
+                PidConfig { limit, derivative_on: on, tf: T::lit(1e-3), ..PidConfig::default() };
             Box::new(Pid::new(cfg, ts).unwrap())
         }
-        _ => Box::new(Cascade::new(CascadeConfig { limit, ..CascadeConfig::default() }, ts).unwrap()),
+        _ => {
+            Box::new(Cascade::new(CascadeConfig { limit, ..CascadeConfig::default() }, ts).unwrap())
+        }
     };
     drive(c.as_mut(), max, data);
 }
