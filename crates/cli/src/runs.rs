@@ -70,32 +70,9 @@ pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
     Ok(ScenarioRun { id: id.to_string(), title: title.to_string(), config: cfg.clone(), runs })
 }
 
-/// The CSV columns of a trace (README "Output contract"): the contract columns first, then
-/// the extras; the dq drive adds currents, voltages and the measured (sensor) values.
-pub fn csv_columns<'a>(trace: &'a Trace, drive: bool) -> Vec<Column<'a>> {
-    let col = |name: &'a str, v: &'a [f64]| Column { name, values: Some(v) };
-    let mut cols = vec![
-        col("t", &trace.t),
-        col("theta_ref", &trace.theta_ref),
-        col("theta", &trace.theta),
-        col("omega", &trace.omega),
-        col("iq_ref", &trace.iq_ref),
-        col("iq", &trace.iq),
-        col("s", &trace.s),
-        col("e_hat", &trace.e_hat),
-        col("omega_ref", &trace.omega_ref),
-        col("load_torque", &trace.load_torque),
-    ];
-    if drive {
-        cols.extend([
-            col("id", &trace.id),
-            col("ud", &trace.ud),
-            col("uq", &trace.uq),
-            col("theta_meas", &trace.theta_meas),
-            col("omega_meas", &trace.omega_meas),
-        ]);
-    }
-    cols
+/// The CSV columns of a trace ([`Trace::csv_columns`], README "Output contract").
+pub fn csv_columns(trace: &Trace, drive: bool) -> Vec<Column<'_>> {
+    trace.csv_columns(drive).into_iter().map(|(name, v)| Column { name, values: Some(v) }).collect()
 }
 
 /// The figure of a scenario, laid out like the paper's Fig. 3: one row per controller, left

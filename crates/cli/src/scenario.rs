@@ -30,39 +30,13 @@ pub fn sim_error(doc: &Document, e: SimError) -> CliError {
 pub fn load_file(path: &Path, sets: &[String]) -> Result<Loaded> {
     let text = pmsm_scenario::read_file(path).map_err(CliError::input)?;
     let loaded = pmsm_scenario::load(&path.display().to_string(), &text, sets)?;
-    check_trace_size(&loaded)?;
+    loaded.check_trace_size()?;
     Ok(loaded)
 }
 
 /// A file-name-safe form of a controller or scenario name ([`pmsm_sim::file_stem`]).
 pub fn slug(name: &str) -> String {
     pmsm_sim::file_stem(name)
-}
-
-/// Traces are kept in memory (≈ 240 B per row and controller) until they are written: a
-/// scenario whose traces would exceed this many rows per controller is refused, naming
-/// `output.decimation`, instead of exhausting memory.
-pub const MAX_TRACE_ROWS: u64 = 10_000_000;
-
-/// Refuses a scenario whose full traces would not fit [`MAX_TRACE_ROWS`].
-pub fn check_trace_size(loaded: &Loaded) -> Result<()> {
-    let cfg = loaded.config();
-    let dec = u64::from(cfg.output.decimation.max(1));
-    let rows = cfg.n_ticks().div_ceil(dec);
-    if rows > MAX_TRACE_ROWS {
-        let need = cfg.n_ticks().div_ceil(MAX_TRACE_ROWS);
-        return Err(loaded
-            .doc
-            .error_at_dotted(
-                "output.decimation",
-                &format!(
-                    "the trace would hold {rows} rows per controller (more than {MAX_TRACE_ROWS}); \
-                     set output.decimation >= {need} or shorten timing.duration"
-                ),
-            )
-            .into());
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -80,6 +80,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         shard,
         progress: ProgressMode::Auto,
         no_plots: args.no_plots,
+        cancel: None,
     };
     let src = &spec.source;
     let report = pmsm_sweep::run(&src.text, &src.name, src.path.as_deref(), &opts, &out)?;

@@ -28,5 +28,5 @@ pub mod path;
 pub use builtin::{builtin, builtins, open, read_file, Builtin, Kind, Source, BUILTINS};
 pub use document::{Document, Number, Origin};
 pub use error::LocatedError;
-pub use load::{load, load_builtin, Loaded};
+pub use load::{load, load_builtin, Loaded, MAX_TRACE_ROWS};
 pub use path::{format_path, key, parse_path, Seg};

@@ -22,10 +22,35 @@ pub struct Loaded {
     pub sim: Simulation,
 }
 
+/// Traces are kept in memory (≈ 240 B per row and controller) until they are written or
+/// handed over: a scenario whose traces would exceed this many rows per controller is
+/// refused by [`Loaded::check_trace_size`], naming `output.decimation`, instead of
+/// exhausting memory.
+pub const MAX_TRACE_ROWS: u64 = 10_000_000;
+
 impl Loaded {
     /// The scenario's configuration.
     pub fn config(&self) -> &SimConfig {
         self.sim.config()
+    }
+
+    /// Refuses a scenario whose full traces would not fit [`MAX_TRACE_ROWS`] (the error is
+    /// located at `output.decimation` and says which value would do).
+    pub fn check_trace_size(&self) -> Result<(), LocatedError> {
+        let cfg = self.config();
+        let dec = u64::from(cfg.output.decimation.max(1));
+        let rows = cfg.n_ticks().div_ceil(dec);
+        if rows > MAX_TRACE_ROWS {
+            let need = cfg.n_ticks().div_ceil(MAX_TRACE_ROWS);
+            return Err(self.doc.error_at_dotted(
+                "output.decimation",
+                &format!(
+                    "the trace would hold {rows} rows per controller (more than {MAX_TRACE_ROWS}); \
+                     set output.decimation >= {need} or shorten timing.duration"
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

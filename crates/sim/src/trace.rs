@@ -92,6 +92,35 @@ impl Trace {
         ]
     }
 
+    /// The columns of the CSV trace files (README "Output contract"), in file order: the
+    /// contract columns `t, theta_ref, theta, omega, iq_ref, iq, s, e_hat`, then `omega_ref,
+    /// load_torque`; a dq-drive run (`drive`) adds `id, ud, uq, theta_meas, omega_meas`.
+    /// The one list the `pmsm` command's CSV files and the Python package's traces share.
+    pub fn csv_columns(&self, drive: bool) -> Vec<(&'static str, &[f64])> {
+        let mut cols: Vec<(&'static str, &[f64])> = vec![
+            ("t", &self.t),
+            ("theta_ref", &self.theta_ref),
+            ("theta", &self.theta),
+            ("omega", &self.omega),
+            ("iq_ref", &self.iq_ref),
+            ("iq", &self.iq),
+            ("s", &self.s),
+            ("e_hat", &self.e_hat),
+            ("omega_ref", &self.omega_ref),
+            ("load_torque", &self.load_torque),
+        ];
+        if drive {
+            cols.extend([
+                ("id", &self.id[..]),
+                ("ud", &self.ud),
+                ("uq", &self.uq),
+                ("theta_meas", &self.theta_meas),
+                ("omega_meas", &self.omega_meas),
+            ]);
+        }
+        cols
+    }
+
     /// True if both traces hold bit-identical values (NaN equal to NaN of the same bits),
     /// which `==` cannot say for columns that hold NaN where a quantity does not apply.
     pub fn identical(&self, other: &Trace) -> bool {

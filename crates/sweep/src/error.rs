@@ -19,6 +19,9 @@ pub enum SweepError {
     Usage(String),
     /// Reading or writing a file failed: exit status 1.
     Io(String),
+    /// Stopped through [`crate::SweepOptions::cancel`] before the end (exit status 1):
+    /// nothing after the interruption was written.
+    Interrupted,
 }
 
 impl SweepError {
@@ -27,7 +30,7 @@ impl SweepError {
     pub fn exit_code(&self) -> u8 {
         match self {
             SweepError::Spec(_) | SweepError::Usage(_) => 2,
-            SweepError::Io(_) => 1,
+            SweepError::Io(_) | SweepError::Interrupted => 1,
         }
     }
 
@@ -49,6 +52,7 @@ impl fmt::Display for SweepError {
         match self {
             SweepError::Spec(e) => e.fmt(f),
             SweepError::Usage(m) | SweepError::Io(m) => f.write_str(m),
+            SweepError::Interrupted => f.write_str("the sweep was interrupted"),
         }
     }
 }

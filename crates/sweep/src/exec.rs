@@ -3,7 +3,8 @@
 
 use std::io::{BufRead, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use pmsm_sim::{SimConfig, SimError, Simulation};
@@ -81,6 +82,10 @@ pub struct SweepOptions {
     pub progress: ProgressMode,
     /// Skip the PNG/SVG plots (the HTML fragment then has no figures).
     pub no_plots: bool,
+    /// Cancellation: once set (by another thread, e.g. on Ctrl-C in the Python package),
+    /// no further simulation starts and [`crate::run`] returns [`SweepError::Interrupted`]
+    /// after the ones under way, without writing `runs.csv` or anything after it.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// What a finished sweep (or merge) produced.
@@ -344,16 +349,24 @@ pub fn run(
             .map(|j| first + j * step)
             .flat_map(|i| (0..ng).flat_map(move |g| (0..nc).map(move |c| (i, g, c))))
             .collect();
-        let records: Vec<Record> = pool.install(|| {
+        let cancelled = || opts.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+        let records: Vec<Option<Record>> = pool.install(|| {
             items
                 .par_iter()
                 .map(|&(i, g, c)| {
+                    if cancelled() {
+                        return None;
+                    }
                     let r = simulate(&plan, i, g, c);
                     progress.inc();
-                    r
+                    Some(r)
                 })
                 .collect()
         });
+        let Some(records) = records.into_iter().collect::<Option<Vec<Record>>>() else {
+            progress.finish();
+            return Err(SweepError::Interrupted);
+        };
         for r in &records {
             let labels = plan.grid_labels.get(r.grid).map(Vec::as_slice).unwrap_or(&[]);
             let name = plan.controllers.get(r.controller).map(String::as_str).unwrap_or("");

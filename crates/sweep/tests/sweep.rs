@@ -486,3 +486,22 @@ values = [4.0, 2e6]
     assert!(rs[1][msg].contains("controller fault") && rs[1][msg].contains("input beyond bounds"));
     assert!(rs[1][iae].is_empty());
 }
+
+#[test]
+fn a_cancelled_sweep_stops_and_writes_no_runs_csv() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let flag = Arc::new(AtomicBool::new(true));
+    let out = tmp();
+    let o = SweepOptions { cancel: Some(flag.clone()), ..opts(2) };
+    assert_eq!(
+        run(SHORT, "short.toml", None, &o, out.path()).unwrap_err(),
+        SweepError::Interrupted
+    );
+    assert!(!out.path().join("runs.csv").exists());
+    assert!(!out.path().join("summary.json").exists());
+    // The same options with the flag cleared run to the end.
+    flag.store(false, Ordering::Relaxed);
+    let r = run(SHORT, "short.toml", None, &o, out.path()).unwrap();
+    assert_eq!(r.rows, 28);
+}
