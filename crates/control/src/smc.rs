@@ -1,36 +1,3 @@
-//! The sliding-mode position controller of the paper (§§3–5, eqs. 24–29, 35–42): one type,
-//! [`SlidingMode`], whose configuration selects the reaching law.
-//!
-//! ```text
-//! s    = C e + ė                                   (eq. 38)   rad/s
-//! u    = u_eq + u_sw(s) + K s                      (eqs. 22, 40–42)   A
-//! u_eq = (Ĵ/K̂_t)[C(θ̇_d − ω) + θ̈_d + (B̂/Ĵ)ω + T̂_L/Ĵ]   (eq. 39, nominal model only)
-//! ```
-//!
-//! Since `ṡ = −(K_t/J)(u − u_eq)` for the nominal plant (see [`crate::model`]), a control
-//! term `u_sw` (A) produces the reaching rate `(K̂_t/Ĵ)·u_sw` (rad/s²) on `ṡ`:
-//!
-//! | [`Switching`] | `u_sw` (A) | reaching law on `ṡ` | paper |
-//! |---|---|---|---|
-//! | `Sign { q }` | `q sgn(s)` | `ṡ = −η sgn(s)`, `η = (K̂_t/Ĵ) q` | eqs. 24–26, 40 |
-//! | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
-//! | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
-//! | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
-//!
-//! and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
-//! "constant plus proportional rate" law). The paper's three controllers are presets:
-//! [`SlidingModeConfig::paper_cvsc`] (eq. 40), [`SlidingModeConfig::paper_two_phase`]
-//! (eq. 41), [`SlidingModeConfig::paper_adaptive`] (eq. 42).
-//!
-//! `sgn(0) = 0` ([`crate::sgn`]): exactly on the surface there is no switching term.
-//!
-//! **Sampled implementation.** `update` is called every `ts` seconds; the output is held
-//! (zero-order hold) until the next call. With the constant-rate law the sampled loop cannot
-//! stay exactly on `s = 0`: after reaching, `|s|` chatters in a band of order `η·ts`
-//! (quasi-sliding mode). The boundary layer of width φ removes that chatter when
-//! `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
-//! band is again of order `η·ts`.
-
 use crate::error::check;
 use crate::model::{surface, EquivalentControl, NominalModel};
 use crate::{
@@ -40,7 +7,7 @@ use crate::{
 
 /// The switching term `u_sw(s)` of `u = u_eq + u_sw(s) + K s`, i.e. the reaching law
 /// (paper §3). Gains are currents in A; the resulting reaching rate on `ṡ` is
-/// `(K̂_t/Ĵ)` times the current (see the module docs).
+/// `(K̂_t/Ĵ)` times the current (see [`SlidingMode`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
@@ -254,7 +221,42 @@ struct State<T> {
 }
 
 /// Sliding-mode position controller: CVSC, two-phase, boundary-layer, power-rate and
-/// adaptive two-phase VSC as configurations of one type (see the module docs).
+/// adaptive two-phase VSC as configurations of one type.
+///
+/// # Design notes
+///
+/// The sliding-mode position controller of the paper (§§3–5, eqs. 24–29, 35–42): one type,
+/// [`SlidingMode`], whose configuration selects the reaching law.
+///
+/// ```text
+/// s    = C e + ė                                   (eq. 38)   rad/s
+/// u    = u_eq + u_sw(s) + K s                      (eqs. 22, 40–42)   A
+/// u_eq = (Ĵ/K̂_t)[C(θ̇_d − ω) + θ̈_d + (B̂/Ĵ)ω + T̂_L/Ĵ]   (eq. 39, nominal model only)
+/// ```
+///
+/// Since `ṡ = −(K_t/J)(u − u_eq)` for the nominal plant (see [`NominalModel`]), a control
+/// term `u_sw` (A) produces the reaching rate `(K̂_t/Ĵ)·u_sw` (rad/s²) on `ṡ`:
+///
+/// | [`Switching`] | `u_sw` (A) | reaching law on `ṡ` | paper |
+/// |---|---|---|---|
+/// | `Sign { q }` | `q sgn(s)` | `ṡ = −η sgn(s)`, `η = (K̂_t/Ĵ) q` | eqs. 24–26, 40 |
+/// | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
+/// | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
+/// | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
+///
+/// and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
+/// "constant plus proportional rate" law). The paper's three controllers are presets:
+/// [`SlidingModeConfig::paper_cvsc`] (eq. 40), [`SlidingModeConfig::paper_two_phase`]
+/// (eq. 41), [`SlidingModeConfig::paper_adaptive`] (eq. 42).
+///
+/// `sgn(0) = 0` ([`crate::sgn`]): exactly on the surface there is no switching term.
+///
+/// **Sampled implementation.** `update` is called every `ts` seconds; the output is held
+/// (zero-order hold) until the next call. With the constant-rate law the sampled loop cannot
+/// stay exactly on `s = 0`: after reaching, `|s|` chatters in a band of order `η·ts`
+/// (quasi-sliding mode). The boundary layer of width φ removes that chatter when
+/// `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
+/// band is again of order `η·ts`.
 #[derive(Clone, Debug)]
 pub struct SlidingMode<T> {
     cfg: SlidingModeConfig<T>,
@@ -505,6 +507,89 @@ mod tests {
         assert_eq!(a.config().c, 100.0);
         assert_eq!(a.e_hat(), Some(0.0));
         assert_eq!(c.e_hat(), None);
+    }
+
+    /// An adaptive controller with C = 100, K = 0, the hand model Ĵ = K̂t = 1 (|CB| = 1),
+    /// γ = 1 and the given safeguards.
+    fn adaptive(a: AdaptiveConfig<f64>, ts: f64) -> Result<SlidingMode<f64>, ConfigError> {
+        let model = NominalModel { j: 1.0, b: 0.0, kt: 1.0, tl: 0.0 };
+        let cfg = SlidingModeConfig {
+            model,
+            switching: Switching::Adaptive(a),
+            k: 0.0,
+            ..SlidingModeConfig::paper_adaptive()
+        };
+        SlidingMode::new(cfg, ts)
+    }
+
+    #[test]
+    fn the_boundaries_the_docs_allow_are_accepted_and_behave() {
+        // σ·ts = 1 exactly (ts = 0.5, σ = 2) is allowed: the forward-Euler leak then takes Ê
+        // to Ê₀ in one sample. With s = 0 (no drive): Ê = 3 → 3 − 1·(3 − 1) = 1 = Ê₀.
+        let a = AdaptiveConfig { e_hat0: 1.0, leakage: Some(2.0), ..AdaptiveConfig::new(1.0) };
+        let mut c = adaptive(a, 0.5).unwrap();
+        c.state.e_hat = 3.0;
+        c.update(&Reference::hold(0.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(1.0));
+        let above = AdaptiveConfig { leakage: Some(2.0 + 1e-12), ..a };
+        assert_eq!(adaptive(above, 0.5).unwrap_err().field, "switching.leakage");
+        // e_hat_min = e_hat_max = e_hat0 is allowed (a fixed gain): Ê stays 2 although
+        // |s| = 100·1 = 100 would drive it up by ts·|s|·|CB|/γ = 0.5·100 = 50 per sample.
+        let pinned = AdaptiveConfig {
+            e_hat0: 2.0,
+            e_hat_min: Some(2.0),
+            e_hat_max: Some(2.0),
+            ..AdaptiveConfig::new(1.0)
+        };
+        let mut c = adaptive(pinned, 0.5).unwrap();
+        for _ in 0..3 {
+            let cmd = c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+            // u = u_eq + Ê sgn(s) = 0 + 2 (u_eq = Ĵ/K̂t·C·(θ̇_d − ω) = 0).
+            assert_eq!(cmd.iq_ref, 2.0);
+            assert_eq!(c.e_hat(), Some(2.0));
+        }
+        // e_hat0 on either bound of a wider range is allowed, just outside it is not.
+        let range = |e0: f64| AdaptiveConfig {
+            e_hat0: e0,
+            e_hat_min: Some(1.0),
+            e_hat_max: Some(4.0),
+            ..AdaptiveConfig::new(1.0)
+        };
+        assert!(adaptive(range(1.0), 0.5).is_ok());
+        assert!(adaptive(range(4.0), 0.5).is_ok());
+        assert_eq!(adaptive(range(0.5), 0.5).unwrap_err().field, "switching.e_hat0");
+        assert_eq!(adaptive(range(4.5), 0.5).unwrap_err().field, "switching.e_hat0");
+        // A dead zone exactly |s| still adapts (|s| ≥ dead_zone): |s| = 100 → Ê = 0 + 50.
+        let dz = AdaptiveConfig { dead_zone: Some(100.0), ..AdaptiveConfig::new(1.0) };
+        let mut c = adaptive(dz, 0.5).unwrap();
+        c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(50.0));
+        let dz = AdaptiveConfig { dead_zone: Some(100.0 + 1e-9), ..dz };
+        let mut c = adaptive(dz, 0.5).unwrap();
+        c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0));
+        assert_eq!(c.e_hat(), Some(0.0));
+        // (K̂t/Ĵ)·k·ts just below 2 is allowed, at 2 it is not: |CB| = 1, ts = 0.5, k → 4.
+        let k = |k: f64| {
+            SlidingMode::new(SlidingModeConfig { k, ..SlidingModeConfig::paper_two_phase() }, 1e-4)
+        };
+        let cb = NominalModel::<f64>::default().cb();
+        assert!(k(1.999 / (cb * 1e-4)).is_ok());
+        assert_eq!(k(2.0 / (cb * 1e-4) * (1.0 + 1e-12)).unwrap_err().field, "k");
+        // A boundary layer 1/φ that overflows is refused; the smallest normal φ is not.
+        let sat = |phi: f64| {
+            SlidingMode::new(
+                SlidingModeConfig {
+                    switching: Switching::Saturation { q: 1.0, phi },
+                    ..SlidingModeConfig::paper_two_phase()
+                },
+                1e-4,
+            )
+        };
+        assert!(sat(f64::MIN_POSITIVE).is_ok());
+        assert_eq!(sat(1e-310).unwrap_err().field, "switching.phi"); // 1/1e-310 = ∞
+                                                                     // γ so small that ts·|CB|/γ overflows is refused.
+        let g = AdaptiveConfig::new(1e-310);
+        assert_eq!(adaptive(g, 0.5).unwrap_err().field, "switching.gamma");
     }
 
     #[test]
