@@ -1,0 +1,85 @@
+"""Sweeps and tuning: the same rows and summary as `pmsm sweep` / `pmsm tune`, spec errors
+located, Ctrl-C stopping a sweep cleanly."""
+
+import json
+import os
+import signal
+import threading
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import pmsm_servo as ps
+
+
+def test_sweep_equals_the_cli_runs_csv(pmsm, tmp_path):
+    out = tmp_path / "cli"
+    p = pmsm("sweep", "fig3-robust", "--runs", 3, "--seed", 5, "--jobs", 2, "--no-plots", "--out", out)
+    assert p.returncode == 0, p.stderr
+    r = ps.sweep("fig3-robust", runs=3, seed=5, jobs=1)
+    ours = pd.DataFrame(r.runs)
+    theirs = pd.read_csv(out / "runs.csv")
+    assert list(ours.columns) == list(theirs.columns)
+    assert r.rows == len(theirs) == 3 * 4
+    pd.testing.assert_frame_equal(ours.fillna(-1), theirs.fillna(-1), check_dtype=False)
+    assert r.summary == json.loads((out / "summary.json").read_text())
+    assert r.summary_markdown == (out / "summary.md").read_text()
+    assert r.out is None and r.files == []
+
+
+def test_sweep_writes_its_files_when_asked_and_shards(tmp_path):
+    r = ps.sweep("fig3-robust", runs=4, seed=5, jobs=2, out=tmp_path / "s")
+    assert (tmp_path / "s" / "runs.csv").is_file() and (tmp_path / "s" / "summary.json").is_file()
+    assert {f.name for f in r.files} >= {"runs.csv", "summary.json", "summary.md", "sweep.json"}
+    shard = ps.sweep("fig3-robust", runs=4, seed=5, shard=(2, 2))
+    assert shard.summary is None and list(np.unique(shard.runs["run"])) == [1, 3]
+    rows = pd.DataFrame(r.runs)
+    np.testing.assert_array_equal(rows[rows["run"] % 2 == 1]["iae"].to_numpy(), shard.runs["iae"])
+    with pytest.raises(ValueError, match="bad --shard `3/2`"):
+        ps.sweep("fig3-robust", shard="3/2")
+    with pytest.raises(ValueError, match="`jobs` must be >= 1"):
+        ps.sweep("fig3-robust", jobs=0)
+
+
+def test_sweep_spec_error_names_the_key_path(tmp_path):
+    spec = tmp_path / "bad.toml"
+    spec.write_text('name = "bad"\nbase = "fig3"\nruns = 2\nseed = 1\n\n[[vary]]\npath = "motor.j"\nmode = "relative"\n'
+                    'dist = "uniform"\nlow = 0.5\nhigh = -0.5\n')
+    with pytest.raises(ps.ScenarioError) as info:
+        ps.sweep(spec)
+    assert info.value.path.startswith("vary[0]") and info.value.file == str(spec)
+    assert info.value.line is not None
+
+
+def test_ctrl_c_stops_a_sweep_cleanly(tmp_path):
+    out = tmp_path / "long"
+    # SIGINT to this process while the sweep runs in Rust (the main thread waits in Rust).
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ps.sweep("fig3-robust", runs=100000, seed=1, jobs=2, out=out)
+    finally:
+        timer.cancel()
+    assert not (out / "runs.csv").exists(), "an interrupted sweep writes no runs.csv"
+    # The interpreter is usable afterwards and the next sweep runs normally.
+    assert ps.sweep("fig3-robust", runs=1, seed=1).rows == 4
+
+
+def test_tune_equals_the_cli_and_does_not_depend_on_jobs(pmsm, tmp_path):
+    out = tmp_path / "cli"
+    p = pmsm("tune", "fig3-drive-adaptive", "--max-evals", 6, "--seed", 3, "--jobs", 2, "--out", out)
+    assert p.returncode == 0, p.stderr
+    a = ps.tune("fig3-drive-adaptive", max_evals=6, seed=3, jobs=1)
+    b = ps.tune("fig3-drive-adaptive", max_evals=6, seed=3, jobs=2)
+    assert a.best == b.best and a.best_objective == b.best_objective
+    assert a.tuned_toml == (out / "tuned.toml").read_text()
+    assert a.comparison["tuned"] == json.loads((out / "comparison.json").read_text())["tuned"]
+    hist = pd.read_csv(out / "history.csv")
+    assert list(hist.columns) == list(a.history)
+    for col in hist.columns:
+        # history.csv writes shortest round-trip numbers (pmsm_tune::output::num).
+        np.testing.assert_array_equal(a.history[col], hist[col].to_numpy(), err_msg=col)
+    assert a.best_objective <= a.start_objective
+    assert list(a.best) == a.paths
