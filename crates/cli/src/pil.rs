@@ -37,9 +37,9 @@ use serde_json::{json, Value};
 use crate::cli::PilArgs;
 use crate::commands::{json_text, write_run_outputs};
 use crate::error::{CliError, Result};
-use crate::report::{Block, Section, Table};
 use crate::runs::{ControllerRun, ScenarioRun};
 use crate::scenario::{sim_error, slug};
+use pmsm_output::{Block, Section, Table};
 
 /// `-icount shift`: 2^10 ns of virtual time per instruction, i.e. 25.6 SysTick ticks of the
 /// board's 25 MHz clock, so one instruction is resolved.
@@ -164,7 +164,7 @@ struct Qemu {
 impl Qemu {
     fn start(qemu: &Path, firmware: &Path) -> Result<Self> {
         if !firmware.is_file() {
-            return Err(CliError::input(format!(
+            return Err(CliError::usage(format!(
                 "no firmware image at {} (build it: cargo build --release --manifest-path \
                  firmware/pil-m4/Cargo.toml --target-dir firmware/pil-m4/target, or give \
                  --firmware)",
@@ -182,14 +182,14 @@ impl Qemu {
             .stderr(Stdio::null())
             .spawn()
             .map_err(|e| {
-                CliError::input(format!(
+                CliError::usage(format!(
                     "cannot start {} ({e}); install Debian's qemu-system-arm or give --qemu",
                     qemu.display()
                 ))
             })?;
         let (Some(stdin), Some(mut stdout)) = (child.stdin.take(), child.stdout.take()) else {
             let _ = child.kill();
-            return Err(CliError::run("cannot open the emulator's pipes"));
+            return Err(CliError::failed("cannot open the emulator's pipes"));
         };
         let (tx, rx) = channel();
         std::thread::spawn(move || {
@@ -207,7 +207,7 @@ impl Qemu {
         self.stdin
             .write_all(frame)
             .and_then(|()| self.stdin.flush())
-            .map_err(|e| CliError::run(format!("the emulator's UART closed: {e}")))
+            .map_err(|e| CliError::failed(format!("the emulator's UART closed: {e}")))
     }
 
     fn recv(&mut self, n: usize) -> Result<Vec<u8>> {
@@ -215,13 +215,13 @@ impl Qemu {
             match self.rx.recv_timeout(REPLY_TIMEOUT) {
                 Ok(chunk) => self.pending.extend_from_slice(&chunk),
                 Err(RecvTimeoutError::Timeout) => {
-                    return Err(CliError::run(format!(
+                    return Err(CliError::failed(format!(
                         "no reply from the emulated MCU within {} s",
                         REPLY_TIMEOUT.as_secs()
                     )))
                 }
                 Err(RecvTimeoutError::Disconnected) => {
-                    return Err(CliError::run("the emulator exited"));
+                    return Err(CliError::failed("the emulator exited"));
                 }
             }
         }
@@ -233,20 +233,21 @@ impl Qemu {
         self.send(frame)?;
         let reply = self.recv(1 + n)?;
         if reply.first() != frame.first() {
-            return Err(CliError::run("the emulated MCU replied out of step (wrong frame tag)"));
+            return Err(CliError::failed("the emulated MCU replied out of step (wrong frame tag)"));
         }
         Ok(reply[1..].to_vec())
     }
 
     fn init(&mut self, cfg: &McuConfig, ts: f32) -> Result<()> {
         let mut buf = [0u8; 256];
-        let n = cfg.init_frame(ts, &mut buf).ok_or_else(|| CliError::run("init frame too long"))?;
+        let n =
+            cfg.init_frame(ts, &mut buf).ok_or_else(|| CliError::failed("init frame too long"))?;
         let reply = self.call(&buf[..n], 1 + 2 + 8)?;
         let mut r = Reader::new(&reply);
         let (status, field) = (r.get::<u8>().unwrap_or(255), r.get::<u16>().unwrap_or(1));
         let value = r.get::<f64>().unwrap_or(f64::NAN);
         if status != 0 {
-            return Err(CliError::input(format!(
+            return Err(CliError::usage(format!(
                 "the MCU rejected the controller: status {status}, field `{}` = {value}",
                 field_name(field)
             )));
@@ -272,7 +273,7 @@ impl Backend for Qemu {
         let mut rd = Reader::new(&reply);
         match (rd.get::<PmsmOutput>(), rd.get::<u32>()) {
             (Some(o), Some(t)) => Ok((o, t)),
-            _ => Err(CliError::run("short update reply from the MCU")),
+            _ => Err(CliError::failed("short update reply from the MCU")),
         }
     }
 }
@@ -381,7 +382,7 @@ impl Calibration {
     fn new((empty, nops): (u32, u32)) -> Result<Self> {
         let per = f64::from(nops.saturating_sub(empty)) / f64::from(wire::CALIBRATION_NOPS);
         if per <= 0.0 {
-            return Err(CliError::run(format!(
+            return Err(CliError::failed(format!(
                 "SysTick does not advance under -icount (calibration: {empty}, {nops} ticks)"
             )));
         }
@@ -568,11 +569,11 @@ fn lockstep_cost(log: &[(PmsmOutput, u32)], cal: &Calibration) -> (Table, Value)
 /// `pmsm pil`.
 pub fn pil(args: &PilArgs) -> Result<()> {
     let source =
-        pmsm_scenario::open(Kind::Scenario, &args.scenario, None).map_err(CliError::input)?;
+        pmsm_scenario::open(Kind::Scenario, &args.scenario, None).map_err(CliError::Usage)?;
     let mut sets = Vec::new();
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(CliError::input(format!(
+            return Err(CliError::usage(format!(
                 "--duration must be a positive number of seconds, got {d}"
             )));
         }
@@ -583,7 +584,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
     let cfg = loaded.config();
     let Some(ctl) = cfg.controllers.iter().find(|c| c.name == args.controller) else {
         let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
-        return Err(CliError::input(format!(
+        return Err(CliError::usage(format!(
             "--controller: no controller `{}` in {}; available: {}",
             args.controller,
             source.name,
@@ -594,7 +595,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
     let mcu_cfg = McuConfig::from_law(&ctl.law);
     let mut sil = mcu_cfg
         .host(ts)
-        .map_err(|e| CliError::input(format!("controller `{}` in f32: {e}", ctl.name)))?;
+        .map_err(|e| CliError::usage(format!("controller `{}` in f32: {e}", ctl.name)))?;
 
     let mut mcu = Qemu::start(&args.qemu, &args.firmware)?;
     let cal = Calibration::new(mcu.calibrate()?)?;
@@ -686,10 +687,10 @@ pub fn pil(args: &PilArgs) -> Result<()> {
         &[("pil.json", json_text(&report_json)?)],
     )?;
     if !identical {
-        return Err(CliError::run("PIL and SIL commands differ (see pil.json)"));
+        return Err(CliError::failed("PIL and SIL commands differ (see pil.json)"));
     }
     if !faults_ok {
-        return Err(CliError::run("fault injection on the MCU failed (see pil.json)"));
+        return Err(CliError::failed("fault injection on the MCU failed (see pil.json)"));
     }
     Ok(())
 }

@@ -8,9 +8,10 @@ use rayon::prelude::*;
 
 use crate::csv::{to_csv, Column};
 use crate::error::Result;
-use crate::output::{create_dir, write_atomic};
-use crate::plot::{render_png, render_svg, Figure, Panel, Series, PALETTE};
+use crate::plot::{render_png, render_svg, Figure, Panel, Series};
 use crate::scenario::{sim_error, slug, Loaded};
+use pmsm_output::PALETTE;
+use pmsm_output::{create_dir, write_atomic};
 
 /// One controller's run.
 #[derive(Debug)]
@@ -60,9 +61,7 @@ pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
         .map(|i| {
             let name = cfg.controllers.get(i).map(|c| c.name.clone()).unwrap_or_default();
             let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| {
-                let mut err = sim_error(&loaded.doc, e);
-                err.message = format!("{} (scenario `{id}`, controller `{name}`)", err.message);
-                err
+                sim_error(&loaded.doc, e).context(format!("(scenario `{id}`, controller `{name}`)"))
             })?;
             Ok(ControllerRun { slug: slug(&name), name, trace, metrics })
         })

@@ -113,9 +113,9 @@ impl Command {
 }
 
 fn sim_config_error(py: Python<'_>, e: &SimError) -> PyErr {
-    match e {
-        SimError::Invalid { path, message } => errors::config(py, path, message),
-        other => errors::config(py, "", &other.to_string()),
+    match e.invalid_value() {
+        Some((path, message)) => errors::config(py, path, &message),
+        None => errors::config(py, "", &e.to_string()),
     }
 }
 

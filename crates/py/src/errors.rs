@@ -59,10 +59,12 @@ fn with_attrs(
 /// `SimulationError` whose message is the one `pmsm run` prints.
 pub fn simulation(py: Python<'_>, doc: &Document, controller: &str, e: &SimError) -> PyErr {
     let (time, kind, fault, reason) = match e {
-        SimError::Invalid { .. } => return located(py, &doc.sim_error(e)),
-        SimError::Diverged { time, message } => (*time, "diverged", 0, message),
-        SimError::ControllerFault { time, fault, message } => {
-            (*time, "controller_fault", *fault, message)
+        SimError::Invalid { .. } | SimError::Control { .. } => {
+            return located(py, &doc.sim_error(e))
+        }
+        SimError::Diverged { time, message } => (*time, "diverged", 0, message.clone()),
+        SimError::ControllerFault { time, fault } => {
+            (*time, "controller_fault", fault.0, fault.to_string())
         }
     };
     let err = SimulationError::new_err(format!("{}: {e} (controller `{controller}`)", doc.name()));

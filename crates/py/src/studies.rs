@@ -9,7 +9,7 @@ use std::time::Duration;
 use numpy::PyArray1;
 use pmsm_scenario::{Kind, LocatedError};
 use pmsm_sweep::{ProgressMode, Shard, SweepError, SweepOptions};
-use pmsm_tune::{ErrorKind, TuneOptions};
+use pmsm_tune::{TuneError, TuneOptions};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -67,8 +67,10 @@ fn sweep_error(py: Python<'_>, e: SweepError) -> PyErr {
     match e {
         SweepError::Spec(l) => errors::located(py, &l),
         SweepError::Usage(m) => PyValueError::new_err(m),
-        SweepError::Io(m) => PyOSError::new_err(m),
-        SweepError::Interrupted => PyKeyboardInterrupt::new_err("the sweep was interrupted"),
+        SweepError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
+        other @ (SweepError::Io { .. } | SweepError::Json { .. } | SweepError::Output(_)) => {
+            PyOSError::new_err(other.to_string())
+        }
     }
 }
 
@@ -332,9 +334,10 @@ pub fn tune(
     // A built-in is read as if it were its file in the repository, as `pmsm tune` does.
     let path = src.path.clone().unwrap_or_else(|| PathBuf::from(&src.name));
     let report = py.detach(|| pmsm_tune::tune(&src.text, &path, &opts, &dir));
-    let report = report.map_err(|e| match e.kind {
-        ErrorKind::Spec => errors::located(py, &LocatedError::argument(e.message)),
-        ErrorKind::Run => PyOSError::new_err(e.message),
+    let report = report.map_err(|e| match e {
+        TuneError::Spec(l) => errors::located(py, &l),
+        TuneError::InvalidSpec(m) => errors::located(py, &LocatedError::argument(m)),
+        other => PyOSError::new_err(other.to_string()),
     })?;
     let gains = |g: &[f64]| -> PyResult<Py<PyDict>> {
         let d = PyDict::new(py);

@@ -204,7 +204,7 @@ fn shards_merge_into_exactly_the_single_run() {
     .unwrap_err();
     // merge names what differs (every problem at once, see merge_dir.rs).
     assert!(e.to_string().contains("seed 42 differs from seed 1"), "{e}");
-    assert_eq!(e.exit_code(), 2);
+    assert!(matches!(e, SweepError::Usage(_)), "{e:?}");
 }
 
 #[test]
@@ -387,7 +387,6 @@ fn spec_errors_name_the_path_line_and_column() {
     ];
     for (spec, path, line, needle) in cases {
         let e = spec_err(&spec);
-        assert_eq!(e.exit_code(), 2);
         let SweepError::Spec(l) = &e else { panic!("{e:?}") };
         assert_eq!(l.source, "bad.toml");
         assert_eq!(l.path, path, "{e}");
@@ -422,7 +421,8 @@ fn the_builtin_fig3_robust_sweep_is_valid() {
 fn shard_strings() {
     assert_eq!("2/8".parse::<Shard>().unwrap(), Shard { index: 2, count: 8 });
     for bad in ["0/3", "4/3", "1", "a/b", "1/0"] {
-        assert_eq!(bad.parse::<Shard>().unwrap_err().exit_code(), 2, "{bad}");
+        let e = bad.parse::<Shard>().unwrap_err();
+        assert!(matches!(e, SweepError::Usage(_)), "{bad}: {e:?}");
     }
 }
 
@@ -495,10 +495,7 @@ fn a_cancelled_sweep_stops_and_writes_no_runs_csv() {
     let flag = Arc::new(AtomicBool::new(true));
     let out = tmp();
     let o = SweepOptions { cancel: Some(flag.clone()), ..opts(2) };
-    assert_eq!(
-        run(SHORT, "short.toml", None, &o, out.path()).unwrap_err(),
-        SweepError::Interrupted
-    );
+    assert!(matches!(run(SHORT, "short.toml", None, &o, out.path()), Err(SweepError::Interrupted)));
     assert!(!out.path().join("runs.csv").exists());
     assert!(!out.path().join("summary.json").exists());
     // The same options with the flag cleared run to the end.

@@ -39,12 +39,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use error::{ErrorKind, TuneError};
+pub use error::TuneError;
 pub use problem::Problem;
 
 use crate::de::Stop;
-use crate::output::{markdown, num, write_atomic, Side};
-use crate::plot::{Panel, Series, PALETTE};
+use crate::output::{markdown, num, Side};
+use crate::plot::{Panel, Series};
+use pmsm_output::write_atomic;
+use pmsm_output::PALETTE;
 
 /// Options of [`tune`] set by the caller (command line), overriding the spec.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -113,9 +115,10 @@ pub struct TuneReport {
 ///   file path;
 /// * `opts`: threads, seed and budget overrides, progress on/off.
 ///
-/// Errors: [`ErrorKind::Spec`] for a bad spec or base scenario (message
-/// `FILE:LINE:COL: `key.path`: what is wrong`; the CLI's exit 2), [`ErrorKind::Run`] if the
-/// results cannot be written (exit 1). Candidates that diverge are penalised, not errors.
+/// Errors: [`TuneError::Spec`] / [`TuneError::InvalidSpec`] for a bad spec or base scenario
+/// (message `FILE:LINE:COL: `key.path`: what is wrong`), the other variants if the tuning
+/// cannot be carried out or its results written. Candidates that diverge are penalised, not
+/// errors.
 pub fn tune(
     spec_text: &str,
     spec_path: &Path,
@@ -127,9 +130,9 @@ pub fn tune(
     if let Some(j) = opts.jobs {
         builder = builder.num_threads(j.max(1));
     }
-    let pool = builder.build().map_err(|e| TuneError::run(format!("cannot start threads: {e}")))?;
+    let pool = builder.build()?;
     std::fs::create_dir_all(out_dir)
-        .map_err(|e| TuneError::run(format!("cannot create {}: {e}", out_dir.display())))?;
+        .map_err(|source| TuneError::CreateDir { path: out_dir.to_path_buf(), source })?;
 
     // Search.
     let t0 = Instant::now();
@@ -202,12 +205,12 @@ pub fn tune(
     };
 
     // tuned.toml, verified.
-    let mut doc = problem.document(&best, None).map_err(TuneError::run)?;
+    let mut doc = problem.document(&best, None).map_err(TuneError::Internal)?;
     let base_name = problem.base_config.name.clone();
     let tuned_name =
         format!("{}-tuned", if base_name.is_empty() { "scenario" } else { &base_name });
     doc.set(&[pmsm_scenario::key("name")], toml::Value::String(tuned_name))
-        .map_err(TuneError::run)?;
+        .map_err(TuneError::Internal)?;
     let mut text = String::new();
     let _ = writeln!(
         text,
@@ -260,7 +263,7 @@ pub fn tune(
         series: vec![Series {
             label: "best J".into(),
             points: history.iter().map(|h| (h.eval as f64, h.best)).collect(),
-            color: PALETTE[2],
+            color: PALETTE[0],
         }],
     };
     let (svg, png) = plot::render(
@@ -285,7 +288,7 @@ pub fn tune(
     );
     put("comparison.md", summary.as_bytes())?;
     let json = serde_json::json!({ "start": s_start, "tuned": s_best, "evaluations": history.len(), "generations": result.generations, "search_seconds": search_seconds, "seed": problem.settings.seed });
-    let json = serde_json::to_string_pretty(&json).map_err(|e| TuneError::run(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&json)?;
     put("comparison.json", json.as_bytes())?;
 
     let (ta, ea) = pool.install(|| problem.trace(&start));
@@ -302,7 +305,7 @@ pub fn tune(
                 Series {
                     label: "θ_d".into(),
                     points: pts(&tb.t, &tb.theta_ref),
-                    color: PALETTE[0],
+                    color: PALETTE[6],
                 },
                 Series {
                     label: format!("θ, start{}", tag(&ea)),
@@ -312,7 +315,7 @@ pub fn tune(
                 Series {
                     label: format!("θ, tuned{}", tag(&eb)),
                     points: pts(&tb.t, &tb.theta),
-                    color: PALETTE[2],
+                    color: PALETTE[0],
                 },
             ],
         },
@@ -323,7 +326,7 @@ pub fn tune(
             log_y: false,
             series: vec![
                 Series { label: "start".into(), points: pts(&ta.t, &ta.iq_ref), color: PALETTE[1] },
-                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[2] },
+                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[0] },
             ],
         },
     ];
@@ -354,7 +357,7 @@ pub fn tune(
 /// Parses the tuned scenario back, validates it, and checks it holds the tuned values.
 fn verify_tuned(problem: &Problem, text: &str, best: &[f64]) -> Result<(), TuneError> {
     let bad = |m: String| {
-        TuneError::run(format!("internal error: the tuned scenario does not read back: {m}"))
+        TuneError::Internal(format!("internal error: the tuned scenario does not read back: {m}"))
     };
     let back =
         pmsm_scenario::Document::parse("tuned.toml", text).map_err(|e| bad(e.to_string()))?;
