@@ -16,6 +16,7 @@
 
 mod controllers;
 mod convert;
+mod env;
 mod errors;
 mod scenario;
 mod studies;
@@ -38,6 +39,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<studies::SweepResult>()?;
     m.add_class::<studies::TuneResult>()?;
     controllers::register(m)?;
+    m.add_class::<env::PositionCore>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

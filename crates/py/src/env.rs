@@ -1,0 +1,376 @@
+//! The core of the Gymnasium environments (`pmsm_servo.gym`): N copies of a scenario, each
+//! advanced one position sample per action by the simulator's own loop body
+//! ([`pmsm_sim::Stepper`]), with the observation, reward and episode end computed here so
+//! that a step costs one call from Python (and a vector step one call for all N plants).
+//!
+//! Definitions (documented for users in `pmsm_servo/gym.py`):
+//! * action a ∈ [−1, 1] (clipped; NaN → 0): i_q* = a·I_max, or with an in-loop controller
+//!   the residual i_q* = u_ctrl + a·I_max ([`CommandOverride::Replace`] / `Add`);
+//! * observation: θ/θ_s, ω/ω_s, θ_d/θ_s, θ̇_d/ω_s, e/θ_s (+ i_d/I_max, i_q/I_max in a
+//!   drive), the true plant state and the reference at the time of the next action;
+//! * reward: −(e/θ_s)² − λ a², e at the start of the step; −penalty when terminated;
+//! * terminated: the stepper stopped (divergence, controller fault, supervisor trip);
+//!   truncated: k reached the scenario's sample count.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn};
+use pmsm_control::{Reference, ReferenceGenerator};
+use pmsm_sim::{
+    AnyController, CommandOverride, ControllerConfig, ControllerLaw, CurrentMode, NullSink,
+    SimConfig, Simulation, StepInput, Stepper,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::scenario::Scenario;
+
+/// I_max when the scenario has no current limit: 3× the rated current of the paper's
+/// motor (2.5 N·m / 0.6732 N·m/A = 3.71 A), as in the fig3-drive scenario.
+const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
+
+/// The constants of an environment.
+#[derive(Clone, Copy, Debug)]
+struct Params {
+    imax: f64,
+    theta_scale: f64,
+    omega_scale: f64,
+    effort_weight: f64,
+    penalty: f64,
+    residual: bool,
+    drive: bool,
+    n_ticks: u64,
+}
+
+/// One plant: its stepper, the reference at the time of the next action, and how its
+/// episode stands.
+struct Plant {
+    stepper: Stepper<'static, AnyController>,
+    reference: ReferenceGenerator<f64>,
+    next: Reference<f64>,
+    done: bool,
+    seed: u64,
+}
+
+/// N copies of a scenario stepped together (`pmsm_servo.gym`'s environments).
+#[pyclass(module = "pmsm_servo")]
+pub struct PositionCore {
+    config: SimConfig,
+    controller: Option<ControllerConfig>,
+    p: Params,
+    plants: Vec<Plant>,
+}
+
+impl PositionCore {
+    /// A fresh plant for episode seed `seed` (the scenario's noise seed).
+    fn plant(&self, seed: u64) -> PyResult<Plant> {
+        let mut cfg = self.config.clone();
+        cfg.noise.seed = seed;
+        let bad = |e: pmsm_sim::SimError| PyValueError::new_err(e.to_string());
+        let sim = Simulation::new(cfg).map_err(bad)?;
+        let ts = sim.config().timing.ts;
+        // Without an in-loop controller the command is the action: the scenario's first
+        // controller is built only to satisfy the stepper and its output replaced.
+        let law = match &self.controller {
+            Some(c) => c.clone(),
+            None => sim.config().controllers.first().cloned().unwrap_or_else(|| {
+                ControllerConfig::new("none", ControllerLaw::Cascade(Default::default()))
+            }),
+        };
+        let ctl = law.build(ts, "controller").map_err(bad)?;
+        let reference = sim.reference().map_err(bad)?;
+        let next = reference.at(0.0);
+        let stepper =
+            Stepper::owned(sim.clone(), ctl, sim.reference().map_err(bad)?).map_err(bad)?;
+        Ok(Plant { stepper, reference, next, done: false, seed })
+    }
+
+    fn obs_dim(&self) -> usize {
+        if self.p.drive {
+            7
+        } else {
+            5
+        }
+    }
+
+    /// Writes plant `i`'s observation into `out`.
+    fn observe(p: &Params, plant: &Plant, out: &mut [f32]) {
+        let x = plant.stepper.state();
+        let r = plant.next;
+        let e = r.theta - x.theta;
+        let vals = [
+            x.theta / p.theta_scale,
+            x.omega / p.omega_scale,
+            r.theta / p.theta_scale,
+            r.omega / p.omega_scale,
+            e / p.theta_scale,
+            x.id / p.imax,
+            x.iq / p.imax,
+        ];
+        for (o, v) in out.iter_mut().zip(vals) {
+            *o = v as f32;
+        }
+    }
+
+    /// One step of plant `plant` with normalised action `a`: (reward, terminated, truncated).
+    fn advance(p: &Params, plant: &mut Plant, a: f64) -> (f64, bool, bool) {
+        let a = if a.is_nan() { 0.0 } else { a.clamp(-1.0, 1.0) };
+        let r = plant.next;
+        let e = r.theta - plant.stepper.state().theta;
+        let command = if p.residual {
+            CommandOverride::Add(a * p.imax)
+        } else {
+            CommandOverride::Replace(a * p.imax)
+        };
+        let input = StepInput { reference: Some(r), load_torque: 0.0, command };
+        let stepped = plant.stepper.step(&input, &mut NullSink).is_ok();
+        if !stepped {
+            plant.done = true;
+            return (-p.penalty, true, false);
+        }
+        let k = plant.stepper.tick();
+        plant.next = plant.reference.at(plant.stepper.time());
+        let truncated = k >= p.n_ticks;
+        plant.done = truncated;
+        let en = e / p.theta_scale;
+        (-(en * en) - p.effort_weight * a * a, false, truncated)
+    }
+}
+
+#[pymethods]
+impl PositionCore {
+    /// PositionCore(scenario, num_envs, controller=None, current_limit=None,
+    /// theta_scale=2π, omega_scale=100, effort_weight=0.01, termination_penalty=100)
+    #[new]
+    #[pyo3(signature = (scenario, num_envs, controller = None, current_limit = None,
+        theta_scale = std::f64::consts::TAU, omega_scale = 100.0, effort_weight = 0.01,
+        termination_penalty = 100.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: &Scenario,
+        num_envs: usize,
+        controller: Option<&Bound<'_, PyAny>>,
+        current_limit: Option<f64>,
+        theta_scale: f64,
+        omega_scale: f64,
+        effort_weight: f64,
+        termination_penalty: f64,
+    ) -> PyResult<Self> {
+        let config = scenario.loaded.config().clone();
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(PyValueError::new_err(format!("`{name}` must be a finite number > 0, got {v}")))
+            }
+        };
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("`num_envs` must be >= 1"));
+        }
+        let (drive, limit) = match &config.current {
+            CurrentMode::Ideal(c) => (false, c.limit),
+            CurrentMode::Dq(c) => (true, c.limit),
+        };
+        let imax =
+            positive("current_limit", current_limit.or(limit).unwrap_or(DEFAULT_CURRENT_LIMIT))?;
+        let ctl = controller
+            .map(|c| scenario.controller_index(c).map(|i| config.controllers[i].clone()))
+            .transpose()?;
+        if !(effort_weight >= 0.0 && effort_weight.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "`effort_weight` must be a finite number >= 0, got {effort_weight}"
+            )));
+        }
+        let p = Params {
+            imax,
+            theta_scale: positive("theta_scale", theta_scale)?,
+            omega_scale: positive("omega_scale", omega_scale)?,
+            effort_weight,
+            penalty: termination_penalty,
+            residual: ctl.is_some(),
+            drive,
+            n_ticks: config.n_ticks(),
+        };
+        let mut core = PositionCore { config, controller: ctl, p, plants: Vec::new() };
+        let seed = core.config.noise.seed;
+        core.plants = (0..num_envs).map(|_| core.plant(seed)).collect::<PyResult<_>>()?;
+        Ok(core)
+    }
+
+    /// Length of the observation vector: 5 (paper mode) or 7 (drive).
+    #[getter(obs_dim)]
+    fn get_obs_dim(&self) -> usize {
+        self.obs_dim()
+    }
+
+    /// Number of plants.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.plants.len()
+    }
+
+    /// Sample period of one step, s.
+    #[getter]
+    fn ts(&self) -> f64 {
+        self.config.timing.ts
+    }
+
+    /// I_max, A (the current of action 1).
+    #[getter]
+    fn current_limit(&self) -> f64 {
+        self.p.imax
+    }
+
+    /// Steps per episode (the scenario's duration / T_s).
+    #[getter]
+    fn max_steps(&self) -> u64 {
+        self.p.n_ticks
+    }
+
+    /// reset(index, seed) -> observation: plant `index` back to the scenario's initial
+    /// state, noise seed `seed`.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: usize,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let fresh = self.plant(seed)?;
+        let mut obs = vec![0f32; self.obs_dim()];
+        let slot = self
+            .plants
+            .get_mut(index)
+            .ok_or_else(|| PyValueError::new_err(format!("no environment {index}")))?;
+        *slot = fresh;
+        Self::observe(&self.p, slot, &mut obs);
+        Ok(PyArray1::from_vec(py, obs))
+    }
+
+    /// reset_all(seeds) -> observations (N, obs_dim).
+    fn reset_all<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<u64>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        if seeds.len() != self.plants.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} seeds for {} environments",
+                seeds.len(),
+                self.plants.len()
+            )));
+        }
+        self.plants = seeds.iter().map(|&s| self.plant(s)).collect::<PyResult<_>>()?;
+        let d = self.obs_dim();
+        let mut obs = vec![0f32; d * self.plants.len()];
+        for (plant, o) in self.plants.iter().zip(obs.chunks_mut(d)) {
+            Self::observe(&self.p, plant, o);
+        }
+        PyArray1::from_vec(py, obs).reshape([self.plants.len(), d])
+    }
+
+    /// step(action) -> (observation, reward, terminated, truncated) of plant 0.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool)> {
+        let p = self.p;
+        let d = self.obs_dim();
+        let plant =
+            self.plants.first_mut().ok_or_else(|| PyValueError::new_err("no environment"))?;
+        if plant.done {
+            return Err(PyValueError::new_err("the episode has ended: call reset()"));
+        }
+        let (reward, terminated, truncated) = Self::advance(&p, plant, action);
+        let mut obs = [0f32; 7];
+        Self::observe(&p, plant, &mut obs);
+        Ok((PyArray1::from_slice(py, &obs[..d]), reward, terminated, truncated))
+    }
+
+    /// step_all(actions) -> (observations (N, d), rewards (N,), terminated (N,), truncated (N,)):
+    /// one step of every plant, without the GIL. A plant whose episode ended at the previous
+    /// step is reset instead (next-step autoreset: its action ignored, reward 0, both flags
+    /// false), with its last seed + N.
+    #[allow(clippy::type_complexity)]
+    fn step_all<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let n = self.plants.len();
+        let a = actions
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("actions must be a contiguous array"))?;
+        if a.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} actions for {} environments",
+                a.len(),
+                n
+            )));
+        }
+        let d = self.obs_dim();
+        let mut obs = vec![0f32; n * d];
+        let mut rewards = vec![0f64; n];
+        let mut term = vec![false; n];
+        let mut trunc = vec![false; n];
+        let mut to_reset = Vec::new();
+        let p = self.p;
+        py.detach(|| {
+            for (i, plant) in self.plants.iter_mut().enumerate() {
+                if plant.done {
+                    to_reset.push(i);
+                    continue;
+                }
+                let (r, te, tr) = Self::advance(&p, plant, a[i]);
+                rewards[i] = r;
+                term[i] = te;
+                trunc[i] = tr;
+            }
+        });
+        for i in to_reset {
+            let seed = self.plants[i].seed.wrapping_add(n as u64);
+            self.plants[i] = self.plant(seed)?;
+        }
+        for (plant, o) in self.plants.iter().zip(obs.chunks_mut(d)) {
+            Self::observe(&p, plant, o);
+        }
+        Ok((
+            PyArray1::from_vec(py, obs).reshape([n, d])?,
+            PyArray1::from_vec(py, rewards),
+            PyArray1::from_vec(py, term),
+            PyArray1::from_vec(py, trunc),
+        ))
+    }
+
+    /// reason(index) -> str: why plant `index`'s episode was terminated ('' if it was not).
+    fn reason(&self, index: usize) -> String {
+        self.plants
+            .get(index)
+            .and_then(|p| p.stepper.halted())
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    }
+
+    /// state(index) -> dict: t (s), theta (rad), omega (rad/s), i_d, i_q (A), iq_ref (A,
+    /// the last command sent), theta_ref (rad, at t).
+    fn state<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        let plant = self
+            .plants
+            .get(index)
+            .ok_or_else(|| PyValueError::new_err(format!("no environment {index}")))?;
+        let x = plant.stepper.state();
+        let d = PyDict::new(py);
+        d.set_item("t", plant.stepper.time())?;
+        d.set_item("theta", x.theta)?;
+        d.set_item("omega", x.omega)?;
+        d.set_item("i_d", x.id)?;
+        d.set_item("i_q", x.iq)?;
+        d.set_item("iq_ref", plant.stepper.row().iq_ref)?;
+        d.set_item("theta_ref", plant.next.theta)?;
+        Ok(d)
+    }
+}

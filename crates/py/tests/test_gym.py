@@ -1,0 +1,134 @@
+"""Gymnasium environments: check_env, reproducible seeds, random-policy and
+controller-in-the-loop rollouts (the latter equal to the scenario's own run), the vector
+environment equal to N single ones."""
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pmsm_servo as ps
+from pmsm_servo.gym import PositionEnv, PositionVectorEnv
+
+SHORT = {"timing.duration": 0.2}
+
+
+@pytest.mark.parametrize("scenario,controller", [("fig3", None), ("fig3-drive", None), ("fig3-drive", "adaptive")])
+def test_check_env_passes(scenario, controller):
+    env = gymnasium.make("pmsm_servo/Position-v0", scenario=scenario, set=SHORT, controller=controller)
+    with warnings.catch_warnings():
+        # Normalised observations are unbounded on purpose (Box(-inf, inf)): check_env warns.
+        warnings.simplefilter("ignore", UserWarning)
+        check_env(env.unwrapped)
+    assert env.observation_space.shape == ((7,) if scenario == "fig3-drive" else (5,))
+    assert env.action_space.shape == (1,)
+
+
+def rollout(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append(obs)
+        if term or trunc:
+            break
+    return np.array(out)
+
+
+def test_same_seed_same_rollout_and_the_seed_matters():
+    env = PositionEnv("fig3-drive", set=SHORT, controller="adaptive")
+    acts = np.random.default_rng(0).uniform(-0.3, 0.3, size=(500, 1)).astype(np.float32)
+    a, b, c = rollout(env, acts, 7), rollout(env, acts, 7), rollout(env, acts, 8)
+    np.testing.assert_array_equal(a, b)
+    # fig3-drive has sensor noise: another noise seed gives another rollout.
+    assert not np.array_equal(a, c)
+
+
+def test_random_policy_rollout_ends_by_truncation_with_finite_values():
+    env = PositionEnv("fig3", set=SHORT)
+    env.action_space.seed(3)
+    obs, _ = env.reset(seed=0)
+    steps, total = 0, 0.0
+    while True:
+        a = env.action_space.sample()
+        obs, r, term, trunc, info = env.step(a)
+        steps += 1
+        assert np.isfinite(obs).all() and np.isfinite(r) and r <= 0.0
+        # The command sent is the action times the current limit (11.1 A without a limit).
+        assert env.state()["iq_ref"] == pytest.approx(float(a[0]) * 11.1, rel=1e-6)
+        total += r
+        if term or trunc:
+            break
+    assert trunc and not term and steps == round(0.2 / 1e-4)
+
+
+@pytest.mark.parametrize("scenario,seconds", [("fig3", 1.0), ("fig3-drive", 0.3)])
+def test_controller_in_the_loop_with_zero_residual_is_the_scenarios_run(scenario, seconds):
+    """With the adaptive SMC in the loop and a zero residual, the environment is the
+    scenario's own run: its state after step k is the trace's row k + 1 (same arithmetic)."""
+    sets = {"timing.duration": seconds}
+    sc = ps.scenario(scenario, set=sets)
+    tr = sc.run("adaptive").trace
+    seed = 1 if scenario == "fig3-drive" else 0  # fig3-drive's noise.seed
+    env = PositionEnv(sc, controller="adaptive")
+    env.reset(seed=seed)
+    n = len(tr["t"])
+    theta = np.empty(n - 1)
+    iq = np.empty(n - 1)
+    for k in range(n - 1):
+        _, r, term, trunc, _ = env.step(np.zeros(1, np.float32))
+        s = env.state()
+        theta[k], iq[k] = s["theta"], s["iq_ref"]
+        assert not term
+    np.testing.assert_array_equal(theta, tr["theta"][1:])
+    np.testing.assert_array_equal(iq, tr["iq_ref"][:-1])
+
+
+def test_divergence_terminates_with_the_penalty_and_a_reason():
+    env = PositionEnv("fig3", set={"timing.duration": 0.5, "limits.omega": 1.0}, termination_penalty=50.0)
+    env.reset(seed=0)
+    for _ in range(5000):
+        obs, r, term, trunc, info = env.step(np.ones(1, np.float32))
+        if term:
+            break
+    assert term and not trunc and r == -50.0
+    assert "diverged" in info["reason"]
+    with pytest.raises(ValueError, match="call reset"):
+        env.step(np.ones(1, np.float32))
+
+
+def test_vector_env_equals_single_envs_including_autoreset():
+    n, sets = 5, {"timing.duration": 0.005}  # 50 steps per episode
+    vec = PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive")
+    singles = [PositionEnv("fig3-drive", set=sets, controller="adaptive") for _ in range(n)]
+    rng = np.random.default_rng(1)
+    obs, _ = vec.reset(seed=10)
+    ref = np.array([e.reset(seed=10 + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_array_equal(obs, ref)
+    done = np.zeros(n, bool)
+    for step in range(120):
+        a = rng.uniform(-0.5, 0.5, size=(n, 1)).astype(np.float32)
+        obs, rew, term, trunc, _ = vec.step(a)
+        for i, e in enumerate(singles):
+            if done[i]:  # next-step autoreset: the copy restarts with seed + n
+                o, _ = e.reset(seed=10 + i + n * ((step + 1) // 51))
+                r, te, tt = 0.0, False, False
+            else:
+                o, r, te, tt, _ = e.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert (rew[i], term[i], trunc[i]) == (r, te, tt)
+        done = term | trunc
+    assert vec.observation_space.shape == (n, 7)
+
+
+def test_make_vec_and_bad_arguments():
+    v = gymnasium.make_vec("pmsm_servo/Position-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                           scenario="fig3", set=SHORT)
+    obs, _ = v.reset(seed=0)
+    assert obs.shape == (3, 5)
+    with pytest.raises(ValueError, match="theta_scale"):
+        PositionEnv("fig3", theta_scale=0.0)
+    with pytest.raises(KeyError, match="no controller `x`"):
+        PositionEnv("fig3", controller="x")
