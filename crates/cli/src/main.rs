@@ -91,7 +91,7 @@ fn exit_code(e: &error::CliError) -> u8 {
         CliError::Serialise { .. } | CliError::Failed(_) => RUN,
         CliError::Sweep(e) => match e {
             SweepError::Spec(_) | SweepError::Usage(_) => INPUT,
-            SweepError::Io { .. } | SweepError::Json { .. } => RUN,
+            SweepError::Io { .. } | SweepError::Json { .. } | SweepError::Interrupted => RUN,
             SweepError::Output(e) => output(e),
         },
         CliError::Tune(e) => match e {

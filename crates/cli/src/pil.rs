@@ -38,7 +38,7 @@ use crate::cli::PilArgs;
 use crate::commands::{json_text, write_run_outputs};
 use crate::error::{CliError, Result};
 use crate::runs::{ControllerRun, ScenarioRun};
-use crate::scenario::{check_trace_size, sim_error};
+use crate::scenario::sim_error;
 use pmsm_output::{Block, Section, Table};
 use pmsm_sim::file_stem;
 
@@ -605,7 +605,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
         sets.push(format!("timing.duration={d:?}"));
     }
     let loaded = pmsm_scenario::load(&source.name, &source.text, &sets)?;
-    check_trace_size(&loaded)?;
+    loaded.check_trace_size()?;
     let cfg = loaded.config();
     let Some(ctl) = cfg.controllers.iter().find(|c| c.name == args.controller) else {
         let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();

@@ -39,6 +39,10 @@ pub enum SweepError {
     /// An output file could not be written atomically or a plot drawn.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// Stopped through [`crate::SweepOptions::cancel`] before the end: nothing after the
+    /// interruption was written.
+    #[error("the sweep was interrupted")]
+    Interrupted,
 }
 
 impl SweepError {
