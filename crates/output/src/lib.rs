@@ -163,12 +163,20 @@ pub const FONT_FAMILY: &str = "sans-serif";
 
 /// Registers the embedded font with plotters (once per process; later calls return the
 /// first result).
+///
+/// On `wasm32` plotters has no font registry (its text goes through the browser's), so this
+/// returns [`OutputError::Font`] there; everything else in this crate builds for wasm32
+/// (the browser page, `crates/web`, uses [`decimate_min_max`]).
 pub fn register_font() -> Result<(), OutputError> {
     static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| {
+    #[cfg(not(target_arch = "wasm32"))]
+    let register = || {
         plotters::style::register_font(FONT_FAMILY, plotters::style::FontStyle::Normal, FONT)
             .is_ok()
-    });
+    };
+    #[cfg(target_arch = "wasm32")]
+    let register = || FONT.is_empty();
+    let ok = *DONE.get_or_init(register);
     if ok {
         Ok(())
     } else {
