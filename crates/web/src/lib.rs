@@ -7,7 +7,7 @@
 //! The page keeps a scenario text and a list of `--set KEY.PATH=VALUE` overrides, and nothing
 //! else: every call re-reads both exactly as `pmsm run SCENARIO.toml --set …` does
 //! ([`pmsm_scenario::load`]), so a value the page accepts is one the CLI accepts, a value it
-//! rejects gets the CLI's located message, and the exported TOML ([`export`]) is the document
+//! rejects gets the CLI's located message, and the exported TOML ([`export_toml`]) is the document
 //! with the overrides written into its text ([`pmsm_scenario::Document::apply_set`] and
 //! [`pmsm_scenario::Document::to_toml`]). Metrics are [`pmsm_sim::Metrics`], serialised as
 //! in the CLI's `metrics.json`; traces are decimated for drawing only
@@ -229,7 +229,7 @@ pub fn simulate(
 /// The scenario `text` with `sets` written into it (comments and layout kept), after
 /// checking that it loads: the TOML `pmsm run` accepts unchanged and runs as the page did.
 #[wasm_bindgen]
-pub fn export(name: &str, text: &str, sets_json: &str) -> String {
+pub fn export_toml(name: &str, text: &str, sets_json: &str) -> String {
     let result = parse_sets(sets_json).and_then(|sets| {
         load(name, text, &sets)?;
         let mut doc = Document::parse(name, text)?;
@@ -282,7 +282,7 @@ mod tests {
         assert_eq!(a["ok"], true, "{a}");
         assert_ne!(a["metrics"]["iae"], b["metrics"]["iae"]);
         assert!(a["theta"]["t"].as_array().unwrap().len() <= 800);
-        let e = parse(&export("fig3.toml", fig3(), sets));
+        let e = parse(&export_toml("fig3.toml", fig3(), sets));
         let text = e["toml"].as_str().unwrap();
         assert!(text.contains("# Paper Fig. 3"), "comments kept");
         let c = parse(&simulate("exported.toml", text, "[]", 3, 400));
