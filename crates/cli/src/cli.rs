@@ -217,7 +217,7 @@ pub struct SweepArgs {
     /// Seed of the draws (overrides the spec's `seed`).
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
-    /// Worker threads (default: all cores); the results do not depend on it.
+    /// Worker threads, 1 to 4 per core (default: all cores); the results do not depend on it.
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
     /// Compute only shard K of M (1 <= K <= M), or `auto`: the shard from a batch
@@ -320,7 +320,7 @@ pub struct TuneArgs {
     /// file's stem).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: all cores); the result does not depend on it.
+    /// Worker threads, 1 to 4 per core (default: all cores); the result does not depend on it.
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
     /// Seed of the optimiser (overrides the spec's `seed`).

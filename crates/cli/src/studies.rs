@@ -30,6 +30,25 @@ pub(crate) fn open_spec(kind: Kind, reference: &str) -> Result<Spec> {
     Ok(Spec { source, stem: pmsm_sim::file_stem(&stem) })
 }
 
+/// Threads per core that `--jobs` may ask for: more only adds scheduling overhead to
+/// CPU-bound simulations (and 10 000 threads took longer to start than the sweep).
+const JOBS_PER_CORE: usize = 4;
+
+/// Refuses a `--jobs` outside `1..=JOBS_PER_CORE × cores` (bad input, exit 2), naming the
+/// allowed range. The libraries also never start more threads than they have work items.
+pub(crate) fn check_jobs(jobs: Option<usize>) -> Result<()> {
+    let Some(j) = jobs else { return Ok(()) };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = JOBS_PER_CORE * cores;
+    if (1..=max).contains(&j) {
+        Ok(())
+    } else {
+        Err(CliError::Usage(format!(
+            "--jobs {j}: allowed 1..={max} ({JOBS_PER_CORE} threads per core, {cores} core(s) here)"
+        )))
+    }
+}
+
 /// `pmsm sweep` and `pmsm sweep merge`.
 pub fn sweep(args: &SweepArgs) -> Result<()> {
     match &args.action {
@@ -45,9 +64,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     };
     // Check the options before reading anything.
     let (shard, from) = crate::cluster::shard(args)?;
-    if args.jobs == Some(0) {
-        return Err(CliError::Usage("--jobs must be >= 1".into()));
-    }
+    check_jobs(args.jobs)?;
     if args.runs == Some(0) {
         return Err(CliError::Usage("--runs must be >= 1".into()));
     }
@@ -105,9 +122,7 @@ fn finish_sweep(report: &SweepReport, what: &str) -> Result<()> {
 
 /// `pmsm tune`.
 pub fn tune(args: &TuneArgs) -> Result<()> {
-    if args.jobs == Some(0) {
-        return Err(CliError::Usage("--jobs must be >= 1".into()));
-    }
+    check_jobs(args.jobs)?;
     let spec = open_spec(Kind::Tune, &args.spec)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("out/tune").join(&spec.stem));
     let opts = TuneOptions {

@@ -307,18 +307,19 @@ pub fn run(
     if jobs == 0 {
         return Err(SweepError::Usage("--jobs must be >= 1".into()));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| SweepError::Usage(format!("cannot start {jobs} threads: {e}")))?;
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
-
     // This shard's run indices, generated block by block (never a list of all N).
     let shard = opts.shard.unwrap_or(Shard { index: 1, count: 1 });
     let (first, step) = (shard.index - 1, shard.count);
     let n_runs = if first < plan.runs { (plan.runs - first).div_ceil(step) } else { 0 };
     let per_run = plan.n_groups();
     let total = n_runs * per_run as u64;
+    // Never more threads than simulations in a block: the rest would only idle.
+    let threads = jobs.min(usize::try_from(total).unwrap_or(usize::MAX).clamp(1, BLOCK));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SweepError::Usage(format!("cannot start {threads} threads: {e}")))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
     let progress = Progress::new(opts.progress, total, &plan.name);
     let m = meta(&plan, opts.shard);
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);

@@ -128,7 +128,9 @@ pub fn tune(
     let problem = Problem::load(spec_text, spec_path, opts)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = opts.jobs {
-        builder = builder.num_threads(j.max(1));
+        // Never more threads than one generation's simulations (population × samples).
+        let work = problem.settings.population.max(1) * problem.samples.len().max(1);
+        builder = builder.num_threads(j.clamp(1, work));
     }
     let pool = builder.build()?;
     std::fs::create_dir_all(out_dir)
