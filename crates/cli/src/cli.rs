@@ -131,6 +131,22 @@ pub struct RunArgs {
     /// Overrides.
     #[command(flatten)]
     pub set: SetArgs,
+    /// The work limit.
+    #[command(flatten)]
+    pub work: WorkArgs,
+    /// Show progress on stderr even when it is not a terminal (on a terminal a bar appears
+    /// by itself once the run takes longer than 2 s).
+    #[arg(long)]
+    pub progress: bool,
+}
+
+/// The work limit of `run` and `validate`.
+#[derive(Debug, Args, Clone)]
+pub struct WorkArgs {
+    /// Refuse a scenario whose work estimate (samples × substeps × controllers, i.e. plant
+    /// integration steps) exceeds N; about 5 million steps take a second on one core.
+    #[arg(long, value_name = "N", default_value_t = crate::scenario::DEFAULT_MAX_WORK)]
+    pub max_work: u64,
 }
 
 /// Arguments of `pmsm pil`.
@@ -194,6 +210,9 @@ pub struct ValidateArgs {
     /// Overrides, checked like in `run`.
     #[command(flatten)]
     pub set: SetArgs,
+    /// The work limit, checked like in `run`.
+    #[command(flatten)]
+    pub work: WorkArgs,
 }
 
 /// Arguments of `pmsm sweep`.
@@ -211,9 +230,14 @@ pub struct SweepArgs {
     /// `--shard auto`, DIR is the sweep's directory and the shard writes `DIR/shard-K-of-M`.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Number of Monte Carlo runs (overrides the spec's `runs`).
+    /// Number of Monte Carlo runs (overrides the spec's `runs`; more than 1000000 needs
+    /// --many-runs).
     #[arg(long, value_name = "N")]
     pub runs: Option<u64>,
+    /// Confirms a --runs above 1000000 (the summary keeps every row's metrics in memory,
+    /// about 200 bytes per row).
+    #[arg(long)]
+    pub many_runs: bool,
     /// Seed of the draws (overrides the spec's `seed`).
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,

@@ -8,8 +8,7 @@ use serde_json::{Map, Value};
 use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
-use crate::scenario::{load_builtin, load_file};
-use pmsm_output::{create_dir, write_atomic};
+use crate::scenario::{check_first_sample, check_work, load_builtin, load_file, work};
 use pmsm_output::{Block, Report, Section, Table};
 use pmsm_sim::file_stem;
 
@@ -138,11 +137,13 @@ pub fn json_text(v: &Value) -> Result<String> {
 /// `pmsm run`.
 pub fn run(args: &RunArgs) -> Result<()> {
     let loaded = load_file(&args.scenario, &args.set.set)?;
+    check_work(&loaded, args.work.max_work)?;
+    check_first_sample(&loaded)?;
     let cfg = loaded.config();
     let id = file_stem(if cfg.name.is_empty() { "scenario" } else { &cfg.name });
     let head = cfg.description.split(';').next().unwrap_or("").trim();
     let title = if head.is_empty() { cfg.name.clone() } else { head.to_string() };
-    let run = simulate(&loaded, &id, &title)?;
+    let run = simulate(&loaded, &id, &title, Some(args.progress))?;
     // Nothing is written before the whole run succeeded.
     write_run_outputs(&args.out, &args.scenario, &run, Vec::new(), &[])
 }
@@ -156,11 +157,11 @@ pub fn write_run_outputs(
     extra: Vec<Section>,
     files: &[(&str, String)],
 ) -> Result<()> {
-    create_dir(out)?;
-    let written = write_scenario(out, run, true)?;
-    write_atomic(&out.join("metrics.json"), json_text(&metrics_json(&[run])?)?.as_bytes())?;
+    // Every file is staged and the destinations checked before the first is renamed.
+    let (written, mut staging) = write_scenario(out, run, true)?;
+    staging.add(out.join("metrics.json"), json_text(&metrics_json(&[run])?)?);
     for (name, text) in files {
-        write_atomic(&out.join(name), text.as_bytes())?;
+        staging.add(out.join(name), text.clone());
     }
     let names = files.iter().map(|(n, _)| n.to_string());
     let files: Vec<String> = written
@@ -183,18 +184,60 @@ pub fn write_run_outputs(
         blocks: vec![Block::List(files.iter().map(|f| format!("{}/{f}", out.display())).collect())],
     });
     let report = Report { title: format!("pmsm run {}", scenario.display()), sections };
-    write_atomic(&out.join("summary.md"), report.to_markdown(true).as_bytes())?;
+    staging.add(out.join("summary.md"), report.to_markdown(true));
+    staging.commit()?;
     print(&report.to_markdown(false));
     Ok(())
 }
 
-/// `pmsm validate`.
+/// `pmsm validate`: a scenario, or a sweep spec (top-level `base`) or a tuning spec
+/// (top-level `gains`), each checked as what it is.
 pub fn validate(args: &ValidateArgs) -> Result<()> {
+    let text = pmsm_scenario::read_file(&args.scenario).map_err(CliError::Usage)?;
+    // The top-level keys, before the first table header (a scenario has neither).
+    let top: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with('['))
+        .filter_map(|l| l.split_once('=').map(|(k, _)| k.trim().trim_matches('"')))
+        .collect();
+    let kind = if top.contains(&"base") {
+        Some("sweep")
+    } else if text.lines().any(|l| l.trim().starts_with("[[gains]]")) {
+        Some("tuning")
+    } else {
+        None
+    };
+    if let Some(kind) = kind {
+        if !args.set.set.is_empty() {
+            return Err(CliError::usage(format!(
+                "--set applies to scenarios, not to a {kind} spec"
+            )));
+        }
+        let name = args.scenario.display().to_string();
+        let what = if kind == "sweep" {
+            let plan = pmsm_sweep::check(&text, &name, Some(&args.scenario))?;
+            format!(
+                "{} runs × {} grid point(s) × {} controller(s)",
+                plan.runs,
+                plan.n_grid(),
+                plan.controllers.len()
+            )
+        } else {
+            let opts = pmsm_tune::TuneOptions::default();
+            let p = pmsm_tune::Problem::load(&text, &args.scenario, &opts)?;
+            format!("{} gain(s) of `{}`", p.gains.len(), p.spec.controller)
+        };
+        print(&format!("ok: {name} — a {kind} spec: {what}\n"));
+        return Ok(());
+    }
     let loaded = load_file(&args.scenario, &args.set.set)?;
+    check_work(&loaded, args.work.max_work)?;
+    check_first_sample(&loaded)?;
     let cfg = loaded.config();
     let names: Vec<&str> = cfg.controllers.iter().map(|c| c.name.as_str()).collect();
     print(&format!(
-        "ok: {} — {}: {} controller(s) ({}), {} s at T_s = {} s, {} event(s)\n",
+        "ok: {} — {}: {} controller(s) ({}), {} s at T_s = {} s, {} event(s); work {} plant steps (limit {})\n",
         args.scenario.display(),
         if cfg.name.is_empty() {
             "(unnamed scenario)".to_string()
@@ -205,7 +248,9 @@ pub fn validate(args: &ValidateArgs) -> Result<()> {
         names.join(", "),
         cfg.timing.duration,
         cfg.timing.ts,
-        cfg.events.len()
+        cfg.events.len(),
+        work(&loaded),
+        args.work.max_work
     ));
     Ok(())
 }

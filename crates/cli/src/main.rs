@@ -1,6 +1,7 @@
 //! `pmsm`: the command-line front end of pmsm-servo.
 //!
-//! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure.
+//! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure,
+//! 128 + N a sweep stopped by signal N (130 SIGINT, 143 SIGTERM).
 
 mod cli;
 mod cluster;
@@ -93,13 +94,12 @@ fn exit_code(e: &error::CliError) -> u8 {
             SweepError::Spec(_) | SweepError::Usage(_) => INPUT,
             SweepError::Io { .. } | SweepError::Json { .. } => RUN,
             SweepError::Output(e) => output(e),
+            // The shell's convention: 128 + the signal number (130 SIGINT, 143 SIGTERM).
+            SweepError::Interrupted { signal } => 128u8.saturating_add(*signal as u8),
         },
         CliError::Tune(e) => match e {
             TuneError::Spec(_) | TuneError::InvalidSpec(_) => INPUT,
-            TuneError::Threads(_)
-            | TuneError::CreateDir { .. }
-            | TuneError::Json(_)
-            | TuneError::Internal(_) => RUN,
+            TuneError::Threads(_) | TuneError::Json(_) | TuneError::Internal(_) => RUN,
             TuneError::Output(e) => output(e),
         },
     }

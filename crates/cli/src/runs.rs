@@ -3,15 +3,19 @@
 
 use std::path::Path;
 
-use pmsm_sim::{CurrentMode, Metrics, SimConfig, Trace};
+use std::io::IsTerminal as _;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use pmsm_sim::{CurrentMode, Metrics, MetricsSink, SimConfig, Sink, Trace};
 use rayon::prelude::*;
 
 use crate::csv::{to_csv, Column};
 use crate::error::Result;
 use crate::plot::{render_png, render_svg, Figure, Panel, Series};
 use crate::scenario::{sim_error, Loaded};
+use pmsm_output::Staging;
 use pmsm_output::PALETTE;
-use pmsm_output::{create_dir, write_atomic};
 
 /// One controller's run.
 #[derive(Debug)]
@@ -53,20 +57,105 @@ impl ScenarioRun {
 }
 
 /// Runs every controller of `loaded` (in parallel). A divergence is a run failure (exit 1)
-/// naming the controller and the time.
-pub fn simulate(loaded: &Loaded, id: &str, title: &str) -> Result<ScenarioRun> {
+/// naming the controller and the time. With `progress` `Some(force)`, a run still going
+/// after [`PROGRESS_AFTER`] shows its progress on stderr: a bar on a terminal, or (with
+/// `force`) a line at every 10 % where stderr is not one.
+pub fn simulate(
+    loaded: &Loaded,
+    id: &str,
+    title: &str,
+    progress: Option<bool>,
+) -> Result<ScenarioRun> {
     let cfg = loaded.config();
-    let runs = (0..cfg.controllers.len())
-        .into_par_iter()
-        .map(|i| {
-            let name = cfg.controllers.get(i).map(|c| c.name.clone()).unwrap_or_default();
-            let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| {
-                sim_error(&loaded.doc, e).context(format!("(scenario `{id}`, controller `{name}`)"))
-            })?;
-            Ok(ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let total = cfg.n_ticks().saturating_mul(cfg.controllers.len() as u64);
+    let done = AtomicU64::new(0);
+    let finished = AtomicBool::new(false);
+    let (done, finished) = (&done, &finished);
+    let runs = std::thread::scope(|scope| {
+        if let Some(force) = progress {
+            scope.spawn(move || show_progress(done, finished, total, id, force));
+        }
+        let runs = (0..cfg.controllers.len())
+            .into_par_iter()
+            .map(|i| {
+                let name = cfg.controllers.get(i).map(|c| c.name.clone()).unwrap_or_default();
+                let context = || format!("(scenario `{id}`, controller `{name}`)");
+                let fail = |e| sim_error(&loaded.doc, e).context(context());
+                let mut c = loaded.sim.controller(i).map_err(fail)?;
+                let mut sink = (
+                    (Trace::new(cfg.output.decimation), MetricsSink::new(cfg.metrics.clone())),
+                    Counter { done, rows: 0 },
+                );
+                loaded.sim.run(&mut c, &mut sink).map_err(fail)?;
+                let ((trace, metrics), _) = sink;
+                let metrics = metrics.finish();
+                Ok(ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics })
+            })
+            .collect::<Result<Vec<_>>>();
+        finished.store(true, Ordering::Relaxed);
+        runs
+    })?;
     Ok(ScenarioRun { id: id.to_string(), title: title.to_string(), config: cfg.clone(), runs })
+}
+
+/// How long a run goes before its progress is shown.
+pub const PROGRESS_AFTER: Duration = Duration::from_secs(2);
+
+/// Counts the rows of a run into a shared counter (in batches, to keep the loop cheap).
+struct Counter<'a> {
+    done: &'a AtomicU64,
+    rows: u64,
+}
+
+impl Sink for Counter<'_> {
+    #[inline(always)]
+    fn record(&mut self, _row: &pmsm_sim::Row) {
+        self.rows += 1;
+        if self.rows % 4096 == 0 {
+            self.done.fetch_add(4096, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The progress display of [`simulate`], until `finished`.
+fn show_progress(done: &AtomicU64, finished: &AtomicBool, total: u64, id: &str, force: bool) {
+    let start = Instant::now();
+    let terminal = std::io::stderr().is_terminal();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut next_decile = 1;
+    while !finished.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(50));
+        if start.elapsed() < PROGRESS_AFTER {
+            continue;
+        }
+        let d = done.load(Ordering::Relaxed).min(total);
+        if terminal {
+            let b = bar.get_or_insert_with(|| {
+                let b = indicatif::ProgressBar::new(total);
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{prefix} [{elapsed_precise}] {wide_bar} {percent} %, ETA {eta}",
+                ) {
+                    b.set_style(style);
+                }
+                b.set_prefix(format!("run {id}"));
+                b
+            });
+            b.set_position(d);
+        } else if force && next_decile <= 10 && d * 10 >= next_decile * total {
+            eprintln!(
+                "run {id}: {:>3} % of {total} samples, elapsed {:.1} s",
+                next_decile * 10,
+                start.elapsed().as_secs_f64()
+            );
+            next_decile += 1;
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if next_decile > 1 {
+        eprintln!("run {id}: done in {:.1} s", start.elapsed().as_secs_f64());
+    }
 }
 
 /// The CSV columns of a trace (README "Output contract"): the contract columns first, then
@@ -140,11 +229,10 @@ pub struct Written {
     pub svg: Option<String>,
 }
 
-/// Writes `root/<id>/<controller>.csv` for every controller and, with `plots`,
+/// Stages `root/<id>/<controller>.csv` for every controller and, with `plots`,
 /// `root/<id>/<id>.png` and `.svg`.
-pub fn write_scenario(root: &Path, run: &ScenarioRun, plots: bool) -> Result<Written> {
+pub fn write_scenario(root: &Path, run: &ScenarioRun, plots: bool) -> Result<(Written, Staging)> {
     let dir = root.join(&run.id);
-    create_dir(&dir)?;
     let drive = run.is_drive();
     // Render in parallel: CSV formatting and PNG encoding dominate the output time.
     let csvs: Vec<(String, String)> = run
@@ -153,19 +241,20 @@ pub fn write_scenario(root: &Path, run: &ScenarioRun, plots: bool) -> Result<Wri
         .map(|r| (format!("{}.csv", r.stem), to_csv(&csv_columns(&r.trace, drive))))
         .collect();
     let mut written = Written::default();
-    for (name, text) in &csvs {
-        write_atomic(&dir.join(name), text.as_bytes())?;
+    let mut staging = Staging::new();
+    for (name, text) in csvs {
+        staging.add(dir.join(&name), text);
         written.files.push(format!("{}/{name}", run.id));
     }
     if plots {
         let fig = figure(run);
         let (png, svg) = rayon::join(|| render_png(&fig), || render_svg(&fig));
         let (png, svg) = (png?, svg?);
-        write_atomic(&dir.join(format!("{}.png", run.id)), &png)?;
-        write_atomic(&dir.join(format!("{}.svg", run.id)), svg.as_bytes())?;
+        staging.add(dir.join(format!("{}.png", run.id)), png);
+        staging.add(dir.join(format!("{}.svg", run.id)), svg.clone());
         written.files.push(format!("{}/{}.png", run.id, run.id));
         written.files.push(format!("{}/{}.svg", run.id, run.id));
         written.svg = Some(svg);
     }
-    Ok(written)
+    Ok((written, staging))
 }

@@ -60,6 +60,59 @@ pub fn check_trace_size(loaded: &Loaded) -> Result<()> {
     Ok(())
 }
 
+/// The default `--max-work`: plant integration steps (samples × substeps × controllers)
+/// of one `run`, a few minutes of computing at about 5 million steps per second and core.
+pub const DEFAULT_MAX_WORK: u64 = 1_000_000_000;
+
+/// The work estimate of a scenario: samples × substeps × controllers.
+pub fn work(loaded: &Loaded) -> u64 {
+    let cfg = loaded.config();
+    cfg.n_ticks()
+        .saturating_mul(u64::from(cfg.timing.substeps.max(1)))
+        .saturating_mul(cfg.controllers.len() as u64)
+}
+
+/// Refuses a scenario whose [`work`] exceeds `max_work`, naming `timing.substeps` (with the
+/// numbers) and the flag that raises the limit.
+pub fn check_work(loaded: &Loaded, max_work: u64) -> Result<()> {
+    let w = work(loaded);
+    if w <= max_work {
+        return Ok(());
+    }
+    let cfg = loaded.config();
+    Err(loaded
+        .doc
+        .error_at_dotted(
+            "timing.substeps",
+            &format!(
+                "the run would take {w} plant steps ({} samples × {} substeps × {} controllers), \
+                 more than the limit {max_work}; lower timing.substeps or timing.duration, or \
+                 raise the limit with --max-work {w}",
+                cfg.n_ticks(),
+                cfg.timing.substeps,
+                cfg.controllers.len()
+            ),
+        )
+        .into())
+}
+
+/// Runs the first sample of every controller: what fails at t = 0 (an initial state beyond
+/// `limits`, a reference or its derivative beyond the controller's input bounds, e.g. a
+/// 1e308 step or a sine near the Nyquist frequency) is bad input, found by `validate`
+/// before any run, naming the controller.
+pub fn check_first_sample(loaded: &Loaded) -> Result<()> {
+    let mut cfg = loaded.config().clone();
+    cfg.timing.duration = cfg.timing.ts;
+    let sim = pmsm_sim::Simulation::new(cfg).map_err(|e| sim_error(&loaded.doc, e))?;
+    for (i, c) in loaded.config().controllers.iter().enumerate() {
+        if let Err(e) = sim.run_metrics(i) {
+            let message = format!("controller `{}` fails at t = 0: {e}", c.name);
+            return Err(loaded.doc.error_at_dotted(&format!("controllers[{i}]"), &message).into());
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +131,6 @@ mod tests {
         assert!(matches!(sim_error(&l.doc, d), CliError::Sim { .. }));
         let e = sim_error(&l.doc, SimError::invalid("motor.j", "must be > 0"));
         assert!(matches!(e, CliError::Document(_)), "{e:?}");
-        assert!(e.to_string().starts_with("scenarios/fig3.toml:"), "{e}");
+        assert!(e.to_string().starts_with("built-in fig3:"), "{e}");
     }
 }

@@ -11,8 +11,6 @@ use pmsm_tune::TuneOptions;
 use crate::cli::{SweepAction, SweepArgs, TuneArgs};
 use crate::commands::print;
 use crate::error::{CliError, Result};
-use pmsm_output::html_page;
-use pmsm_output::write_atomic;
 
 /// A spec named on the command line: its text, its name for messages, its file (if any),
 /// and the name its default output directory is called by.
@@ -68,6 +66,13 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     if args.runs == Some(0) {
         return Err(CliError::Usage("--runs must be >= 1".into()));
     }
+    if let Some(n) = args.runs.filter(|&n| n > pmsm_sweep::MAX_RUNS && !args.many_runs) {
+        return Err(CliError::Usage(format!(
+            "--runs {n}: more than {} runs needs --many-runs (every row's metrics are kept \
+             in memory for the summary, about 200 bytes per row; or split it with --shard)",
+            pmsm_sweep::MAX_RUNS
+        )));
+    }
     let spec = open_spec(Kind::Sweep, reference)?;
     let out = crate::cluster::out_dir(args, &spec.stem, shard, from.is_some());
     let opts = SweepOptions {
@@ -77,6 +82,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         shard,
         progress: ProgressMode::Auto,
         no_plots: args.no_plots,
+        stop: Some(stop_on_signals()?),
     };
     let src = &spec.source;
     let report = pmsm_sweep::run(&src.text, &src.name, src.path.as_deref(), &opts, &out)?;
@@ -101,19 +107,27 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     finish_sweep(&report, &spec.source.name)
 }
 
-/// Writes `report.html` (the sweep's section as a page) and prints the summary.
+/// A flag that SIGINT or SIGTERM sets to its signal number (the sweep then stops and removes
+/// its temporaries; `main` exits 128 + the number: 130, 143).
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    for signal in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_usize(signal, stop.clone(), signal as usize)
+            .map_err(|e| CliError::failed(format!("cannot handle signal {signal}: {e}")))?;
+    }
+    Ok(stop)
+}
+
+/// Prints the summary and the files written.
 fn finish_sweep(report: &SweepReport, what: &str) -> Result<()> {
-    let name = report.summary.as_ref().map_or("", |s| s.sweep.name.as_str());
-    let page = report.out_dir.join("report.html");
-    write_atomic(&page, html_page(&format!("pmsm sweep {name}"), &report.html).as_bytes())?;
-    let mut files: Vec<PathBuf> = report.files.clone();
-    files.push(page);
+    let files: &[PathBuf] = &report.files;
     let mut text = report.summary_markdown.clone();
     text.push_str(&format!(
         "\n{what}: {} rows ({} diverged, {} invalid) in {:.2} s\n\nFiles:\n",
         report.rows, report.diverged, report.invalid, report.elapsed
     ));
-    for f in &files {
+    for f in files {
         text.push_str(&format!("- {}\n", f.display()));
     }
     print(&text);

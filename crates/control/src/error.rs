@@ -36,29 +36,70 @@ pub struct ConfigError {
     pub kind: ConfigErrorKind,
 }
 
+/// A number in a message: its plain form for ordinary magnitudes, the shortest round-trip
+/// exponent form (`1e-308`, `1e308`) outside [1e-5, 1e16), so that no bound or value prints
+/// as hundreds of digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Short(pub f64);
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (min, max, value) = match self.kind {
+            ConfigErrorKind::OutOfRange { min, max } => (Short(min), Short(max), Short(self.value)),
+            _ => (Short(0.0), Short(0.0), Short(self.value)),
+        };
         match self.kind {
             ConfigErrorKind::NonFinite => {
-                write!(f, "`{}` must be finite, got {}", self.field, self.value)
+                write!(f, "`{}` must be finite, got {value}", self.field)
             }
             ConfigErrorKind::NotPositive => {
-                write!(f, "`{}` must be > 0, got {}", self.field, self.value)
+                write!(f, "`{}` must be > 0, got {value}", self.field)
             }
             ConfigErrorKind::Negative => {
-                write!(f, "`{}` must be >= 0, got {}", self.field, self.value)
+                write!(f, "`{}` must be >= 0, got {value}", self.field)
             }
-            ConfigErrorKind::OutOfRange { min, max } => {
-                write!(f, "`{}` must be in [{}, {}], got {}", self.field, min, max, self.value)
+            ConfigErrorKind::OutOfRange { .. } => {
+                write!(f, "`{}` must be in [{min}, {max}], got {value}", self.field)
             }
             ConfigErrorKind::Inconsistent(why) => {
-                write!(f, "`{}` = {}: {}", self.field, self.value, why)
+                write!(f, "`{}` = {value}: {why}", self.field)
             }
         }
     }
 }
 
 impl core::error::Error for ConfigError {}
+
+#[cfg(test)]
+mod short_tests {
+    use super::*;
+    use std::string::ToString;
+
+    #[test]
+    fn extreme_numbers_print_in_shortest_exponent_form() {
+        assert_eq!(Short(1e-308).to_string(), "1e-308");
+        assert_eq!(Short(-1e308).to_string(), "-1e308");
+        assert_eq!(Short(0.5).to_string(), "0.5");
+        assert_eq!(Short(100000.0).to_string(), "100000");
+        let e = ConfigError {
+            field: "q",
+            value: 1e308,
+            kind: ConfigErrorKind::OutOfRange { min: 1e-308, max: 1.0 },
+        };
+        assert_eq!(e.to_string(), "`q` must be in [1e-308, 1], got 1e308");
+    }
+}
 
 /// Validation helpers used by every `new(config, ts)`.
 pub(crate) mod check {

@@ -88,7 +88,7 @@ pub use drive::{
     bandwidth_gains, clarke, inverse_clarke, inverse_park, park, Abc, AlphaBeta, CurrentLoop,
     CurrentLoopConfig, VoltageCommand,
 };
-pub use error::{ConfigError, ConfigErrorKind};
+pub use error::{ConfigError, ConfigErrorKind, Short};
 pub use model::{surface, EquivalentControl, NominalModel};
 pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use real::{clamp_or, sat, sgn, Real};

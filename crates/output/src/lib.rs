@@ -1,6 +1,7 @@
 //! Output plumbing shared by the `pmsm` command, `pmsm-sweep` and `pmsm-tune`, so that each
 //! concept exists once:
 //!
+//! - [`Staging`]: the files of one command, written all or nothing;
 //! - [`write_atomic`]: a file is written to a temporary file in its own directory and renamed
 //!   into place, so a failed or interrupted command never leaves a half-written output;
 //! - [`register_font`] / [`FONT_FAMILY`]: the plot font (DejaVu Sans, Bitstream Vera licence,
@@ -90,15 +91,165 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         step,
         source,
     };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut tmp = temp_file_in(dir).map_err(|e| fail("creating a temporary file", e))?;
+    let mut tmp =
+        temp_file_in(parent_of(path)).map_err(|e| fail("creating a temporary file", e))?;
     tmp.write_all(bytes).map_err(|e| fail("writing", e))?;
     tmp.as_file().sync_all().map_err(|e| fail("syncing", e))?;
     tmp.persist(path).map_err(|e| fail("renaming into place", e.error))?;
     Ok(())
+}
+
+/// A set of output files written all or nothing: every file is staged (in memory with
+/// [`Staging::add`], or streamed into a temporary file with [`Staging::stream`]), then
+/// [`Staging::commit`] checks every destination, writes the temporaries beside them and only
+/// then renames them into place, in the order they were staged.
+///
+/// A command that fails before `commit` (or whose `commit` fails its checks) changes nothing
+/// visible: dropping the staging removes its temporary files and the directories it created.
+/// What `commit` cannot exclude is an I/O error during the renames themselves (after every
+/// destination was checked and every temporary written beside it).
+#[derive(Debug, Default)]
+pub struct Staging {
+    files: Vec<(PathBuf, Pending)>,
+    created: Vec<PathBuf>,
+}
+
+#[derive(Debug)]
+enum Pending {
+    Bytes(Vec<u8>),
+    File(tempfile::NamedTempFile),
+}
+
+impl Staging {
+    /// An empty staging.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stages `bytes` to be written to `path`.
+    pub fn add(&mut self, path: impl Into<PathBuf>, bytes: impl Into<Vec<u8>>) {
+        self.files.push((path.into(), Pending::Bytes(bytes.into())));
+    }
+
+    /// A temporary file beside `path` to stream a large output into (bounded memory),
+    /// creating its directory (removed again if the staging is dropped uncommitted); give it
+    /// back with [`Staging::add_file`] (or drop it before the staging, which removes the
+    /// directory only once it is empty).
+    pub fn stream(&mut self, path: &Path) -> Result<tempfile::NamedTempFile, OutputError> {
+        self.create_dirs(parent_of(path))?;
+        temp_file_in(parent_of(path)).map_err(|source| OutputError::Write {
+            path: path.to_path_buf(),
+            step: "creating a temporary file",
+            source,
+        })
+    }
+
+    /// Stages a temporary file from [`Staging::stream`], filled, to be renamed to `path`.
+    pub fn add_file(&mut self, path: impl Into<PathBuf>, file: tempfile::NamedTempFile) {
+        self.files.push((path.into(), Pending::File(file)));
+    }
+
+    /// Moves everything `other` staged (after this staging's files).
+    pub fn append(&mut self, mut other: Staging) {
+        self.files.append(&mut other.files);
+        self.created.append(&mut other.created);
+    }
+
+    /// The staged destinations, in order.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        self.files.iter().map(|(p, _)| p.clone()).collect()
+    }
+
+    /// Checks every destination (not a directory, its directory creatable), creates the
+    /// directories and writes every staged file to a temporary file beside its destination.
+    /// Nothing is renamed yet: on error (and on drop) everything is undone.
+    pub fn prepare(&mut self) -> Result<(), OutputError> {
+        for (path, _) in &self.files {
+            if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_dir()) {
+                return Err(OutputError::Write {
+                    path: path.clone(),
+                    step: "checking the destination",
+                    source: std::io::Error::other("a directory is in the way"),
+                });
+            }
+        }
+        let paths = self.paths();
+        for path in &paths {
+            self.create_dirs(parent_of(path))?;
+        }
+        for (path, pending) in &mut self.files {
+            if let Pending::Bytes(bytes) = pending {
+                let fail = |step: &'static str, source: std::io::Error| OutputError::Write {
+                    path: path.clone(),
+                    step,
+                    source,
+                };
+                let mut tmp = temp_file_in(parent_of(path))
+                    .map_err(|e| fail("creating a temporary file", e))?;
+                tmp.write_all(bytes).map_err(|e| fail("writing", e))?;
+                *pending = Pending::File(tmp);
+            }
+        }
+        for (path, pending) in &self.files {
+            if let Pending::File(tmp) = pending {
+                tmp.as_file().sync_all().map_err(|source| OutputError::Write {
+                    path: path.clone(),
+                    step: "syncing",
+                    source,
+                })?;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Staging::prepare`] (if not done), then renames every file into place in staging
+    /// order; returns the destinations.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, OutputError> {
+        self.prepare()?;
+        let paths = self.paths();
+        for (path, pending) in std::mem::take(&mut self.files) {
+            if let Pending::File(tmp) = pending {
+                tmp.persist(&path).map_err(|e| OutputError::Write {
+                    path: path.clone(),
+                    step: "renaming into place",
+                    source: e.error,
+                })?;
+            }
+        }
+        self.created.clear();
+        Ok(paths)
+    }
+
+    /// Creates `dir` and its missing parents, remembering which it created.
+    fn create_dirs(&mut self, dir: &Path) -> Result<(), OutputError> {
+        let missing: Vec<&Path> =
+            dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).collect();
+        for d in missing.into_iter().rev() {
+            std::fs::create_dir(d)
+                .map_err(|source| OutputError::CreateDir { path: d.to_path_buf(), source })?;
+            self.created.push(d.to_path_buf());
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        // Temporary files first (each removes itself), then the directories this staging
+        // created, innermost first (only if empty: never anything another process put there).
+        self.files.clear();
+        for d in self.created.iter().rev() {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
+}
+
+/// The directory of `path` (`.` for a bare file name).
+fn parent_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
 }
 
 /// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), in the order the plots use
@@ -230,6 +381,62 @@ mod tests {
         let m = e.to_string();
         assert!(m.contains("out.txt") && m.contains("temporary"), "{e}");
         assert!(!target.exists());
+    }
+
+    fn listing(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = walk(dir).into_iter().collect();
+        v.sort();
+        v
+    }
+
+    fn walk(dir: &Path) -> Vec<String> {
+        let mut out = Vec::new();
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            out.push(p.display().to_string());
+            if p.is_dir() {
+                out.extend(walk(&p));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_staging_with_a_blocked_destination_changes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("o");
+        std::fs::create_dir_all(out.join("metrics.json")).unwrap();
+        std::fs::write(out.join("a.csv"), b"old").unwrap();
+        let before = listing(dir.path());
+        let mut st = Staging::new();
+        st.add(out.join("a.csv"), b"new".to_vec());
+        st.add(out.join("fig/b.csv"), b"new".to_vec());
+        let mut tmp = st.stream(&out.join("deep/er/c.csv")).unwrap();
+        tmp.write_all(b"streamed").unwrap();
+        st.add_file(out.join("deep/er/c.csv"), tmp);
+        st.add(out.join("metrics.json"), b"{}".to_vec());
+        let e = st.commit().unwrap_err();
+        assert!(e.to_string().contains("metrics.json"), "{e}");
+        assert_eq!(listing(dir.path()), before, "the failed commit changed the directory");
+        assert_eq!(std::fs::read(out.join("a.csv")).unwrap(), b"old");
+    }
+
+    #[test]
+    fn a_dropped_staging_leaves_nothing_and_a_commit_writes_everything() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("o");
+        let mut st = Staging::new();
+        let tmp = st.stream(&out.join("x/runs.csv")).unwrap();
+        st.add(out.join("y.txt"), b"y".to_vec());
+        drop(tmp);
+        drop(st);
+        assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
+        let mut st = Staging::new();
+        st.add(out.join("x/a.txt"), b"a".to_vec());
+        st.add(out.join("b.txt"), b"b".to_vec());
+        assert_eq!(st.commit().unwrap(), [out.join("x/a.txt"), out.join("b.txt")]);
+        assert_eq!(std::fs::read(out.join("x/a.txt")).unwrap(), b"a");
+        assert_eq!(listing(dir.path()).len(), 4, "o, o/x, o/x/a.txt, o/b.txt and no temporary");
     }
 
     #[test]

@@ -34,13 +34,19 @@ pub struct Builtin {
     pub kind: Kind,
     /// Name used on the command line and in specs, e.g. `fig3`.
     pub name: &'static str,
-    /// The file under the repository root it was embedded from; names it in messages.
+    /// The file under the repository root it was embedded from.
     pub file: &'static str,
     /// Its TOML text.
     pub text: &'static str,
 }
 
 impl Builtin {
+    /// Its name in messages, `built-in fig3`: the user may not have the repository's file,
+    /// and a line:column refers to `pmsm scenario show NAME`'s output.
+    pub fn message_name(&self) -> String {
+        format!("built-in {}", self.name)
+    }
+
     /// One line about it: its top-level `description` string if it has one, else the first
     /// line of its leading comment.
     pub fn description(&self) -> String {
@@ -109,7 +115,15 @@ pub struct Source {
 /// Reads a file as UTF-8 text; the message names the file.
 pub fn read_file(path: &Path) -> Result<String, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    String::from_utf8(bytes).map_err(|e| format!("{}: not UTF-8 text: {e}", path.display()))
+    String::from_utf8(bytes).map_err(|e| {
+        // Located by line and column (1-based, the column in characters), like every
+        // other error in a file.
+        let valid = e.utf8_error().valid_up_to();
+        let before = String::from_utf8_lossy(e.as_bytes().get(..valid).unwrap_or(&[])).into_owned();
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        format!("{}:{line}:{column}: not UTF-8 text (an invalid byte here)", path.display())
+    })
 }
 
 /// Whether `reference` names a file rather than a built-in: it ends in `.toml` or contains
@@ -124,7 +138,7 @@ pub fn is_file_reference(reference: &str) -> bool {
 pub fn open(kind: Kind, reference: &str, relative_to: Option<&Path>) -> Result<Source, String> {
     if !is_file_reference(reference) {
         return builtin(kind, reference)
-            .map(|b| Source { name: b.file.to_string(), text: b.text.to_string(), path: None })
+            .map(|b| Source { name: b.message_name(), text: b.text.to_string(), path: None })
             .map_err(|m| format!("{m} (a file path must end in .toml or contain /)"));
     }
     let p = Path::new(reference);
@@ -181,9 +195,16 @@ mod tests {
         let e = open(Kind::Scenario, "sub/none.toml", Some(&d)).unwrap_err();
         assert!(e.starts_with("cannot read ") && e.contains("none.toml"), "{e}");
         std::fs::write(d.join("bad.toml"), [0xffu8, 0xfe]).unwrap();
-        assert!(open(Kind::Scenario, "bad.toml", Some(&d)).unwrap_err().contains("not UTF-8"));
+        let e = open(Kind::Scenario, "bad.toml", Some(&d)).unwrap_err();
+        assert!(e.contains("bad.toml:1:1: not UTF-8"), "{e}");
+        std::fs::write(d.join("bad.toml"), b"a = 1\nbb = \"\xc3\xa9\xff\"\n").unwrap();
+        let e = open(Kind::Scenario, "bad.toml", Some(&d)).unwrap_err();
+        assert!(
+            e.contains("bad.toml:2:8: not UTF-8"),
+            "line 2, after the 7 characters `bb = \"é`: {e}"
+        );
         let b = open(Kind::Scenario, "fig3", Some(&d)).unwrap();
-        assert_eq!((b.name.as_str(), b.path), ("scenarios/fig3.toml", None));
+        assert_eq!((b.name.as_str(), b.path), ("built-in fig3", None));
         assert!(open(Kind::Tune, "fig3", None).unwrap_err().contains("no built-in tuning spec"));
         std::fs::remove_dir_all(&d).unwrap();
     }

@@ -231,12 +231,23 @@ impl Document {
         let (key, raw) = arg
             .split_once('=')
             .ok_or_else(|| bad("expected KEY.PATH=VALUE, e.g. `motor.j=2.64e-3`".into()))?;
+        // A key quoted as a whole (`'"timing.ts"=1e-4'`, as a shell habit) is the same path.
+        let key = key.trim();
+        let key =
+            ['"', '\''].iter().find_map(|&q| key.strip_prefix(q)?.strip_suffix(q)).unwrap_or(key);
         let segs = parse_path(key.trim()).ok_or_else(|| {
             bad(format!(
                 "`{}` is not a key path (expected e.g. `motor.j` or `controllers[0].c`)",
                 key.trim()
             ))
         })?;
+        let digits = raw.trim().trim_start_matches(['-', '+']);
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit() || b == b'_') {
+            // Not a TOML integer (so not valid), and not to be taken as a string either.
+            toml::from_str::<Table>(&format!("v = {}", raw.trim())).map_err(|_| {
+                bad(format!("`{}` is an integer out of range (at most 64 bits)", raw.trim()))
+            })?;
+        }
         let value = parse_set_value(raw.trim()).ok_or_else(|| {
             bad(format!("`{}` is not a TOML value (quote strings: '\"text\"')", raw.trim()))
         })?;
@@ -457,6 +468,14 @@ fn edit_table(
                 }
                 edit_table(child, tail2, full, value)
             }
+            Some((Seg::Key(k), _)) => Err(format!(
+                "`{}` is an array of {} tables: `{k}` is not a valid index, give 0..={} \
+                 (e.g. `{}.0`)",
+                at(),
+                a.len(),
+                a.len().saturating_sub(1),
+                at()
+            )),
             _ => Err(format!("`{}` is an array, not a table", at())),
         },
         Some(toml_edit::Item::Value(v)) => edit_value(v, tail, full, value),

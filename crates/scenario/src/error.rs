@@ -13,7 +13,7 @@ use std::fmt;
 /// file, just the message for a bad command-line argument).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LocatedError {
-    /// The document's name (its path, or `scenarios/fig3.toml` for a built-in); empty when
+    /// The document's name (its path, or `built-in fig3` for a built-in); empty when
     /// the error is about a command-line argument rather than a document.
     pub source: String,
     /// 1-based line of the value (or of the longest located prefix of its path).

@@ -66,7 +66,7 @@ pub fn load(name: &str, text: &str, sets: &[String]) -> Result<Loaded, LocatedEr
 
 /// Loads a built-in scenario with overrides.
 pub fn load_builtin(b: &Builtin, sets: &[String]) -> Result<Loaded, LocatedError> {
-    load(b.file, b.text, sets)
+    load(&b.message_name(), b.text, sets)
 }
 
 #[cfg(test)]

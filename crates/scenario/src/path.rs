@@ -123,6 +123,13 @@ pub fn set(root: &mut Table, segs: &[Seg], value: Value) -> Result<(), String> {
                 }
                 slot
             }
+            (Seg::Key(k), Value::Array(a)) => {
+                return Err(format!(
+                    "`{at}` is an array of {} elements: `{k}` is not a valid index, give 0..={}",
+                    a.len(),
+                    a.len().saturating_sub(1)
+                ))
+            }
             (Seg::Key(_), other) => {
                 return Err(format!("`{at}` is a {}, not a table", other.type_str()))
             }

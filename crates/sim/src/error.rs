@@ -119,6 +119,7 @@ impl std::error::Error for SimError {
 /// Validation helpers: each returns `SimError::Invalid` naming `path`.
 pub(crate) mod check {
     use super::SimError;
+    use pmsm_control::Short;
 
     pub fn finite(path: &str, v: f64) -> Result<f64, SimError> {
         if v.is_finite() {
@@ -142,7 +143,7 @@ pub(crate) mod check {
         if v >= 0.0 {
             Ok(v)
         } else {
-            Err(SimError::invalid(path, format!("must be >= 0, got {v}")))
+            Err(SimError::invalid(path, format!("must be >= 0, got {}", Short(v))))
         }
     }
 
@@ -151,6 +152,7 @@ pub(crate) mod check {
         if v >= lo && v <= hi {
             Ok(v)
         } else {
+            let (lo, hi, v) = (Short(lo), Short(hi), Short(v));
             Err(SimError::invalid(path, format!("must be in [{lo}, {hi}], got {v}")))
         }
     }

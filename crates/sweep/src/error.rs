@@ -39,6 +39,13 @@ pub enum SweepError {
     /// An output file could not be written atomically or a plot drawn.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The sweep was stopped by the signal `signal` (its number, e.g. 2 for SIGINT) before it
+    /// finished; its temporary files were removed and no output was changed.
+    #[error("interrupted by signal {signal}: stopped, temporary files removed, nothing written")]
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+    },
 }
 
 impl SweepError {

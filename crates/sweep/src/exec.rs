@@ -17,7 +17,7 @@ use crate::record::{header, metric_index, metric_values, Record, Status, METRICS
 use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
-use pmsm_output::{escape, write_atomic};
+use pmsm_output::{escape, html_page, Staging};
 use pmsm_scenario::path::{format_path, set};
 
 /// Which slice of the runs to compute: run indices `i` with `i mod count = index − 1`
@@ -82,6 +82,10 @@ pub struct SweepOptions {
     pub progress: ProgressMode,
     /// Skip the PNG/SVG plots (the HTML fragment then has no figures).
     pub no_plots: bool,
+    /// A stop request: when it becomes non-zero (a signal number, set by a signal handler)
+    /// the workers stop starting simulations and the sweep returns
+    /// [`SweepError::Interrupted`], writing nothing.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 }
 
 /// What a finished sweep (or merge) produced.
@@ -284,10 +288,6 @@ impl Progress {
     }
 }
 
-/// A temporary file in `dir`, readable by others like a normally created file (tempfile's
-/// default is 0600; the umask still applies).
-use pmsm_output::temp_file_in as temp_in;
-
 /// Rows per parallel block: results of a block are collected in order, then written. A
 /// block is large enough that the idle tail at its end is a small fraction of it.
 const BLOCK: usize = 2048;
@@ -319,17 +319,15 @@ pub fn run(
         .num_threads(threads)
         .build()
         .map_err(|e| SweepError::Usage(format!("cannot start {threads} threads: {e}")))?;
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
     let progress = Progress::new(opts.progress, total, &plan.name);
     let m = meta(&plan, opts.shard);
     let mut acc = Accumulator::new(plan.n_groups(), plan.controllers.len(), plan.scatter);
 
-    // The manifest is the last file a shard writes: remove the old one first, so a re-run
-    // that is killed leaves an unfinished shard (which merge names), never an old manifest
-    // beside new rows. Each file is replaced by a rename; nothing outside `out_dir` is touched.
-    crate::merge_dir::remove_manifest(out_dir)?;
+    // Every output is staged (runs.csv streamed into a temporary file beside it) and renamed
+    // into place only when all are ready: a failed or interrupted sweep changes nothing.
+    let mut staging = Staging::new();
     let csv_path = out_dir.join("runs.csv");
-    let tmp = temp_in(out_dir).map_err(|e| SweepError::io(&csv_path, e))?;
+    let tmp = staging.stream(&csv_path)?;
     let mut w = BufWriter::new(tmp);
     let io = |e: std::io::Error| SweepError::io(&csv_path, e);
     writeln!(
@@ -349,16 +347,25 @@ pub fn run(
             .map(|j| first + j * step)
             .flat_map(|i| (0..ng).flat_map(move |g| (0..nc).map(move |c| (i, g, c))))
             .collect();
-        let records: Vec<Record> = pool.install(|| {
+        let stopped = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
+        let records: Vec<Option<Record>> = pool.install(|| {
             items
                 .par_iter()
                 .map(|&(i, g, c)| {
+                    if stopped() != 0 {
+                        return None;
+                    }
                     let r = simulate(&plan, i, g, c);
                     progress.inc();
-                    r
+                    Some(r)
                 })
                 .collect()
         });
+        if let signal @ 1.. = stopped() {
+            progress.finish();
+            return Err(SweepError::Interrupted { signal: signal as i32 });
+        }
+        let records: Vec<Record> = records.into_iter().flatten().collect();
         for r in &records {
             let labels = plan.grid_labels.get(r.grid).map(Vec::as_slice).unwrap_or(&[]);
             let name = plan.controllers.get(r.controller).map(String::as_str).unwrap_or("");
@@ -370,17 +377,10 @@ pub fn run(
     }
     progress.finish();
     let tmp = w.into_inner().map_err(|e| io(e.into_error()))?;
-    tmp.persist(&csv_path).map_err(|e| io(e.error))?;
-    let mut files = vec![csv_path];
-    let manifest = out_dir.join("sweep.json");
-    let mut js = serde_json::to_string_pretty(&m)
-        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
-    js.push('\n');
-    write_atomic(&manifest, js.as_bytes())?;
-    files.push(manifest);
+    staging.add_file(&csv_path, tmp);
     let mut report = SweepReport {
         out_dir: out_dir.to_path_buf(),
-        files,
+        files: Vec::new(),
         rows: acc.rows(),
         diverged,
         invalid,
@@ -390,28 +390,41 @@ pub fn run(
         elapsed: 0.0,
     };
     if opts.shard.is_none() {
-        finish(&m, &acc, out_dir, !opts.no_plots, &mut report)?;
+        finish(&m, &acc, out_dir, !opts.no_plots, &mut report, &mut staging)?;
     }
+    report.files = commit(staging, &m, out_dir)?;
     report.elapsed = start.elapsed().as_secs_f64();
     Ok(report)
 }
 
-/// Writes the summary, plots and HTML of a complete sweep.
+/// Stages the manifest `sweep.json` last, then writes everything staged (see [`Staging`]).
+/// The old manifest is removed just before the renames, so a re-run killed between them
+/// leaves an unfinished shard (which merge names), never an old manifest beside new rows.
+fn commit(mut staging: Staging, m: &Meta, out_dir: &Path) -> Result<Vec<PathBuf>, SweepError> {
+    let manifest = out_dir.join("sweep.json");
+    let mut js = serde_json::to_string_pretty(m)
+        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
+    js.push('\n');
+    staging.add(manifest, js);
+    staging.prepare()?;
+    crate::merge_dir::remove_manifest(out_dir)?;
+    Ok(staging.commit()?)
+}
+
+/// Stages the summary, plots and HTML of a complete sweep.
 fn finish(
     m: &Meta,
     acc: &Accumulator,
     out_dir: &Path,
     plots: bool,
     report: &mut SweepReport,
+    staging: &mut Staging,
 ) -> Result<(), SweepError> {
     let labels = group_labels(m);
     let summary = acc.summary(m, &labels);
     let md = summary.markdown();
-    for (name, text) in [("summary.json", summary.json()), ("summary.md", md.clone())] {
-        let p = out_dir.join(name);
-        write_atomic(&p, text.as_bytes())?;
-        report.files.push(p);
-    }
+    staging.add(out_dir.join("summary.json"), summary.json());
+    staging.add(out_dir.join("summary.md"), md.clone());
     let mut svgs = Vec::new();
     if plots {
         let mut figs = Vec::new();
@@ -446,19 +459,15 @@ fn finish(
         }
         for (stem, fig) in figs {
             let fig = fig?;
-            let png = out_dir.join(format!("{stem}.png"));
-            write_atomic(&png, &fig.png)?;
-            let svg = out_dir.join(format!("{stem}.svg"));
-            write_atomic(&svg, fig.svg.as_bytes())?;
-            report.files.push(png);
-            report.files.push(svg);
+            staging.add(out_dir.join(format!("{stem}.png")), fig.png);
+            staging.add(out_dir.join(format!("{stem}.svg")), fig.svg.clone());
             svgs.push(fig.svg);
         }
     }
     let html = html_section(&summary, &svgs);
-    let p = out_dir.join("sweep.html");
-    write_atomic(&p, html.as_bytes())?;
-    report.files.push(p);
+    staging.add(out_dir.join("sweep.html"), html.clone());
+    let page = html_page(&format!("pmsm sweep {}", m.name), &html);
+    staging.add(out_dir.join("report.html"), page);
     report.summary = Some(summary);
     report.summary_markdown = md;
     report.html = html;
@@ -593,14 +602,14 @@ pub fn merge(
         return Err(SweepError::Usage(format!("shard {}/{count} is missing", missing + 1)));
     }
     let per_run = first.grid_labels.len() * first.controllers.len();
-    std::fs::create_dir_all(out_dir).map_err(|e| SweepError::io(out_dir, e))?;
     let scatter = first.scatter.as_ref().and_then(|[x, y]| {
         Some((first.parameters.iter().position(|p| p.name == *x)?, metric_index(y)?))
     });
     let mut acc = Accumulator::new(per_run, first.controllers.len(), scatter);
     let csv_path = out_dir.join("runs.csv");
     let io = |e: std::io::Error| SweepError::io(&csv_path, e);
-    let mut w = BufWriter::new(temp_in(out_dir).map_err(io)?);
+    let mut staging = Staging::new();
+    let mut w = BufWriter::new(staging.stream(&csv_path)?);
     writeln!(w, "{}", header_line.as_deref().unwrap_or("")).map_err(io)?;
     let (mut diverged, mut invalid) = (0, 0);
     // Shard k holds the runs i = k − 1, k − 1 + M, … in order, each as its `per_run` rows in
@@ -641,17 +650,12 @@ pub fn merge(
         }
     }
     let tmp = w.into_inner().map_err(|e| io(e.into_error()))?;
-    tmp.persist(&csv_path).map_err(|e| io(e.error))?;
+    staging.add_file(&csv_path, tmp);
     let mut m = first.clone();
     m.shard = None;
-    let manifest = out_dir.join("sweep.json");
-    let mut js = serde_json::to_string_pretty(&m)
-        .map_err(|source| SweepError::Json { path: manifest.clone(), source })?;
-    js.push('\n');
-    write_atomic(&manifest, js.as_bytes())?;
     let mut report = SweepReport {
         out_dir: out_dir.to_path_buf(),
-        files: vec![csv_path, manifest],
+        files: Vec::new(),
         rows: acc.rows(),
         diverged,
         invalid,
@@ -660,7 +664,8 @@ pub fn merge(
         html: String::new(),
         elapsed: 0.0,
     };
-    finish(&m, &acc, out_dir, !no_plots, &mut report)?;
+    finish(&m, &acc, out_dir, !no_plots, &mut report, &mut staging)?;
+    report.files = commit(staging, &m, out_dir)?;
     report.elapsed = start.elapsed().as_secs_f64();
     Ok(report)
 }

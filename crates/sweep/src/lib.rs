@@ -120,7 +120,7 @@ pub use cluster::{shard_from_env, EnvShard};
 pub use error::SweepError;
 pub use exec::{ProgressMode, Shard, SweepOptions, SweepReport};
 pub use merge_dir::merge_parent;
-pub use spec::Plan;
+pub use spec::{Plan, MAX_RUNS};
 pub use summary::Summary;
 
 /// Key paths (`vary[0].path`, `controllers[3].k`): the shared syntax of every spec.

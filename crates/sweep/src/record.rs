@@ -172,6 +172,11 @@ pub fn push_text(out: &mut String, s: &str) {
     }
 }
 
+/// The columns of `runs.csv` that every sweep has (besides the grid paths, the parameters
+/// and [`METRICS`]): a `[[vary]] name` may not be one of them.
+pub const FIXED: [&str; 8] =
+    ["run", "grid", "controller", "status", "diverged", "divergence_time", "pass", "message"];
+
 /// The header line (without newline).
 pub fn header(grid_paths: &[String], param_names: &[String]) -> String {
     let mut h = String::from("run,grid");
@@ -254,9 +259,12 @@ impl Record {
             if s.is_empty() {
                 Ok(None)
             } else {
+                // The writer never writes a non-finite value (it leaves the cell empty).
                 s.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
                     .map(Some)
-                    .map_err(|_| format!("field {} `{s}` is not a number", i + 1))
+                    .ok_or_else(|| format!("field {} `{s}` is not a finite number", i + 1))
             }
         };
         let text = |i: usize| f.get(i).cloned().unwrap_or_default();

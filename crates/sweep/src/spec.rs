@@ -233,6 +233,11 @@ fn flatten_set(
     Ok(())
 }
 
+/// The most runs a spec's `runs` may ask for; the command line can ask for more with an
+/// explicit confirmation. The summary keeps every row's metrics in memory (about 200 bytes
+/// per row and controller).
+pub const MAX_RUNS: u64 = 1_000_000;
+
 /// Reads and validates a sweep spec.
 ///
 /// * `spec_name` names the spec in messages; `spec_path` (if the spec is a file) is where a
@@ -254,6 +259,13 @@ pub fn load(
     }
     let loc = Document::parse(spec_name, spec_source)?;
     let raw: RawSpec = loc.deserialize()?;
+    if runs.is_none() && raw.runs > MAX_RUNS {
+        let m = format!(
+            "must be an integer in [1, {MAX_RUNS}], got {} (more: `--runs N --many-runs`)",
+            raw.runs
+        );
+        return Err(loc.err(&[key("runs")], &m));
+    }
     let runs = runs.unwrap_or(raw.runs);
     let seed = seed.unwrap_or(raw.seed);
     if runs == 0 {
@@ -272,6 +284,10 @@ pub fn load(
         vary.push(parsed);
     }
     let (grid_paths, grid_segs) = parse_grid(&loc, &raw.grid)?;
+    if let Some((k, v)) = vary.iter().enumerate().find(|(_, v)| grid_paths.contains(&v.name)) {
+        let at = [key("vary"), Seg::Index(k), key("name")];
+        return Err(loc.err(&at, format!("`{}` is already a [[grid]] column of runs.csv", v.name)));
+    }
     let (grid_labels, docs) = expand_grid(&loc, &raw.grid, &grid_segs, &base.nominal, &selected)?;
     check_extremes(&loc, &vary, &docs)?;
     let pass = parse_pass(&loc, &raw.pass)?;
@@ -480,6 +496,17 @@ fn parse_vary(
         v.name.clone().unwrap_or_else(|| texts.first().map(|t| t.0.clone()).unwrap_or_default());
     if earlier.iter().any(|o| o.name == name) {
         return Err(loc.err(&at("name"), format!("column name `{name}` is used twice")));
+    }
+    if name.trim().is_empty() {
+        return Err(
+            loc.err(&at("name"), "must not be empty: it is the column's header in runs.csv")
+        );
+    }
+    if crate::record::FIXED.contains(&name.as_str()) || METRICS.contains(&name.as_str()) {
+        return Err(loc.err(
+            &at("name"),
+            format!("`{name}` is already a column of runs.csv; choose another column name"),
+        ));
     }
     Ok(Vary { name, paths, nominal: nominals, mode: v.mode, dist })
 }

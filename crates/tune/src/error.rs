@@ -4,8 +4,6 @@
 //! A candidate gain set that makes the simulation invalid or diverge is *not* an error: it
 //! is penalised ([`crate::objective`]).
 
-use std::path::PathBuf;
-
 use pmsm_output::OutputError;
 use pmsm_scenario::LocatedError;
 
@@ -23,14 +21,6 @@ pub enum TuneError {
     /// The worker threads could not be started.
     #[error("cannot start threads: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
-    /// The output directory could not be created.
-    #[error("cannot create {}: {source}", path.display())]
-    CreateDir {
-        /// The directory.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
     /// An output file could not be written or a plot drawn.
     #[error(transparent)]
     Output(#[from] OutputError),

@@ -45,7 +45,7 @@ pub use problem::Problem;
 use crate::de::Stop;
 use crate::output::{markdown, round_trip, Side};
 use crate::plot::{Panel, Series};
-use pmsm_output::write_atomic;
+use pmsm_output::Staging;
 use pmsm_output::PALETTE;
 
 /// Options of [`tune`] set by the caller (command line), overriding the spec.
@@ -133,8 +133,6 @@ pub fn tune(
         builder = builder.num_threads(j.clamp(1, work));
     }
     let pool = builder.build()?;
-    std::fs::create_dir_all(out_dir)
-        .map_err(|source| TuneError::CreateDir { path: out_dir.to_path_buf(), source })?;
 
     let (result, history, search_seconds) = search(&problem, &pool, opts.progress);
     let start = problem.start_gains();
@@ -160,11 +158,10 @@ pub fn tune(
     };
     let (s_start, s_best) = (side(&start, 0), side(&best, 1));
 
-    let mut files = Vec::new();
+    // Every file is staged and written only when all are ready (all or nothing).
+    let mut staging = Staging::new();
     let mut put = |name: &str, bytes: &[u8]| -> Result<(), TuneError> {
-        let p = out_dir.join(name);
-        write_atomic(&p, bytes)?;
-        files.push(p);
+        staging.add(out_dir.join(name), bytes);
         Ok(())
     };
 
@@ -259,6 +256,7 @@ pub fn tune(
     )?;
     put("comparison.svg", svg.as_bytes())?;
     put("comparison.png", &png)?;
+    let files = staging.commit()?;
 
     Ok(TuneReport {
         paths,

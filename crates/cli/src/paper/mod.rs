@@ -25,7 +25,7 @@ use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num,
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
 use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
-use pmsm_output::{create_dir, write_atomic};
+use pmsm_output::Staging;
 use pmsm_output::{Block, Report, Section, Table};
 
 mod claims;
@@ -67,7 +67,7 @@ pub fn paper(args: &PaperArgs) -> Result<()> {
     let jobs = jobs(&args.set.set)?;
     let runs: Vec<(ScenarioRun, bool)> = jobs
         .par_iter()
-        .map(|j| simulate(&j.loaded, &j.id, &j.title).map(|r| (r, j.files)))
+        .map(|j| simulate(&j.loaded, &j.id, &j.title, None).map(|r| (r, j.files)))
         .collect::<Result<_>>()?;
     let results = Results::new(runs.iter().map(|(r, _)| r).collect());
     let verdicts = claims(&results);
@@ -75,20 +75,27 @@ pub fn paper(args: &PaperArgs) -> Result<()> {
 
     // Only now, with every run complete, is anything written.
     let out = &args.out;
-    create_dir(out)?;
-    let written: Vec<Written> = runs
+    let staged: Vec<(Written, Staging)> = runs
         .par_iter()
         .filter(|(_, files)| *files)
         .map(|(r, _)| write_scenario(out, r, true))
         .collect::<Result<_>>()?;
+    let mut staging = Staging::new();
+    let mut written = Vec::with_capacity(staged.len());
+    for (w, s) in staged {
+        written.push(w);
+        staging.append(s);
+    }
     let all: Vec<&ScenarioRun> = runs.iter().map(|(r, _)| r).collect();
     let mut json = metrics_json(&all)?;
     add_derived(&mut json, &results);
-    write_atomic(&out.join("metrics.json"), json_text(&json)?.as_bytes())?;
+    staging.add(out.join("metrics.json"), json_text(&json)?);
 
     let report = build_report(&results, &verdicts, &notes, &written, out);
-    write_atomic(&out.join("summary.md"), report.to_markdown(true).as_bytes())?;
-    write_atomic(&out.join("report.html"), report.to_html().as_bytes())?;
+    staging.add(out.join("summary.md"), report.to_markdown(true));
+    staging.add(out.join("report.html"), report.to_html());
+    // Every destination is checked before the first file is renamed into place.
+    staging.commit()?;
     print(&report.to_markdown(false));
     print(&format!(
         "\nWrote {} files under {}\n",
