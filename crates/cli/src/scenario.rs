@@ -96,7 +96,8 @@ pub fn check_work(loaded: &Loaded, max_work: u64) -> Result<()> {
         .into())
 }
 
-/// Runs the first sample of every controller: what fails at t = 0 (an initial state beyond
+/// Runs the first sample of every controller: what fails at t = 0, before the plant moves
+/// (an initial state beyond
 /// `limits`, a reference or its derivative beyond the controller's input bounds, e.g. a
 /// 1e308 step or a sine near the Nyquist frequency) is bad input, found by `validate`
 /// before any run, naming the controller.
@@ -105,9 +106,20 @@ pub fn check_first_sample(loaded: &Loaded) -> Result<()> {
     cfg.timing.duration = cfg.timing.ts;
     let sim = pmsm_sim::Simulation::new(cfg).map_err(|e| sim_error(&loaded.doc, e))?;
     for (i, c) in loaded.config().controllers.iter().enumerate() {
-        if let Err(e) = sim.run_metrics(i) {
-            let message = format!("controller `{}` fails at t = 0: {e}", c.name);
-            return Err(loaded.doc.error_at_dotted(&format!("controllers[{i}]"), &message).into());
+        match sim.run_metrics(i) {
+            // Only what fails at t = 0 itself, before the plant has moved: a divergence
+            // during the first sample's integration is the run's failure (exit 1).
+            Err(e @ (SimError::ControllerFault { time, .. } | SimError::Diverged { time, .. }))
+                if time == 0.0 =>
+            {
+                let message = format!("controller `{}` fails at t = 0: {e}", c.name);
+                let at = format!("controllers[{i}]");
+                return Err(loaded.doc.error_at_dotted(&at, &message).into());
+            }
+            Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
+                return Err(sim_error(&loaded.doc, e));
+            }
+            _ => {}
         }
     }
     Ok(())

@@ -589,15 +589,15 @@ fn golden_load_step_deviation_is_what_k3_s_needs_to_carry_the_load() {
 }
 
 #[test]
-fn controller_fault_exits_1_and_writes_nothing() {
+fn controller_fault_at_t_0_exits_2_and_writes_nothing() {
     // A 1e300 rad reference is beyond every controller's input bounds (1e6 rad): each faults
-    // at the first sample and outputs 0 A. That is a failed run, not a result.
+    // at the first sample and outputs 0 A. Knowable before the run, so bad input (issue 10).
     let text = fig3_text().replace("high = 4.0\n", "high = 1e300\n");
     assert!(text.contains("high = 1e300"));
     let (dir, path) = write_scenario(&text);
     let out = dir.path().join("out");
-    pmsm().arg("run").arg(&path).arg("--out").arg(&out).assert().code(1).stderr(
-        predicate::str::contains("controller fault at t = 0.000000 s")
+    pmsm().arg("run").arg(&path).arg("--out").arg(&out).assert().code(2).stderr(
+        predicate::str::contains("fails at t = 0: controller fault at t = 0.000000 s")
             .and(predicate::str::contains("input beyond bounds")),
     );
     assert!(!out.exists());
