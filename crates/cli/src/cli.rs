@@ -144,7 +144,7 @@ pub struct RunArgs {
 #[derive(Debug, Args, Clone)]
 pub struct WorkArgs {
     /// Refuse a scenario whose work estimate (samples × substeps × controllers, i.e. plant
-    /// integration steps) exceeds N; about 5 million steps take a second on one core.
+    /// integration steps) exceeds N; a release build does roughly 10 million a second per core.
     #[arg(long, value_name = "N", default_value_t = crate::scenario::DEFAULT_MAX_WORK)]
     pub max_work: u64,
 }

@@ -61,7 +61,7 @@ pub fn check_trace_size(loaded: &Loaded) -> Result<()> {
 }
 
 /// The default `--max-work`: plant integration steps (samples × substeps × controllers)
-/// of one `run`, a few minutes of computing at about 5 million steps per second and core.
+/// of one `run`: about a minute on two cores at roughly 10 million steps per second and core.
 pub const DEFAULT_MAX_WORK: u64 = 1_000_000_000;
 
 /// The work estimate of a scenario: samples × substeps × controllers.
