@@ -2,7 +2,7 @@
 //! same library calls, with their files read back as numpy arrays and dicts.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::Duration;
 
@@ -67,7 +67,7 @@ fn sweep_error(py: Python<'_>, e: SweepError) -> PyErr {
     match e {
         SweepError::Spec(l) => errors::located(py, &l),
         SweepError::Usage(m) => PyValueError::new_err(m),
-        SweepError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
+        SweepError::Interrupted { .. } => PyKeyboardInterrupt::new_err(e.to_string()),
         other @ (SweepError::Io { .. } | SweepError::Json { .. } | SweepError::Output(_)) => {
             PyOSError::new_err(other.to_string())
         }
@@ -75,11 +75,12 @@ fn sweep_error(py: Python<'_>, e: SweepError) -> PyErr {
 }
 
 /// Runs `work` on another thread with the GIL released; meanwhile the calling thread checks
-/// for Python signals every 50 ms (briefly taking the GIL) and, on Ctrl-C, sets `cancel`
+/// for Python signals every 50 ms (briefly taking the GIL) and, on Ctrl-C, sets `cancel` to
+/// SIGINT's number (the sweep's stop request, as the CLI's signal handler does)
 /// and keeps the `KeyboardInterrupt` to raise once `work` has stopped.
 fn interruptible<T: Send>(
     py: Python<'_>,
-    cancel: &AtomicBool,
+    cancel: &AtomicUsize,
     work: impl FnOnce() -> T + Send,
 ) -> (T, Option<PyErr>) {
     py.detach(|| {
@@ -96,7 +97,7 @@ fn interruptible<T: Send>(
             {
                 if interrupt.is_none() {
                     if let Err(e) = Python::attach(|py| py.check_signals()) {
-                        cancel.store(true, Ordering::Relaxed);
+                        cancel.store(2, Ordering::Relaxed); // SIGINT
                         interrupt = Some(e);
                     }
                 }
@@ -166,7 +167,7 @@ pub fn sweep(
     let src = open(py, Kind::Sweep, spec)?;
     let given = out.clone();
     let (dir, tmp) = out_dir(out)?;
-    let cancel = Arc::new(AtomicBool::new(false));
+    let cancel = Arc::new(AtomicUsize::new(0));
     let opts = SweepOptions {
         runs,
         seed,
@@ -174,7 +175,7 @@ pub fn sweep(
         shard,
         progress: ProgressMode::Off,
         no_plots: !plots,
-        cancel: Some(cancel.clone()),
+        stop: Some(cancel.clone()),
     };
     let (report, interrupt) = interruptible(py, &cancel, || {
         pmsm_sweep::run(&src.text, &src.name, src.path.as_deref(), &opts, &dir)

@@ -491,16 +491,19 @@ values = [4.0, 2e6]
 
 #[test]
 fn a_cancelled_sweep_stops_and_writes_no_runs_csv() {
-    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Arc;
-    let flag = Arc::new(AtomicBool::new(true));
+    let flag = Arc::new(AtomicUsize::new(2)); // a stop request: SIGINT's number
     let out = tmp();
-    let o = SweepOptions { cancel: Some(flag.clone()), ..opts(2) };
-    assert!(matches!(run(SHORT, "short.toml", None, &o, out.path()), Err(SweepError::Interrupted)));
+    let o = SweepOptions { stop: Some(flag.clone()), ..opts(2) };
+    assert!(matches!(
+        run(SHORT, "short.toml", None, &o, out.path()),
+        Err(SweepError::Interrupted { signal: 2 })
+    ));
     assert!(!out.path().join("runs.csv").exists());
     assert!(!out.path().join("summary.json").exists());
     // The same options with the flag cleared run to the end.
-    flag.store(false, Ordering::Relaxed);
+    flag.store(0, Ordering::Relaxed);
     let r = run(SHORT, "short.toml", None, &o, out.path()).unwrap();
     assert_eq!(r.rows, 28);
 }
