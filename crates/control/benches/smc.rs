@@ -86,6 +86,14 @@ fn family<T: Real>(c: &mut Criterion, ty: &str) {
     );
     bench_one(
         c,
+        &format!("implicit/{ty}"),
+        smc(SlidingModeConfig {
+            switching: Switching::Implicit { q: T::lit(10.0) },
+            ..SlidingModeConfig::paper_two_phase()
+        }),
+    );
+    bench_one(
+        c,
         &format!("super_twisting/{ty}"),
         SuperTwisting::new(SuperTwistingConfig::<T>::paper_comparison(), ts).unwrap(),
     );

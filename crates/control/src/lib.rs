@@ -27,10 +27,11 @@
 //! | eq. 29 | power rate `ṡ = −k\|s\|^α sgn(s)` | [`Switching::PowerRate`] |
 //! | eqs. 23, 41 | constant plus proportional; two-phase `u = u_eq + Q₂ sgn(s) + K₂ s` | [`SlidingModeConfig::k`], [`SlidingModeConfig::paper_two_phase`] |
 //! | eqs. 35–37, 42 | adaptive two-phase `u = u_eq + Ê sgn(s) + K₃ s`, `dÊ/dt = (1/γ)\|s·CB\|` | [`Switching::Adaptive`], [`AdaptiveConfig`], [`SlidingModeConfig::paper_adaptive`] |
+//! | Acary & Brogliato 2010 (not in the paper) | implicit (backward-Euler) sign law `u_sw = Q·proj_[−1,1](ŝ_{k+1}/(Q b̂ h))`, chattering-free | [`Switching::Implicit`] |
 //! | ref. \[9\] (Levant 2003) | super-twisting `u = u_eq + k₁\|s\|^½ sgn(s) + v`, `v̇ = k₂ sgn(s)` | [`SuperTwisting`] |
 //!
-//! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate
-//! and adaptive two-phase VSC.
+//! One controller type, [`SlidingMode`], covers CVSC, two-phase, boundary-layer, power-rate,
+//! adaptive two-phase and implicit VSC.
 //! <!-- end of sliding-mode section -->
 //!
 //! ## Paper equations / external sources → code: baselines and drive blocks

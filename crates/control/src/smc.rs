@@ -42,6 +42,17 @@ pub enum Switching<T> {
     },
     /// Adaptive switching gain Ê, eqs. 35, 36, 42: `u_sw = Ê sgn(s)`.
     Adaptive(AdaptiveConfig<T>),
+    /// Implicit (backward-Euler) discretisation of the sign law (Acary & Brogliato 2010;
+    /// Acary, Brogliato & Orlov 2012 for the ZOH plant): `u_sw = q·proj_[−1,1](ŝ_{k+1}/(q·b̂·h))`,
+    /// a projection instead of `q sgn(s)`, with `ŝ_{k+1}` the surface predicted one sample
+    /// ahead without the switching term, `b̂ = K̂_t/Ĵ` and `h = ts(1 + C·ts/2)`. On the
+    /// nominal plant it lands exactly on `s = 0` in finite steps and stays there without
+    /// chattering; derivation in [`SlidingMode`] (eqs. I1–I6).
+    Implicit {
+        /// Switching current bound Q, A (≥ 0): `|u_sw| ≤ q`, reached far from the surface
+        /// where the law equals `Sign { q }`.
+        q: T,
+    },
 }
 
 /// Adaptation law of the adaptive two-phase controller (eq. 35) and its optional
@@ -188,6 +199,19 @@ enum Law<T> {
     Saturation { q: T, inv_phi: T },
     PowerRate { q: T, alpha: T },
     Adaptive(Adapt<T>),
+    Implicit(Implicit<T>),
+}
+
+/// Precomputed constants of the implicit law (eqs. I4–I6 in [`SlidingMode`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Implicit<T> {
+    q: T,
+    /// `1 − b̂·h·K`, dimensionless: the `K s` term's share of the prediction (eq. I4).
+    keep: T,
+    /// `C²·ts²/2`, dimensionless: the drift of `s` over a sample caused by `ė` (eq. I3).
+    drift: T,
+    /// `1/(b̂·h)`, A·s/rad: current that moves `s_{k+1}` by 1 rad/s (eq. I5).
+    inv_gain: T,
 }
 
 /// Precomputed adaptation constants (see [`AdaptiveConfig`]).
@@ -220,8 +244,9 @@ struct State<T> {
     valid: bool,
 }
 
-/// Sliding-mode position controller: CVSC, two-phase, boundary-layer, power-rate and
-/// adaptive two-phase VSC as configurations of one type.
+/// Sliding-mode position controller: CVSC, two-phase, boundary-layer, power-rate,
+/// adaptive two-phase and implicit (chattering-free discrete) VSC as configurations of one
+/// type.
 ///
 /// # Design notes
 ///
@@ -243,6 +268,7 @@ struct State<T> {
 /// | `Saturation { q, phi }` | `q sat(s/φ)` | `ṡ = −η sat(s/φ)` | eqs. 27–28 |
 /// | `PowerRate { q, alpha }` | `q |s|^α sgn(s)` | `ṡ = −(K̂_t/Ĵ) q |s|^α sgn(s)` | eq. 29 |
 /// | `Adaptive(..)` | `Ê sgn(s)`, `dÊ/dt = (1/γ)|s|·K̂_t/Ĵ` | `ṡ = −(K̂_t/Ĵ) Ê sgn(s)` | eqs. 35–37, 42 |
+/// | `Implicit { q }` | `clamp(ŝ_{k+1}/(b̂ h), −q, q)` | `s_{k+1} ∈ ŝ_{k+1} − b̂ h q Sgn(s_{k+1})` | eqs. I1–I6 below |
 ///
 /// and the proportional term `K s` adds `−(K̂_t/Ĵ) K s` (eq. 23 with `f(s) = s`, the
 /// "constant plus proportional rate" law). The paper's three controllers are presets:
@@ -257,6 +283,48 @@ struct State<T> {
 /// (quasi-sliding mode). The boundary layer of width φ removes that chatter when
 /// `φ ≥ η·ts`; for thinner layers the linear part has a discrete gain `η·ts/φ > 1` and the
 /// band is again of order `η·ts`.
+///
+/// **Implicit law** ([`Switching::Implicit`]; Acary & Brogliato 2010, *Syst. Control Lett.*
+/// 59; Acary, Brogliato & Orlov 2012, *IEEE TAC* 57, for a ZOH-sampled plant; Huber, Acary &
+/// Brogliato 2016, *IEEE TCST* 24, for the experiments). Over one sample `[t_k, t_k + ts]`
+/// with the output held (ZOH), the nominal plant `Ĵ ω̇ = K̂_t u − T̂_L` (B̂ = 0) and a reference
+/// of constant acceleration `θ̈_d` (exact for the trapezoidal planner inside a segment), the
+/// error `e = θ_d − θ` has constant `ë = θ̈_d − ω̇`, so eq. 38 gives exactly
+///
+/// ```text
+/// s_{k+1} = s_k + C ė_k ts + ë_k (ts + C ts²/2)                                  (I1)
+/// ë_k = −C ė_k − b̂ v_k,   u = u_eq + v,   b̂ = K̂_t/Ĵ = |CB|                       (I2)
+/// ```
+///
+/// ((I2) is `ṡ = −b̂(u − u_eq)` of [`NominalModel`] with eq. 39's `u_eq`). With `h = ts(1 +
+/// C ts/2)` (s) and `v = K s_k + u_sw`:
+///
+/// ```text
+/// s_{k+1} = ŝ_{k+1} − b̂ h u_sw                                                   (I3)
+/// ŝ_{k+1} = (1 − b̂ h K) s_k − (C² ts²/2) ė_k    (predicted, without u_sw)        (I4)
+/// ```
+///
+/// The explicit law takes `u_sw = Q sgn(s_k)`; the implicit (backward-Euler) law takes
+/// `u_sw ∈ Q·Sgn(s_{k+1})` with the set-valued sign `Sgn(0) = [−1, 1]`. Solving (I3) with that
+/// inclusion has one solution, in closed form:
+///
+/// ```text
+/// |ŝ_{k+1}| ≤ Q b̂ h:  s_{k+1} = 0,  u_sw = ŝ_{k+1}/(b̂ h)                          (I5)
+/// otherwise:         u_sw = Q sgn(ŝ_{k+1}),  |s_{k+1}| = |ŝ_{k+1}| − Q b̂ h
+/// u_sw = Q·proj_[−1,1]( ŝ_{k+1} / (Q b̂ h) ) = clamp(ŝ_{k+1}/(b̂ h), −Q, Q)          (I6)
+/// ```
+///
+/// (the second form also holds for Q = 0). Sign convention: the issue writes
+/// `u_sw = −Q·proj(ŝ/(Q b̂ ts))` for a plant with `ṡ = +b̂ u`; here `ṡ = −b̂(u − u_eq)`
+/// (e = θ_d − θ, more current reduces e), hence the `+`. `h = ts(1 + C ts/2)` is the exact
+/// ZOH control-to-`s` gain (`C·Γ` of Acary–Brogliato–Orlov); the first-order value is `ts`
+/// (0.5 % apart for the paper's C = 100, ts = 100 µs). Consequences: on the nominal plant
+/// the state lands *exactly* on `s = 0` once `|ŝ| ≤ Q b̂ h` and stays there (the switching
+/// term is then a continuous function of the state, with no sign switching at rest); a
+/// matched disturbance torque `T_L` held over the sample adds `h·T_L/Ĵ` to (I3), so in the
+/// sliding phase `|s| = h|T_L|/Ĵ = O(ts·disturbance)` instead of the explicit band
+/// `O(ts·b̂ Q)`. B̂ ≠ 0 leaves a residual `O((B̂/Ĵ) ts² |ω̇|)` per sample (eq. I1 treats `B̂ω` as
+/// constant over the sample).
 #[derive(Clone, Debug)]
 pub struct SlidingMode<T> {
     cfg: SlidingModeConfig<T>,
@@ -284,7 +352,13 @@ pub(crate) fn validate_common<T: Real>(
     Ok(())
 }
 
-fn build_law<T: Real>(sw: &Switching<T>, cb: T, ts: T) -> Result<Law<T>, ConfigError> {
+fn build_law<T: Real>(
+    sw: &Switching<T>,
+    cfg_c: T,
+    k: T,
+    cb: T,
+    ts: T,
+) -> Result<Law<T>, ConfigError> {
     Ok(match *sw {
         Switching::Sign { q } => Law::Sign { q: check::non_negative("switching.q", q)? },
         Switching::Saturation { q, phi } => {
@@ -307,6 +381,22 @@ fn build_law<T: Real>(sw: &Switching<T>, cb: T, ts: T) -> Result<Law<T>, ConfigE
                 });
             }
             Law::PowerRate { q, alpha }
+        }
+        Switching::Implicit { q } => {
+            let q = check::non_negative("switching.q", q)?;
+            let c = cfg_c;
+            let h = ts * (T::one() + c * ts * T::lit(0.5));
+            let gain = cb * h;
+            let inv_gain = T::one() / gain;
+            let drift = c * c * ts * ts * T::lit(0.5);
+            if !(inv_gain.is_finite() && inv_gain > T::zero() && drift.is_finite()) {
+                return Err(inconsistent(
+                    "c",
+                    c,
+                    "(K̂t/Ĵ)·ts·(1 + c·ts/2) and c²ts² must be finite",
+                ));
+            }
+            Law::Implicit(Implicit { q, keep: T::one() - gain * k, drift, inv_gain })
         }
         Switching::Adaptive(a) => {
             let gamma = check::positive("switching.gamma", a.gamma)?;
@@ -378,7 +468,7 @@ impl<T: Real> SlidingMode<T> {
         if cb * k * ts >= T::lit(2.0) {
             return Err(inconsistent("k", k, "(K̂t/Ĵ)·k·ts must be < 2 (sampled loop unstable)"));
         }
-        let law = build_law(&config.switching, cb, ts)?;
+        let law = build_law(&config.switching, config.c, k, cb, ts)?;
         let ueq = EquivalentControl::new(config.c, &config.model);
         let mut ctl = Self { cfg: config, ts, ueq, law, state: State::initial(T::zero()) };
         ctl.reset();
@@ -432,6 +522,15 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
             // |s|^α is 0 at s = 0 (α > 0), so sgn(0) = 0 is kept.
             Law::PowerRate { q, alpha } => q * s.abs().powf(alpha) * sgn(s),
             Law::Adaptive(_) => e_hat * sgn(s),
+            // Eqs. I4, I6 with `ė = θ̇_d − ω`. An overflowed prediction is a fault, not ±q.
+            Law::Implicit(i) => {
+                let s_hat = i.keep * s - i.drift * (r.omega - m.omega);
+                if !s_hat.is_finite() {
+                    return Command::safe(Fault::NON_FINITE_STATE);
+                }
+                // `s_hat` is finite, so the NaN fallback is never taken.
+                clamp_or(s_hat * i.inv_gain, -i.q, i.q, T::zero())
+            }
         };
         let u_ks = self.cfg.k * s;
         let u = u_eq + u_sw + u_ks;
@@ -616,6 +715,9 @@ mod tests {
         assert_eq!(sw(Switching::Saturation { q: 1.0, phi: 0.0 }), "switching.phi");
         assert_eq!(sw(Switching::PowerRate { q: 1.0, alpha: 1.0 }), "switching.alpha");
         assert_eq!(sw(Switching::PowerRate { q: 1.0, alpha: 0.0 }), "switching.alpha");
+        assert_eq!(sw(Switching::Implicit { q: -1.0 }), "switching.q");
+        assert_eq!(sw(Switching::Implicit { q: f64::NAN }), "switching.q");
+        assert_eq!(sw(Switching::Implicit { q: f64::INFINITY }), "switching.q");
         let ad = |f: fn(&mut AdaptiveConfig<f64>)| {
             let mut a = AdaptiveConfig::new(2000.0);
             f(&mut a);

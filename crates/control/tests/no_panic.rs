@@ -109,6 +109,16 @@ fn update_paths_link_without_panic_paths() {
     let m64 = Measurement::new(0.5, 0.1);
     assert!(smc_f32(&mut a, &r, &m).iq_ref.is_finite());
     assert!(smc_f64(&mut a64, &r64, &m64).iq_ref.is_finite());
+    // The implicit law (a projection, eq. I6) is a branch of the same monomorphised update;
+    // run it through the proved wrappers too.
+    let implicit = |q| SlidingModeConfig {
+        switching: Switching::Implicit { q },
+        ..SlidingModeConfig::paper_two_phase()
+    };
+    let mut i32_ = SlidingMode::new(implicit(10.0_f32), ts).unwrap();
+    let mut i64_ = SlidingMode::new(implicit(10.0_f64), 1e-4).unwrap();
+    assert!(smc_f32(&mut i32_, &r, &m).iq_ref.is_finite());
+    assert!(smc_f64(&mut i64_, &r64, &m64).iq_ref.is_finite());
     let mut st = SuperTwisting::new(SuperTwistingConfig::paper_comparison(), ts).unwrap();
     let mut st64 =
         SuperTwisting::new(SuperTwistingConfig::<f64>::paper_comparison(), 1e-4).unwrap();

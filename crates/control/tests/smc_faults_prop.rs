@@ -46,6 +46,14 @@ fn controllers<T: Real>() -> Vec<(&'static str, Box<dyn Ctl<T>>)> {
             }),
         ),
         (
+            "implicit",
+            smc(SlidingModeConfig {
+                switching: Switching::Implicit { q: T::lit(10.0) },
+                limit,
+                ..SlidingModeConfig::paper_two_phase()
+            }),
+        ),
+        (
             "adaptive_safe",
             smc(SlidingModeConfig {
                 switching: Switching::Adaptive(safe),

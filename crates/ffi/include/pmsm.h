@@ -64,6 +64,10 @@
 // `switching.kind`: adaptive `Ê sgn(s)`, `dÊ/dt = (1/gamma)|s| K̂t/Ĵ` (eqs. 35–37, 42).
 #define PMSM_SWITCHING_ADAPTIVE 3
 
+// `switching.kind`: implicit (backward-Euler) sign law `q proj(ŝ_{k+1}/(q b̂ h))`,
+// chattering-free (Acary & Brogliato 2010); reads `q` only.
+#define PMSM_SWITCHING_IMPLICIT 4
+
 // `derivative_on`: the error e = θ_d − θ.
 #define PMSM_DERIVATIVE_ON_ERROR 0
 
@@ -254,7 +258,7 @@ typedef struct {
 typedef struct {
   // One of `PMSM_SWITCHING_*`.
   uint32_t kind;
-  // Switching current Q, A (sign, saturation, power rate; >= 0).
+  // Switching current Q, A (sign, saturation, power rate, implicit; >= 0).
   float q;
   // Boundary-layer half-width φ, rad/s (saturation; > 0).
   float phi;

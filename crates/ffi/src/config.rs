@@ -65,6 +65,9 @@ pub const PMSM_SWITCHING_SATURATION: u32 = 1;
 pub const PMSM_SWITCHING_POWER_RATE: u32 = 2;
 /// `switching.kind`: adaptive `Ê sgn(s)`, `dÊ/dt = (1/gamma)|s| K̂t/Ĵ` (eqs. 35–37, 42).
 pub const PMSM_SWITCHING_ADAPTIVE: u32 = 3;
+/// `switching.kind`: implicit (backward-Euler) sign law `q proj(ŝ_{k+1}/(q b̂ h))`,
+/// chattering-free (Acary & Brogliato 2010); reads `q` only.
+pub const PMSM_SWITCHING_IMPLICIT: u32 = 4;
 
 /// The switching term (reaching law) of the sliding-mode controller. Only the members of
 /// the selected `kind` are read.
@@ -73,7 +76,7 @@ pub const PMSM_SWITCHING_ADAPTIVE: u32 = 3;
 pub struct PmsmSwitching {
     /// One of `PMSM_SWITCHING_*`.
     pub kind: u32,
-    /// Switching current Q, A (sign, saturation, power rate; >= 0).
+    /// Switching current Q, A (sign, saturation, power rate, implicit; >= 0).
     pub q: f32,
     /// Boundary-layer half-width φ, rad/s (saturation; > 0).
     pub phi: f32,
@@ -339,6 +342,7 @@ impl<T: Real> From<Switching<T>> for PmsmSwitching {
             Switching::PowerRate { q, alpha } => {
                 (c.kind, c.q, c.alpha) = (PMSM_SWITCHING_POWER_RATE, f(q), f(alpha));
             }
+            Switching::Implicit { q } => (c.kind, c.q) = (PMSM_SWITCHING_IMPLICIT, f(q)),
             Switching::Adaptive(a) => {
                 c.kind = PMSM_SWITCHING_ADAPTIVE;
                 c.gamma = f(a.gamma);
@@ -362,6 +366,7 @@ impl PmsmSwitching {
             PMSM_SWITCHING_SIGN => Switching::Sign { q: self.q },
             PMSM_SWITCHING_SATURATION => Switching::Saturation { q: self.q, phi: self.phi },
             PMSM_SWITCHING_POWER_RATE => Switching::PowerRate { q: self.q, alpha: self.alpha },
+            PMSM_SWITCHING_IMPLICIT => Switching::Implicit { q: self.q },
             PMSM_SWITCHING_ADAPTIVE => Switching::Adaptive(AdaptiveConfig {
                 gamma: self.gamma,
                 e_hat0: self.e_hat0,

@@ -51,6 +51,28 @@ fn paper_adaptive_first_two_samples_by_hand() {
 }
 
 #[test]
+fn implicit_switching_by_hand() {
+    let mut cfg = pmsm_smc_config_paper_adaptive();
+    (cfg.switching.kind, cfg.switching.q, cfg.k) = (PMSM_SWITCHING_IMPLICIT, 1.0, 0.0);
+    let (mut s, r) = smc(&cfg, 1e-4);
+    assert_eq!(r, PmsmInitResult::OK);
+    // θ_d = 0, θ = −1e-4, ω = 0: s = 100·1e-4 = 0.01 rad/s, ė = 0, u_eq = 0 (eq. 39 at rest).
+    // Predicted ŝ = s (K = 0); u_sw = ŝ/(b̂h), b̂ = 0.6732/1.32e-3 = 510, h = 1e-4·(1 + 0.005):
+    // 0.01/0.051255 = 0.195103 A, inside ±Q = ±1 (the projection's linear part).
+    let rf = PmsmReference { theta: 0.0, omega: 0.0, alpha: 0.0 };
+    let m = PmsmMeasurement { theta: -1e-4, omega: 0.0, ..Default::default() };
+    let mut out = PmsmOutput::default();
+    // SAFETY: valid pointers; the storage was initialised.
+    assert_eq!(unsafe { pmsm_smc_update(s.as_mut_ptr(), &rf, &m, &mut out) }, PmsmStatus::Ok);
+    assert!((out.u_sw - 0.195_103).abs() < 1e-5, "{}", out.u_sw);
+    assert!((out.iq_ref - out.u_sw).abs() < 1e-6, "{}", out.iq_ref);
+    assert!(out.e_hat.is_nan());
+    cfg.switching.q = -1.0;
+    let r = smc(&cfg, 1e-4).1;
+    assert_eq!((r.status, name(r.field)), (PmsmStatus::Negative, "switching.q"));
+}
+
+#[test]
 fn bad_values_name_the_field_and_leave_the_storage_uninitialised() {
     let mut cfg = pmsm_smc_config_paper_adaptive();
     cfg.switching.gamma = -1.0;

@@ -11,6 +11,7 @@ pub fn to_f32(sw: Switching<f64>) -> Switching<f32> {
         Switching::PowerRate { q, alpha } => {
             Switching::PowerRate { q: q as f32, alpha: alpha as f32 }
         }
+        Switching::Implicit { q } => Switching::Implicit { q: q as f32 },
         Switching::Adaptive(a) => Switching::Adaptive(AdaptiveConfig {
             gamma: a.gamma as f32,
             e_hat0: a.e_hat0 as f32,
