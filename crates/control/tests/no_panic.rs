@@ -97,6 +97,13 @@ fn reference_f32(g: &ReferenceGenerator<f32>, t: f32) -> Reference<f32> {
     g.at(t)
 }
 
+fn implicit<T: pmsm_control::Real>(q: T) -> pmsm_control::SlidingModeConfig<T> {
+    pmsm_control::SlidingModeConfig {
+        switching: pmsm_control::Switching::Implicit { q },
+        ..pmsm_control::SlidingModeConfig::paper_two_phase()
+    }
+}
+
 #[test]
 fn update_paths_link_without_panic_paths() {
     use pmsm_control::*;
@@ -111,10 +118,6 @@ fn update_paths_link_without_panic_paths() {
     assert!(smc_f64(&mut a64, &r64, &m64).iq_ref.is_finite());
     // The implicit law (a projection, eq. I6) is a branch of the same monomorphised update;
     // run it through the proved wrappers too.
-    let implicit = |q| SlidingModeConfig {
-        switching: Switching::Implicit { q },
-        ..SlidingModeConfig::paper_two_phase()
-    };
     let mut i32_ = SlidingMode::new(implicit(10.0_f32), ts).unwrap();
     let mut i64_ = SlidingMode::new(implicit(10.0_f64), 1e-4).unwrap();
     assert!(smc_f32(&mut i32_, &r, &m).iq_ref.is_finite());
