@@ -152,25 +152,41 @@ impl PlantParams {
     }
 
     /// `n` RK4 substeps of length `h` of the ideal-mode plant with i_q held.
-    #[inline]
+    #[inline(always)]
     pub fn step_ideal(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
+        // Dispatch on the friction model once, outside the substep loop, so that the
+        // frictionless loop is compiled (and inlined into the run loop) without it.
+        match &self.friction {
+            Friction::None => self.step_ideal_frictionless(x, iq, h, n),
+            _ => self.step_ideal_friction(x, iq, h, n),
+        }
+    }
+
+    /// [`Self::step_ideal`] without friction. Eq. 11 with i_q held is ω̇ = f − a·ω with
+    /// a = B/J and f = (K_t i_q − T_L)/J, both constant over the call: they are computed
+    /// once (per sample), so each RK4 stage is one multiply and one subtract on the
+    /// dependency chain (the arithmetic of the project's floor, `shared/perf/fused_fig3.rs`).
+    /// Against the per-stage form (K_t i_q − B ω − T_L)/J this only changes the rounding
+    /// (`tests/paper_arith.rs` bounds the effect on a whole Fig. 3 run).
+    #[inline(always)]
+    fn step_ideal_frictionless(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
+        let a = self.b / self.j;
+        let f = (self.kt() * iq - self.load_torque) / self.j;
+        for _ in 0..n {
+            *x = rk4(x, h, |y| [y[1], f - a * y[1]]);
+        }
+    }
+
+    /// [`Self::step_ideal`] with friction (kept out of line: the run loop inlines only the
+    /// frictionless dispatch).
+    #[inline(never)]
+    fn step_ideal_friction(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
         let c = self.coeffs();
         let te = self.kt() * iq;
-        // Dispatch on the friction model once, outside the substep loop, so that the
-        // frictionless loop is compiled without it (the RK4 stages then stay in registers).
-        match &self.friction {
-            Friction::None => {
-                for _ in 0..n {
-                    *x = rk4(x, h, |y| [y[1], self.applied_torque(te, y[1]) * c.inv_j]);
-                }
-            }
-            _ => {
-                for _ in 0..n {
-                    let w0 = x[1];
-                    *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
-                    self.hold(w0, &mut x[1], te, h);
-                }
-            }
+        for _ in 0..n {
+            let w0 = x[1];
+            *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
+            self.hold(w0, &mut x[1], te, h);
         }
     }
 
