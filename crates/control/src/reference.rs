@@ -189,6 +189,28 @@ impl<T: Real> TrapezoidalMove<T> {
     }
 }
 
+/// `⌊x⌋`, equal to `x.floor()` for every input (NaN, ±∞ and integers ≥ 2⁵² pass through)
+/// but inlined: below 2⁵² in magnitude the truncating conversion to `i64` is exact and one
+/// is subtracted for negative non-integers, where `Float::floor` is a libm call (the
+/// reference is evaluated at every sample).
+#[inline(always)]
+fn floor<T: Real>(x: T) -> T {
+    // 2⁵² ≥ the magnitude above which every f64 (and every f32, 2²³) is an integer.
+    if x.abs() < T::lit(4_503_599_627_370_496.0) {
+        if let Some(t) = x.to_i64().and_then(<T as num_traits::NumCast>::from) {
+            // `t == x`: an integer, returned as is (keeps −0.0).
+            return if t == x {
+                x
+            } else if t > x {
+                t - T::one()
+            } else {
+                t
+            };
+        }
+    }
+    x
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Gen<T> {
     Hold(T),
@@ -301,7 +323,7 @@ impl<T: Real> ReferenceGenerator<T> {
             }
             Gen::Square { low, high, period } => {
                 let x = t / period;
-                let frac = x - x.floor();
+                let frac = x - floor(x);
                 Reference::hold(if frac < T::lit(0.5) { high } else { low })
             }
             Gen::Sine { amplitude, w, phase, offset } => {
@@ -314,10 +336,10 @@ impl<T: Real> ReferenceGenerator<T> {
             }
             Gen::Move(m) => m.at(t),
             Gen::PlannedSquare { low, high, half, profile } => {
-                let n = (t / half).floor();
+                let n = floor(t / half);
                 let tau = t - n * half;
                 // even segment: low → high; odd: high → low (n may be negative before t = 0).
-                let even = (n * T::lit(0.5)).floor() * T::lit(2.0) == n;
+                let even = floor(n * T::lit(0.5)) * T::lit(2.0) == n;
                 let (from, dir) = if even {
                     (low, crate::sgn(high - low))
                 } else {
@@ -333,6 +355,44 @@ impl<T: Real> ReferenceGenerator<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn inlined_floor_is_bit_identical_to_float_floor() {
+        let big = 4_503_599_627_370_496.0_f64; // 2^52
+        let special = [
+            0.0,
+            -0.0,
+            0.3,
+            -0.3,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.999_999_999,
+            -1.000_000_001,
+            2.5e9,
+            -2.5e9,
+            big - 0.5,
+            -(big - 0.5),
+            big,
+            -big,
+            big * 3.0,
+            1e300,
+            -1e300,
+            5e-324,
+            -5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        // Every sample time of a long run over the square's period (t / 2 s).
+        let times = (0..200_000).map(|k| (k as f64 * 1e-4 - 7.0) / 2.0);
+        for x in special.into_iter().chain(times) {
+            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "f64 {x:e}");
+            let y = x as f32;
+            assert_eq!(floor(y).to_bits(), y.floor().to_bits(), "f32 {y:e}");
+        }
+    }
 
     fn gen(c: ReferenceConfig<f64>) -> ReferenceGenerator<f64> {
         ReferenceGenerator::new(c).unwrap()

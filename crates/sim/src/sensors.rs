@@ -44,8 +44,19 @@ impl SensorState {
     /// Position and speed as the controller sees them at a position sample, from the true
     /// θ (rad) and ω (rad/s). Encoder: the counter reads `⌊(θ + n_θ)·cpr/2π⌋` (wrapping in
     /// the counter width), the core's `Encoder` unwraps it and its estimator gives ω.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn position(&mut self, theta: f64, omega: f64) -> (f64, f64) {
+        // The noiseless ideal sensor (the paper's case) inline; noise and the encoder out
+        // of line, so the run loop carries only this test for them.
+        if self.encoder.is_none() && !(self.noise.theta > 0.0) && !(self.noise.omega > 0.0) {
+            return (theta, omega);
+        }
+        self.position_sensed(theta, omega)
+    }
+
+    /// [`Self::position`] with noise or an encoder.
+    #[inline(never)]
+    fn position_sensed(&mut self, theta: f64, omega: f64) -> (f64, f64) {
         let th = theta + self.gauss(self.noise.theta);
         match &mut self.encoder {
             None => (th, omega + self.gauss(self.noise.omega)),
