@@ -56,6 +56,15 @@ fn main() {
         black_box(m.finish());
         th
     };
+    // A trace sink kept across runs: `begin` clears it and keeps its capacity, so the run
+    // does not fault in fresh pages for its ~6 MB of columns.
+    let mut kept = Trace::new(1);
+    let mut run_trace_kept = || {
+        let mut c = sim.controller(0).unwrap();
+        let th = sim.run(&mut c, &mut kept).unwrap().state.theta;
+        black_box(kept.len());
+        th
+    };
     let run_trace = || {
         let mut c = sim.controller(0).unwrap();
         let mut t = Trace::new(1);
@@ -66,7 +75,13 @@ fn main() {
 
     // Same answer first: θ(4 s) to 9 significant digits.
     let fl = common::floor(10, true);
-    for (name, th) in [("null", run_null()), ("metrics", run_metrics()), ("trace", run_trace())] {
+    let checks = [
+        ("null", run_null()),
+        ("metrics", run_metrics()),
+        ("trace", run_trace()),
+        ("kept trace", run_trace_kept()),
+    ];
+    for (name, th) in checks {
         let rel = ((th - fl.theta) / fl.theta).abs();
         assert!(
             rel < 1e-9,
@@ -79,7 +94,8 @@ fn main() {
         fl.theta, fl.e_hat, fl.max_u
     );
 
-    let names = ["null sink", "metrics", "full trace", "floor without record"];
+    let names =
+        ["null sink", "metrics", "full trace", "full trace, kept buffer", "floor without record"];
     let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut floors = Vec::new();
     for _ in 0..rounds {
@@ -95,6 +111,9 @@ fn main() {
             }),
             best(|| {
                 black_box(run_trace());
+            }),
+            best(|| {
+                black_box(run_trace_kept());
             }),
             best(|| {
                 black_box(common::floor(black_box(10), false));
@@ -114,6 +133,6 @@ fn main() {
             r.iter().copied().fold(f64::INFINITY, f64::min),
             r.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         );
-        println!("  {name:<22} {:.3}x the floor (range {lo:.3}-{hi:.3})", median(r));
+        println!("  {name:<24} {:.3}x the floor (range {lo:.3}-{hi:.3})", median(r));
     }
 }

@@ -124,7 +124,7 @@ pub enum AnyController {
 }
 
 impl PositionController<f64> for AnyController {
-    #[inline]
+    #[inline(always)]
     fn update(&mut self, r: &Reference<f64>, m: &Measurement<f64>) -> Command<f64> {
         match self {
             AnyController::Cascade(c) => c.update(r, m),
@@ -141,7 +141,7 @@ impl PositionController<f64> for AnyController {
             AnyController::SuperTwisting(c) => c.reset(),
         }
     }
-    #[inline]
+    #[inline(always)]
     fn telemetry(&self) -> Telemetry<f64> {
         match self {
             AnyController::Cascade(c) => c.telemetry(),
