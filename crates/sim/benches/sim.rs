@@ -1,8 +1,9 @@
 //! Simulated seconds per wall second for the paper-mode Fig. 3 adaptive run and a dq-drive
 //! run (4 s each), against the project's fused floor (`shared/perf/fused_fig3.rs`, see
 //! `common/mod.rs`) as the in-run baseline. The ratios themselves are measured more robustly
-//! (thread CPU time, interleaved rounds) by the `ratio` bench. Throughput is reported in "elements" = simulated seconds (4 per iteration), so
-//! criterion's `elem/s` reads directly as simulated seconds per wall second.
+//! (thread CPU time, interleaved rounds) by the `ratio` bench. Throughput is reported in
+//! "elements" = simulated seconds (4 per iteration), so criterion's `elem/s` reads directly
+//! as simulated seconds per wall second.
 //!
 //! Run: `cargo bench -p pmsm-sim --bench sim`.
 

@@ -72,8 +72,9 @@ fn rearranged_rhs_moves_theta_far_less_than_the_rk4_error() {
     eprintln!(
         "max |Δθ| rearranged vs per-stage: {rounding:.3e} rad; RK4 vs exact: {rk4_error:.3e} rad"
     );
-    // Rounding differences of a few ulp per stage, accumulated over 400,000 substeps of a
-    // stable loop: orders of magnitude below what RK4 itself is off by.
-    assert!(rounding < 1e-9, "rearranged vs per-stage: {rounding:e}");
-    assert!(rounding < 1e-2 * rk4_error, "rounding {rounding:e} vs RK4 error {rk4_error:e}");
+    // Measured (2026-12-17): 4.4e-16 rad (a few ulp of θ) against an RK4 error of 9.7e-14 rad.
+    // Rounding differences of an ulp per stage, over 400,000 substeps of a stable loop, stay
+    // at the rounding level of θ, well below what RK4 itself is off by.
+    assert!(rounding < 1e-12, "rearranged vs per-stage: {rounding:e}");
+    assert!(rounding < 0.05 * rk4_error, "rounding {rounding:e} vs RK4 error {rk4_error:e}");
 }

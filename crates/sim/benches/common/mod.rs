@@ -2,8 +2,8 @@
 //! 11): the Fig. 3 adaptive two-phase run (eq. 42 with Ê by eq. 35, Table 1 motor,
 //! T_L = 2 N·m at 0.5 s, B → 5B at 2.5 s, ideal current, ZOH at 100 µs, RK4 substeps, 4 s)
 //! as one fused loop with no abstractions, and the same scenario through `pmsm-sim`.
-//! Shared by the `sim` and `ratio` benches (a file under `benches/common/` is not a bench
-//! target of its own).
+//! Shared by the `sim` and `ratio` benches and `examples/profile_fig3.rs` (a file under
+//! `benches/common/` is not a bench target of its own).
 
 use pmsm_sim::{Action, ControllerConfig, Event, Param, SimConfig};
 
