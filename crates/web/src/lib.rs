@@ -6,7 +6,7 @@
 //!
 //! The page keeps a scenario text and a list of `--set KEY.PATH=VALUE` overrides, and nothing
 //! else: every call re-reads both exactly as `pmsm run SCENARIO.toml --set …` does
-//! ([`pmsm_scenario::load`]), so a value the page accepts is one the CLI accepts, a value it
+//! ([`pmsm_scenario::load()`]), so a value the page accepts is one the CLI accepts, a value it
 //! rejects gets the CLI's located message, and the exported TOML ([`export_toml`]) is the document
 //! with the overrides written into its text ([`pmsm_scenario::Document::apply_set`] and
 //! [`pmsm_scenario::Document::to_toml`]). Metrics are [`pmsm_sim::Metrics`], serialised as
