@@ -62,7 +62,8 @@ def test_builtin_names_and_one_controller(repo):
     assert ps.builtins() == ["fig3", "fig4", "fig5", "fig6", "fig3-drive"]
     assert "fig3-robust" in ps.builtins("sweep")
     s = ps.scenario("fig3", set={"timing.duration": 0.2})
-    assert s.file == "scenarios/fig3.toml"
+    # A built-in is named as the user knows it (the CLI's messages say the same).
+    assert s.file == "built-in fig3"
     by_name = s.run("adaptive")
     by_index = s.run(3)
     np.testing.assert_array_equal(by_name.trace["theta"], by_index.trace["theta"])
@@ -111,9 +112,10 @@ def test_bad_override_and_unknown_key_name_the_path(pmsm, repo):
         ps.scenario("fig3", set={"motor.r": -1.0})
     assert info.value.path == "motor.r"
     assert "(value from --set motor.r=-1.0)" in str(info.value)
+    # The CLI is given the repository's file, Python the built-in: same message but the name.
     p = pmsm("validate", repo / "scenarios" / "fig3.toml", "--set", "motor.r=-1.0")
     assert p.returncode == 2
-    assert p.stderr.replace(str(repo / "scenarios" / "fig3.toml"), "scenarios/fig3.toml") == f"error: {info.value}\n"
+    assert p.stderr.replace(str(repo / "scenarios" / "fig3.toml"), "built-in fig3") == f"error: {info.value}\n"
     with pytest.raises(ps.ScenarioError, match="unknown field `jj`") as info:
         ps.scenario("fig3", set={"motor.jj": 1.0})
     assert info.value.path == "motor.jj"
@@ -142,7 +144,7 @@ def test_divergence_raises_with_its_time(pmsm, repo, tmp_path):
     # Released from rest, |ω| reaches 1 rad/s only after some samples, well before 0.5 s.
     assert 0 < e.time < 0.5
     assert math.isclose(e.time / 1e-4, round(e.time / 1e-4), abs_tol=1e-6), "a sample boundary"
-    assert str(e).startswith("scenarios/fig3.toml: simulation diverged at t = ")
+    assert str(e).startswith("built-in fig3: simulation diverged at t = ")
     assert f"t = {e.time:.6f} s" in str(e) and "(controller `CVSC`)" in str(e)
     # `pmsm run` fails the same way (exit 1), naming the divergence.
     p = pmsm("run", repo / "scenarios" / "fig3.toml", "--out", tmp_path / "div",
