@@ -9,6 +9,7 @@ use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
 use crate::scenario::{check_first_sample, check_work, load_builtin, load_file, work};
+pub use pmsm_output::{mean_present, num};
 use pmsm_output::{Block, Report, Section, Table};
 use pmsm_sim::file_stem;
 
@@ -19,38 +20,9 @@ pub fn print(text: &str) {
     let _ = out.flush();
 }
 
-/// A number in a table: 4 significant digits, scientific notation outside [1e-3, 1e5).
-pub fn num(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let a = x.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{x:.3e}");
-    }
-    let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
-    format!("{x:.digits$}")
-}
-
 /// An optional number, `–` when absent.
 pub fn opt(x: Option<f64>) -> String {
     x.map_or_else(|| "–".into(), num)
-}
-
-/// Mean of the present values and how many were present.
-pub fn mean_present(values: impl Iterator<Item = Option<f64>>) -> (Option<f64>, usize, usize) {
-    let (mut sum, mut n, mut total) = (0.0, 0, 0);
-    for v in values {
-        total += 1;
-        if let Some(v) = v {
-            sum += v;
-            n += 1;
-        }
-    }
-    ((n > 0).then(|| sum / n as f64), n, total)
 }
 
 /// The metrics table of several scenario runs (units in the headers).

@@ -7,7 +7,7 @@ use std::io::IsTerminal as _;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use pmsm_sim::{CurrentMode, Metrics, MetricsSink, SimConfig, Sink, Trace};
+use pmsm_sim::{MetricsSink, Sink, Trace};
 use rayon::prelude::*;
 
 use crate::csv::{to_csv, Column};
@@ -17,44 +17,7 @@ use crate::scenario::{sim_error, Loaded};
 use pmsm_output::Staging;
 use pmsm_output::PALETTE;
 
-/// One controller's run.
-#[derive(Debug)]
-pub struct ControllerRun {
-    /// The controller's name in the scenario.
-    pub name: String,
-    /// Its file-name form.
-    pub stem: String,
-    /// The trace (every sample unless `output.decimation` says otherwise).
-    pub trace: Trace,
-    /// The metrics (over every sample).
-    pub metrics: Metrics,
-}
-
-/// All controllers of one scenario, run.
-#[derive(Debug)]
-pub struct ScenarioRun {
-    /// Output id: the directory name under the output root and the key in metrics.json
-    /// (e.g. `fig3`, `fig3-nofriction`).
-    pub id: String,
-    /// Heading for plots and reports.
-    pub title: String,
-    /// The configuration that was run.
-    pub config: SimConfig,
-    /// One entry per controller, in the scenario's order.
-    pub runs: Vec<ControllerRun>,
-}
-
-impl ScenarioRun {
-    /// The run of the controller called `name`.
-    pub fn get(&self, name: &str) -> Option<&ControllerRun> {
-        self.runs.iter().find(|r| r.name == name)
-    }
-
-    /// Whether the scenario uses the dq drive model.
-    pub fn is_drive(&self) -> bool {
-        matches!(self.config.current, CurrentMode::Dq(_))
-    }
-}
+pub use pmsm_sim::{ControllerRun, ScenarioRun};
 
 /// Runs every controller of `loaded` (in parallel). A divergence is a run failure (exit 1)
 /// naming the controller and the time. With `progress` `Some(force)`, a run still going

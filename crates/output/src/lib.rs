@@ -11,11 +11,12 @@
 //! - [`PALETTE`]: the plot colours; [`decimate_min_max`]: min/max decimation of long traces
 //!   for plotting;
 //! - [`Report`], [`Table`], [`Block`], [`Section`], [`escape`], [`html_page`]: the one
-//!   document model, rendered as Markdown and as a self-contained HTML page.
+//!   document model, rendered as Markdown and as a self-contained HTML page; [`num`] and
+//!   [`mean_present`]: numbers as the reports print them.
 
 mod report;
 
-pub use report::{escape, html_page, Block, Report, Section, Table};
+pub use report::{escape, html_page, mean_present, num, Block, Report, Section, Table};
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};

@@ -255,6 +255,35 @@ th{background:#f3f3f3}td.holds{background:#e3f4e3}td.fails{background:#fbe3e3}\
 figure{margin:1.5em 0}figure svg{max-width:100%;height:auto}figcaption{font-style:italic}\
 details{margin:1em 0}summary{cursor:pointer;font-weight:600}";
 
+/// A number in a table: 4 significant digits, scientific notation outside [1e-3, 1e5).
+pub fn num(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{x:.digits$}")
+}
+
+/// Mean of the present values and how many were present.
+pub fn mean_present(values: impl Iterator<Item = Option<f64>>) -> (Option<f64>, usize, usize) {
+    let (mut sum, mut n, mut total) = (0.0, 0, 0);
+    for v in values {
+        total += 1;
+        if let Some(v) = v {
+            sum += v;
+            n += 1;
+        }
+    }
+    ((n > 0).then(|| sum / n as f64), n, total)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,13 +12,12 @@
 //! * `fig3-drive`: SPEC §4's realistic drive with the Fig. 3 controllers.
 //!
 //! The claims are qualitative in the paper; each is tested here by a stated metric and a
-//! stated threshold ([`claims()`]), computed from the runs, never asserted.
+//! stated threshold ([`pmsm_paper::claims()`]), computed from the runs, never asserted.
 
 use std::path::Path;
 
-use pmsm_sim::{ControllerLaw, Metrics, Simulation, Trace};
+use pmsm_sim::{ControllerLaw, Simulation};
 use rayon::prelude::*;
-use serde_json::Value;
 
 use crate::cli::PaperArgs;
 use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, print};
@@ -26,41 +25,17 @@ use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
 use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
 use pmsm_output::Staging;
-use pmsm_output::{Block, Report, Section, Table};
+use pmsm_output::{Block, Report, Section};
 
-mod claims;
 mod jobs;
-mod measures;
 mod report;
 
-use claims::*;
 use jobs::*;
-use measures::*;
 use report::*;
 
-/// The paper's figures, in order.
-pub const FIGURES: [&str; 4] = ["fig3", "fig4", "fig5", "fig6"];
-/// The drive scenario.
-pub const DRIVE: &str = "fig3-drive";
-/// K₃ values of the claim-4 sweep, A·s/rad (the paper's value is 5).
-pub const K3_SWEEP: [f64; 4] = [2.5, 5.0, 10.0, 20.0];
-/// Suffix of the frictionless variants.
-pub const NOFRICTION: &str = "-nofriction";
-
-/// Claim 1 threshold: the adaptive controller is "as robust as CVSC" if at every
-/// disturbance event the deviation the event causes (`max |e − e(t_event⁻)|`) is at most
-/// this factor times CVSC's, plus
-/// [`ROBUST_SLACK`].
-pub const ROBUST_FACTOR: f64 = 1.5;
-/// Claim 1 absolute slack, rad (1 mrad: well below any visible deviation on the paper's plots).
-pub const ROBUST_SLACK: f64 = 1e-3;
-/// Claims 2 and 4: "no chattering" if the steady-state total variation of the command per
-/// second is at most this fraction of CVSC's.
-pub const CHATTER_FRACTION: f64 = 0.1;
-
-/// Claim 4: "speeds up the response" if the mean rise time at the largest K₃ of the sweep is
-/// at least this fraction shorter than at the smallest (K₃ grows 8× over the sweep).
-pub const SPEEDUP: f64 = 0.1;
+// The claims, their thresholds and the derived measures live in pmsm-paper (shared with the
+// browser page).
+pub use pmsm_paper::*;
 
 /// `pmsm paper`.
 pub fn paper(args: &PaperArgs) -> Result<()> {
@@ -103,23 +78,4 @@ pub fn paper(args: &PaperArgs) -> Result<()> {
         out.display()
     ));
     Ok(())
-}
-
-/// The runs, by id.
-pub struct Results<'a> {
-    runs: Vec<&'a ScenarioRun>,
-}
-
-impl<'a> Results<'a> {
-    fn new(runs: Vec<&'a ScenarioRun>) -> Self {
-        Results { runs }
-    }
-
-    fn scenario(&self, id: &str) -> Option<&'a ScenarioRun> {
-        self.runs.iter().copied().find(|r| r.id == id)
-    }
-
-    fn metrics(&self, id: &str, controller: &str) -> Option<&'a Metrics> {
-        self.scenario(id).and_then(|s| s.get(controller)).map(|r| &r.metrics)
-    }
 }

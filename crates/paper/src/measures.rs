@@ -1,11 +1,14 @@
 //! Measures derived from traces, beyond the simulator's metrics: quiet rows, position
 //! ripple, the share of each sliding-mode term.
 
-use super::*;
+use pmsm_sim::{Metrics, Trace};
+use serde_json::Value;
+
+use crate::Results;
 
 /// Rows that are "quiet": at least `quiet_after` seconds after the start, the last reference
 /// step and the last event (the simulator's definition for its steady chattering metrics).
-pub(super) fn quiet_rows(trace: &Trace, m: &Metrics, quiet_after: f64) -> Vec<bool> {
+pub fn quiet_rows(trace: &Trace, m: &Metrics, quiet_after: f64) -> Vec<bool> {
     let mut marks: Vec<f64> =
         m.steps.iter().map(|s| s.time).chain(m.events.iter().map(|e| e.time)).collect();
     marks.push(0.0);
@@ -95,8 +98,8 @@ pub fn shares(trace: &Trace, quiet: Option<&[bool]>) -> Option<Shares> {
 /// Adds the trace-derived measures to `metrics.json`, under `"derived"` in each
 /// controller's object: `position_ripple_steady` (rad) and, for sliding-mode controllers,
 /// `shares` and `shares_steady` (fractions of ∫|term| dt).
-pub(super) fn add_derived(json: &mut Value, results: &Results<'_>) {
-    for s in &results.runs {
+pub fn add_derived(json: &mut Value, results: &Results<'_>) {
+    for s in results.scenarios() {
         let m_cfg = &s.config.metrics;
         for r in &s.runs {
             let Some(obj) =

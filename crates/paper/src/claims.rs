@@ -1,6 +1,12 @@
 //! The paper's five claims, each tested by a stated metric and threshold (SPEC §3).
 
-use super::*;
+use pmsm_output::{mean_present, num, Table};
+use pmsm_sim::{ControllerLaw, Metrics};
+
+use crate::{
+    position_ripple, Results, CHATTER_FRACTION, K3_ID, NOFRICTION, ROBUST_FACTOR, ROBUST_SLACK,
+    SPEEDUP,
+};
 
 /// The verdict on one claim for one variant.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,7 +43,8 @@ impl Verdict {
     }
 }
 
-pub(super) fn verdict_word(v: Option<bool>) -> &'static str {
+/// The verdict in words: holds, does not hold, not evaluated.
+pub fn verdict_word(v: Option<bool>) -> &'static str {
     match v {
         Some(true) => "holds",
         Some(false) => "does not hold",
@@ -45,19 +52,23 @@ pub(super) fn verdict_word(v: Option<bool>) -> &'static str {
     }
 }
 
-pub(super) fn mrad(x: f64) -> String {
+/// An angle in rad, printed in mrad.
+pub fn mrad(x: f64) -> String {
     format!("{} mrad", num(x * 1e3))
 }
 
-pub(super) fn ms(x: Option<f64>) -> String {
+/// A time in s, printed in ms (`–` when absent).
+pub fn ms(x: Option<f64>) -> String {
     x.map_or_else(|| "–".into(), |v| format!("{} ms", num(v * 1e3)))
 }
 
-pub(super) fn mean_rise(m: &Metrics) -> Option<f64> {
+/// Mean 10–90 % rise time over the reference steps that reached 90 %, s.
+pub fn mean_rise(m: &Metrics) -> Option<f64> {
     mean_present(m.steps.iter().map(|s| s.rise_time)).0
 }
 
-pub(super) fn mean_settling(m: &Metrics) -> Option<f64> {
+/// Mean 2 % settling time over the steps that settled, s.
+pub fn mean_settling(m: &Metrics) -> Option<f64> {
     mean_present(m.steps.iter().map(|s| s.settling_time)).0
 }
 
@@ -67,7 +78,7 @@ pub(super) fn mean_settling(m: &Metrics) -> Option<f64> {
 /// event window) is reported beside it as a separate observation, with the error
 /// `T_L/(K_t·K₃·C)` that the adaptive law's K₃·s term needs to carry the load `T_L` alone
 /// (s = T_L/(K_t·K₃) on the surface s = C·e + ė with ė = 0); it does not decide the claim.
-pub(super) fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
+pub fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
     let (Some(a), Some(c)) = (r.metrics(fig3, "adaptive"), r.metrics(fig3, "CVSC")) else {
         return Verdict::none(format!("{fig3}: adaptive or CVSC missing"));
     };
@@ -121,7 +132,7 @@ pub(super) fn claim1(r: &Results<'_>, fig3: &str) -> Verdict {
 /// `T_L/(K_t·K₃·C)`, rad: the error at which the adaptive controller's K₃·s term alone
 /// carries the largest load torque of the run (true K_t of the plant, K₃ and C of the
 /// controller). `None` without a load or an adaptive sliding-mode controller.
-pub(super) fn k3_load_error(r: &Results<'_>, id: &str) -> Option<f64> {
+pub fn k3_load_error(r: &Results<'_>, id: &str) -> Option<f64> {
     let s = r.scenario(id)?;
     let run = s.get("adaptive")?;
     let law = &s.config.controllers.iter().find(|c| c.name == "adaptive")?.law;
@@ -130,11 +141,15 @@ pub(super) fn k3_load_error(r: &Results<'_>, id: &str) -> Option<f64> {
     (tl > 0.0).then(|| tl / (s.config.motor.kt() * cfg.k * cfg.c))
 }
 
-pub(super) fn chatter(m: &Metrics) -> Option<f64> {
+/// The chattering measure of claims 2 and 4: steady-state total variation of the command
+/// per second, A/s (`None` without quiet rows).
+pub fn chatter(m: &Metrics) -> Option<f64> {
     m.tv_per_s_steady
 }
 
-pub(super) fn ripple(r: &Results<'_>, id: &str, name: &str) -> Option<f64> {
+/// [`position_ripple`] of controller `name` in scenario `id`, with the scenario's metric
+/// settings, rad.
+pub fn ripple(r: &Results<'_>, id: &str, name: &str) -> Option<f64> {
     let s = r.scenario(id)?;
     let run = s.get(name)?;
     position_ripple(
@@ -145,7 +160,9 @@ pub(super) fn ripple(r: &Results<'_>, id: &str, name: &str) -> Option<f64> {
     )
 }
 
-pub(super) fn claim2(r: &Results<'_>, fig3: &str) -> Verdict {
+/// Claim 2: steady TV(u)/s of the adaptive controller ≤ [`CHATTER_FRACTION`] × CVSC's, and
+/// its position ripple ≤ CVSC's, in scenario `fig3`.
+pub fn claim2(r: &Results<'_>, fig3: &str) -> Verdict {
     let (Some(a), Some(c)) = (r.metrics(fig3, "adaptive"), r.metrics(fig3, "CVSC")) else {
         return Verdict::none(format!("{fig3}: adaptive or CVSC missing"));
     };
@@ -172,7 +189,8 @@ pub(super) fn claim2(r: &Results<'_>, fig3: &str) -> Verdict {
     }
 }
 
-pub(super) fn claim3(r: &Results<'_>, fig3: &str) -> Verdict {
+/// Claim 3: mean rise time of the adaptive controller < CVSC's in scenario `fig3`.
+pub fn claim3(r: &Results<'_>, fig3: &str) -> Verdict {
     let (Some(a), Some(c)) = (r.metrics(fig3, "adaptive"), r.metrics(fig3, "CVSC")) else {
         return Verdict::none(format!("{fig3}: adaptive or CVSC missing"));
     };
@@ -192,7 +210,9 @@ pub(super) fn claim3(r: &Results<'_>, fig3: &str) -> Verdict {
     }
 }
 
-pub(super) fn claim4(r: &Results<'_>, sweep: &str, fig3: &str) -> Verdict {
+/// Claim 4: over the K₃ sweep `sweep`, the largest K₃ cuts the mean rise time by
+/// [`SPEEDUP`] and every run's TV(u)/s stays ≤ [`CHATTER_FRACTION`] × CVSC's in `fig3`.
+pub fn claim4(r: &Results<'_>, sweep: &str, fig3: &str) -> Verdict {
     let Some(s) = r.scenario(sweep) else {
         return Verdict::none(format!("{sweep} missing"));
     };
@@ -236,7 +256,8 @@ pub(super) fn claim4(r: &Results<'_>, sweep: &str, fig3: &str) -> Verdict {
     Verdict { key, values: parts.join("; "), holds: Some(faster && quiet_ok) }
 }
 
-pub(super) fn claim5(r: &Results<'_>, fig6: &str) -> Verdict {
+/// Claim 5: IAE and the deviation caused by the 1.5 s change, adaptive < PID, in `fig6`.
+pub fn claim5(r: &Results<'_>, fig6: &str) -> Verdict {
     let (Some(a), Some(p)) = (r.metrics(fig6, "adaptive"), r.metrics(fig6, "PID")) else {
         return Verdict::none(format!("{fig6}: adaptive or PID missing"));
     };
@@ -298,8 +319,8 @@ pub fn claims(r: &Results<'_>) -> Vec<Claim> {
                 SPEEDUP * 100.0,
                 CHATTER_FRACTION * 100.0
             ),
-            with_friction: claim4(r, "fig3-k3", "fig3"),
-            without_friction: claim4(r, &nf("fig3-k3"), &nf("fig3")),
+            with_friction: claim4(r, K3_ID, "fig3"),
+            without_friction: claim4(r, &nf(K3_ID), &nf("fig3")),
         },
         Claim {
             number: 5,
