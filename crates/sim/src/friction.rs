@@ -98,7 +98,15 @@ impl Default for StickSlip {
 #[inline(always)]
 fn stribeck_level(fc: f64, fe: f64, omega_s: f64, omega: f64) -> f64 {
     let x = omega / omega_s;
-    fc + (fe - fc) * (-x * x).exp()
+    let x2 = x * x;
+    // e^{−x²} is exactly 0.0 in f64 for x² ≥ 746 (it underflows below e^{−745.13}), so the
+    // level is exactly f_c there: skipping the call gives the same bits, and avoids libm's
+    // slow underflow path, which every sample above |ω| ≈ 27 ω_s took (≈ 9 % of
+    // `pmsm paper`'s time in a profile). NaN compares false and still goes through exp.
+    if x2 >= 746.0 {
+        return fc;
+    }
+    fc + (fe - fc) * (-x2).exp()
 }
 
 #[inline(always)]
