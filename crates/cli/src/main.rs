@@ -1,7 +1,7 @@
 //! `pmsm`: the command-line front end of pmsm-servo.
 //!
 //! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure,
-//! 128 + N a sweep stopped by signal N (130 SIGINT, 143 SIGTERM).
+//! 128 + N a sweep or tuning stopped by signal N (130 SIGINT, 143 SIGTERM).
 
 mod cli;
 mod cluster;
@@ -74,6 +74,8 @@ fn exit_code(e: &error::CliError) -> u8 {
     use pmsm_tune::TuneError;
     const INPUT: u8 = 2;
     const RUN: u8 = 1;
+    // The shell's convention: 128 + the signal number (130 SIGINT, 143 SIGTERM).
+    let interrupted = |signal: i32| 128u8.saturating_add(u8::try_from(signal).unwrap_or(u8::MAX));
     let output = |e: &OutputError| match e {
         OutputError::Write { .. }
         | OutputError::CreateDir { .. }
@@ -94,13 +96,13 @@ fn exit_code(e: &error::CliError) -> u8 {
             SweepError::Spec(_) | SweepError::Usage(_) => INPUT,
             SweepError::Io { .. } | SweepError::Json { .. } => RUN,
             SweepError::Output(e) => output(e),
-            // The shell's convention: 128 + the signal number (130 SIGINT, 143 SIGTERM).
-            SweepError::Interrupted { signal } => 128u8.saturating_add(*signal as u8),
+            SweepError::Interrupted { signal } => interrupted(*signal),
         },
         CliError::Tune(e) => match e {
             TuneError::Spec(_) | TuneError::InvalidSpec(_) => INPUT,
             TuneError::Threads(_) | TuneError::Json(_) | TuneError::Internal(_) => RUN,
             TuneError::Output(e) => output(e),
+            TuneError::Interrupted { signal } => interrupted(*signal),
         },
     }
 }
@@ -134,5 +136,10 @@ mod tests {
         assert_eq!(exit_code(&shard), 2);
         let tune = CliError::Tune(pmsm_tune::TuneError::Internal("x".into()));
         assert_eq!(exit_code(&tune), 1);
+        for (signal, code) in [(2, 130), (15, 143)] {
+            let tune = CliError::Tune(pmsm_tune::TuneError::Interrupted { signal });
+            let sweep = CliError::Sweep(pmsm_sweep::SweepError::Interrupted { signal });
+            assert_eq!((exit_code(&tune), exit_code(&sweep)), (code, code));
+        }
     }
 }

@@ -107,8 +107,8 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     finish_sweep(&report, &spec.source.name)
 }
 
-/// A flag that SIGINT or SIGTERM sets to its signal number (the sweep then stops and removes
-/// its temporaries; `main` exits 128 + the number: 130, 143).
+/// A flag that SIGINT or SIGTERM sets to its signal number (the sweep or tuning then stops
+/// and removes its temporaries; `main` exits 128 + the number: 130, 143).
 fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
@@ -145,6 +145,7 @@ pub fn tune(args: &TuneArgs) -> Result<()> {
         max_evals: args.max_evals,
         max_time: args.max_time,
         progress: true,
+        stop: Some(stop_on_signals()?),
     };
     // A built-in is read as if it were its file in the repository (a relative `scenario`
     // path in it would be taken from there).

@@ -337,6 +337,55 @@ fn an_interrupted_sweep_removes_its_temporaries_and_exits_128_plus_the_signal() 
     }
 }
 
+/// `pmsm tune` sent SIGINT or SIGTERM while it searches stops between simulations, writes
+/// nothing (the output directory is not created) and exits 130 or 143, like a sweep. The
+/// spec is the built-in example with a 600 s time budget instead of its 240 evaluations, so
+/// that progress is printed after every generation (the signal is sent after the first)
+/// and the tuning cannot end on its own first.
+#[test]
+fn an_interrupted_tuning_writes_nothing_and_exits_128_plus_the_signal() {
+    use std::io::BufRead;
+    let text = include_str!("../../../scenarios/tune/fig3-drive-adaptive.toml");
+    assert!(text.contains("max_evals = 240"));
+    let text = text.replace("max_evals = 240", "max_time = 600.0");
+    let d = tempfile::tempdir().unwrap();
+    write(d.path(), "long.toml", &text);
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let out = d.path().join("x");
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("pmsm"))
+            .args(["tune", "long.toml", "--jobs", "1", "--out"])
+            .arg(&out)
+            .current_dir(d.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        stderr.read_line(&mut line).unwrap();
+        assert!(line.starts_with("tune: "), "not a progress line: {line:?}");
+        let pid = child.id().to_string();
+        let kill = std::process::Command::new("kill").args([&format!("-{signal}"), &pid]).status();
+        assert!(kill.unwrap().success());
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if start.elapsed() > Duration::from_secs(60) {
+                let _ = child.kill();
+                panic!("SIG{signal}: the tuning did not stop within 60 s");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut rest = String::new();
+        let _ = std::io::Read::read_to_string(&mut stderr, &mut rest);
+        assert_eq!(status.code(), Some(code), "SIG{signal}: {status:?}, stderr {rest}");
+        assert!(rest.contains("interrupted by signal"), "{rest}");
+        assert!(!out.exists(), "SIG{signal} left {:?}", std::fs::read_dir(&out).map(|r| r.count()));
+    }
+}
+
 /// What fails at t = 0 validated and then exited 1 at the run: `validate` (and `run`) now
 /// run the first sample and refuse it as bad input naming the controller.
 #[test]

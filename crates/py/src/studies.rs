@@ -313,7 +313,8 @@ impl TuneResult {
 /// Tunes the gains of one controller exactly as `pmsm tune SPEC [--jobs J] [--seed S]
 /// [--max-evals N] [--max-time SECONDS] [--out DIR]`: `spec` is a built-in tuning spec
 /// (`fig3-drive-adaptive`) or a spec file. Same seed, same result whatever `jobs`. The GIL
-/// is released during the search; `max_time` (s) bounds it.
+/// is released during the search; `max_time` (s) bounds it. Ctrl-C stops it after the
+/// simulations under way and raises KeyboardInterrupt (nothing is written).
 #[pyfunction]
 #[pyo3(signature = (spec, jobs = None, seed = None, max_evals = None, max_time = None, out = None))]
 pub fn tune(
@@ -331,14 +332,30 @@ pub fn tune(
     let src = open(py, Kind::Tune, spec)?;
     let given = out.clone();
     let (dir, tmp) = out_dir(out)?;
-    let opts = TuneOptions { jobs, seed, max_evals, max_time, progress: false };
+    let cancel = Arc::new(AtomicUsize::new(0));
+    let opts = TuneOptions {
+        jobs,
+        seed,
+        max_evals,
+        max_time,
+        progress: false,
+        stop: Some(cancel.clone()),
+    };
     // A built-in is read as if it were its file in the repository, as `pmsm tune` does.
     let path = src.path.clone().unwrap_or_else(|| PathBuf::from(&src.name));
-    let report = py.detach(|| pmsm_tune::tune(&src.text, &path, &opts, &dir));
+    let (report, interrupt) =
+        interruptible(py, &cancel, || pmsm_tune::tune(&src.text, &path, &opts, &dir));
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
     let report = report.map_err(|e| match e {
         TuneError::Spec(l) => errors::located(py, &l),
         TuneError::InvalidSpec(m) => errors::located(py, &LocatedError::argument(m)),
-        other => PyOSError::new_err(other.to_string()),
+        TuneError::Interrupted { .. } => PyKeyboardInterrupt::new_err(e.to_string()),
+        other @ (TuneError::Threads(_)
+        | TuneError::Output(_)
+        | TuneError::Json(_)
+        | TuneError::Internal(_)) => PyOSError::new_err(other.to_string()),
     })?;
     let gains = |g: &[f64]| -> PyResult<Py<PyDict>> {
         let d = PyDict::new(py);

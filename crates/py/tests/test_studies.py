@@ -1,5 +1,5 @@
 """Sweeps and tuning: the same rows and summary as `pmsm sweep` / `pmsm tune`, spec errors
-located, Ctrl-C stopping a sweep cleanly."""
+located, Ctrl-C stopping a sweep or a tuning cleanly."""
 
 import json
 import os
@@ -65,6 +65,22 @@ def test_ctrl_c_stops_a_sweep_cleanly(tmp_path):
     assert not (out / "runs.csv").exists(), "an interrupted sweep writes no runs.csv"
     # The interpreter is usable afterwards and the next sweep runs normally.
     assert ps.sweep("fig3-robust", runs=1, seed=1).rows == 4
+
+
+def test_ctrl_c_stops_a_tune_cleanly(tmp_path):
+    out = tmp_path / "long"
+    # A budget of hours (10^6 evaluations of a 4 s drive run); SIGINT to this process while
+    # the tuning runs in Rust.
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ps.tune("fig3-drive-adaptive", max_evals=1_000_000, seed=1, jobs=2, out=out)
+    finally:
+        timer.cancel()
+    assert not out.exists(), "an interrupted tuning writes nothing"
+    # The interpreter is usable afterwards and the next tuning runs normally.
+    assert len(ps.tune("fig3-drive-adaptive", max_evals=4, seed=1).history["eval"]) == 4
 
 
 def test_tune_equals_the_cli_and_does_not_depend_on_jobs(pmsm, tmp_path):

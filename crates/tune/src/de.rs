@@ -24,6 +24,11 @@
 //! wall-time budget is checked between generations (so a run stopped by time is
 //! reproducible given the number of generations it completed, which is reported).
 //!
+//! **Stop request.** The caller's `interrupted()` (a signal handler's flag, a host's cancel)
+//! is checked before every generation and after every batch: once it is true the search
+//! ends with [`Stop::Interrupted`], without recording the batch under way (whose
+//! evaluations the caller may have cut short).
+//!
 //! **Budget.** At most `max_evals` evaluations: the last generation is truncated to the
 //! first trials if needed. Non-finite objective values are treated as `+∞` (never selected).
 
@@ -70,6 +75,8 @@ pub enum Stop {
     Evaluations,
     /// `max_time` elapsed.
     Time,
+    /// The caller's stop request (`interrupted()` of [`minimise`]) ended the search.
+    Interrupted,
 }
 
 /// Result of [`minimise`].
@@ -139,13 +146,15 @@ fn index(rng: &mut Rng, n: usize) -> usize {
 /// Minimises over `[0, 1]^dim`. `batch` evaluates a list of points and returns one value per
 /// point, in order (it may run them in parallel); `progress` is called after every batch
 /// with the number of evaluations so far and the best value. `start`, if given, is member 0
-/// of the initial population (clamped into the cube).
+/// of the initial population (clamped into the cube). `interrupted` is the stop request,
+/// checked before every batch and after it (see the [module docs](self)).
 pub fn minimise(
     dim: usize,
     start: Option<&[f64]>,
     s: &DeSettings,
     batch: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>,
     progress: &mut dyn FnMut(u64, f64),
+    interrupted: &dyn Fn() -> bool,
 ) -> DeResult {
     let t0 = Instant::now();
     let np = s.population.max(4);
@@ -163,7 +172,13 @@ pub fn minimise(
         .collect();
     let n0 = (np as u64).min(cap) as usize;
     pop.truncate(n0);
+    if interrupted() {
+        return tr.finish(0, Stop::Interrupted);
+    }
     let mut fit: Vec<f64> = if n0 > 0 { batch(&pop) } else { Vec::new() };
+    if interrupted() {
+        return tr.finish(0, Stop::Interrupted);
+    }
     fit.resize(pop.len(), f64::INFINITY);
     tr.record(0, &pop, &fit);
     progress(tr.history.len() as u64, tr.best_f);
@@ -180,6 +195,10 @@ pub fn minimise(
         }
         if s.max_time.is_some_and(|m| t0.elapsed() >= m) {
             stop = Stop::Time;
+            break;
+        }
+        if interrupted() {
+            stop = Stop::Interrupted;
             break;
         }
         let n = ((cap - done).min(np as u64)) as usize;
@@ -215,6 +234,10 @@ pub fn minimise(
             trials.push(u);
         }
         let mut ft = batch(&trials);
+        if interrupted() {
+            stop = Stop::Interrupted;
+            break;
+        }
         ft.resize(trials.len(), f64::INFINITY);
         tr.record(generations, &trials, &ft);
         for (i, (u, f)) in trials.into_iter().zip(ft).enumerate() {
@@ -245,7 +268,8 @@ mod tests {
     }
 
     fn run(f: impl Fn(&[f64]) -> f64, dim: usize, s: &DeSettings) -> DeResult {
-        minimise(dim, None, s, &mut |pts| pts.iter().map(|x| f(x)).collect(), &mut |_, _| {})
+        let batch = &mut |pts: &[Vec<f64>]| pts.iter().map(|x| f(x)).collect();
+        minimise(dim, None, s, batch, &mut |_, _| {}, &|| false)
     }
 
     #[test]
@@ -308,6 +332,7 @@ mod tests {
             &s,
             &mut |p| p.iter().map(|x| f(x)).collect(),
             &mut |_, _| {},
+            &|| false,
         );
         assert_eq!(r.history[0].x, vec![0.9]);
         assert!(r.best_f.is_finite() && (r.best_x[0] - 0.8).abs() < 1e-3, "{:?}", r.best_x);
@@ -321,5 +346,42 @@ mod tests {
         assert!(r.history.windows(2).all(|w| w[1].best <= w[0].best));
         let min = r.history.iter().map(|e| e.f).fold(f64::INFINITY, f64::min);
         assert_eq!(r.best_f, min);
+    }
+
+    #[test]
+    fn a_stop_request_ends_the_search_without_the_batch_under_way() {
+        // The request arrives during the third batch (generation 2): the two completed
+        // batches are the history, the third is dropped, the search stops at once.
+        let s = settings(4, 10_000);
+        let batches = std::cell::Cell::new(0u32);
+        let r = minimise(
+            2,
+            None,
+            &s,
+            &mut |p| {
+                batches.set(batches.get() + 1);
+                p.iter().map(|x| x[0] + x[1]).collect()
+            },
+            &mut |_, _| {},
+            &|| batches.get() >= 3,
+        );
+        assert_eq!(r.stop, Stop::Interrupted);
+        assert_eq!(batches.get(), 3, "no batch after the request");
+        assert_eq!(r.history.len(), 2 * 20);
+        assert_eq!(r.generations, 2);
+        // A request already set before the start evaluates nothing.
+        let calls = std::cell::Cell::new(0u32);
+        let r = minimise(
+            2,
+            None,
+            &s,
+            &mut |p| {
+                calls.set(calls.get() + 1);
+                vec![0.0; p.len()]
+            },
+            &mut |_, _| {},
+            &|| true,
+        );
+        assert_eq!((r.stop, calls.get(), r.history.len()), (Stop::Interrupted, 0, 0));
     }
 }

@@ -30,4 +30,11 @@ pub enum TuneError {
     /// The tuned scenario could not be built or does not read back (a bug, not bad input).
     #[error("{0}")]
     Internal(String),
+    /// The tuning was stopped by the signal `signal` (its number, e.g. 2 for SIGINT; the
+    /// value of [`crate::TuneOptions::stop`]) before it finished: nothing was written.
+    #[error("interrupted by signal {signal}: stopped, nothing written")]
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+    },
 }

@@ -37,6 +37,8 @@ pub mod spec;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 pub use error::TuneError;
@@ -49,7 +51,7 @@ use pmsm_output::Staging;
 use pmsm_output::PALETTE;
 
 /// Options of [`tune`] set by the caller (command line), overriding the spec.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct TuneOptions {
     /// Worker threads (`None`: all cores).
     pub jobs: Option<usize>,
@@ -61,6 +63,10 @@ pub struct TuneOptions {
     pub max_time: Option<f64>,
     /// Show progress on stderr (a bar on a terminal, lines otherwise).
     pub progress: bool,
+    /// A stop request, as `pmsm_sweep::SweepOptions::stop`: when it becomes non-zero (a
+    /// signal number, set by a signal handler or a host) no further simulation starts and
+    /// [`tune`] returns [`TuneError::Interrupted`] with that number, writing nothing.
+    pub stop: Option<Arc<AtomicUsize>>,
 }
 
 /// One evaluation of the history, in gain units.
@@ -116,9 +122,10 @@ pub struct TuneReport {
 /// * `opts`: threads, seed and budget overrides, progress on/off.
 ///
 /// Errors: [`TuneError::Spec`] / [`TuneError::InvalidSpec`] for a bad spec or base scenario
-/// (message `FILE:LINE:COL: `key.path`: what is wrong`), the other variants if the tuning
-/// cannot be carried out or its results written. Candidates that diverge are penalised, not
-/// errors.
+/// (message `FILE:LINE:COL: `key.path`: what is wrong`), [`TuneError::Interrupted`] if
+/// `opts.stop` was set (checked before every simulation; nothing is written), the other
+/// variants if the tuning cannot be carried out or its results written. Candidates that
+/// diverge are penalised, not errors.
 pub fn tune(
     spec_text: &str,
     spec_path: &Path,
@@ -133,15 +140,23 @@ pub fn tune(
         builder = builder.num_threads(j.clamp(1, work));
     }
     let pool = builder.build()?;
+    let signal = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
+    let interrupted = || signal() != 0;
+    let check = || match signal() {
+        0 => Ok(()),
+        s => Err(TuneError::Interrupted { signal: i32::try_from(s).unwrap_or(i32::MAX) }),
+    };
 
-    let (result, history, search_seconds) = search(&problem, &pool, opts.progress);
+    let (result, history, search_seconds) = search(&problem, &pool, opts.progress, &interrupted);
+    check()?;
     let start = problem.start_gains();
     let best = problem.gains_at(&result.best_x);
     let paths: Vec<String> = problem.gains.iter().map(|g| g.label.clone()).collect();
 
     // Before/after on every sample (the start's aggregate recomputed, not taken from the
     // history, in case the start was clamped) and the nominal run.
-    let both = pool.install(|| problem.evaluate(&[start.clone(), best.clone()]));
+    let both = pool.install(|| problem.evaluate(&[start.clone(), best.clone()], &interrupted));
+    check()?;
     // A sample index past the samples writes no sample values: the nominal scenario.
     let nominal = |g: &[f64]| pool.install(|| problem.run(g, usize::MAX));
     let side = |g: &[f64], k: usize| -> Side {
@@ -256,6 +271,8 @@ pub fn tune(
     )?;
     put("comparison.svg", svg.as_bytes())?;
     put("comparison.png", &png)?;
+    // The last check: a request that arrived during the nominal runs or the plots.
+    check()?;
     let files = staging.commit()?;
 
     Ok(TuneReport {
@@ -279,6 +296,7 @@ fn search(
     problem: &Problem,
     pool: &rayon::ThreadPool,
     progress: bool,
+    interrupted: &(dyn Fn() -> bool + Sync),
 ) -> (de::DeResult, Vec<HistoryRow>, f64) {
     let t0 = Instant::now();
     let mut failed: Vec<usize> = Vec::new();
@@ -293,7 +311,7 @@ fn search(
             &mut |pts| {
                 let gains: Vec<Vec<f64>> = pts.iter().map(|u| problem.gains_at(u)).collect();
                 problem
-                    .evaluate(&gains)
+                    .evaluate(&gains, interrupted)
                     .into_iter()
                     .map(|(s, _)| {
                         failed.push(s.failed);
@@ -302,6 +320,7 @@ fn search(
                     .collect()
             },
             &mut |done, best| prog.update(done, best),
+            interrupted,
         )
     });
     prog.finish();

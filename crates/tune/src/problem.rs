@@ -309,12 +309,18 @@ impl Problem {
     }
 
     /// Evaluates gain sets on every sample, in parallel over all (candidate, sample) pairs
-    /// on the current rayon pool; results in input order.
-    pub fn evaluate(&self, candidates: &[Vec<f64>]) -> Vec<(Scored, Vec<Outcome>)> {
+    /// on the current rayon pool; results in input order. Once `interrupted()` is true no
+    /// further simulation starts (the rest are `Invalid`): the caller discards the batch.
+    pub fn evaluate(
+        &self,
+        candidates: &[Vec<f64>],
+        interrupted: &(dyn Fn() -> bool + Sync),
+    ) -> Vec<(Scored, Vec<Outcome>)> {
         let ns = self.samples.len();
         let outcomes: Vec<Outcome> = (0..candidates.len() * ns)
             .into_par_iter()
             .map(|k| match candidates.get(k / ns) {
+                _ if interrupted() => Outcome::Invalid { message: "interrupted".into() },
                 Some(g) => self.run(g, k % ns),
                 None => Outcome::Invalid { message: "no candidate".into() },
             })

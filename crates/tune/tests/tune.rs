@@ -294,3 +294,36 @@ fn the_builtin_example_spec_loads_against_fig3_drive() {
     assert_eq!(p.start_gains(), vec![100.0, 5.0, 2000.0, 10.0]);
     assert_eq!(p.settings.max_evals, Some(240));
 }
+
+/// A stop request (what `pmsm tune`'s SIGINT/SIGTERM handler and the Python binding's
+/// Ctrl-C set) ends a tuning whose budget would take hours: `Interrupted` with the number
+/// stored, nothing written. Set before the start and set from another thread mid-search.
+#[test]
+fn a_stop_request_returns_interrupted_and_writes_nothing() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    // 10⁹ evaluations of ≈ 20 µs: about 6 hours if the request were ignored.
+    let huge = Some(1_000_000_000);
+    let d = tempfile::tempdir().unwrap();
+    for (signal, delay_ms) in [(2usize, None), (15, Some(100))] {
+        let out = d.path().join(format!("out-{signal}"));
+        let stop = Arc::new(AtomicUsize::new(0));
+        let opts = TuneOptions { max_evals: huge, stop: Some(stop.clone()), ..Default::default() };
+        let e = std::thread::scope(|s| {
+            match delay_ms {
+                None => stop.store(signal, Ordering::Relaxed),
+                Some(ms) => {
+                    let stop = &stop;
+                    s.spawn(move || {
+                        std::thread::sleep(std::time::Duration::from_millis(ms));
+                        stop.store(signal, Ordering::Relaxed);
+                    });
+                }
+            }
+            run(&spec(""), &opts, &out).unwrap_err()
+        });
+        assert!(matches!(e, TuneError::Interrupted { signal: s } if s as usize == signal), "{e:?}");
+        assert!(e.to_string().contains(&format!("signal {signal}")), "{e}");
+        assert!(!out.exists(), "an interrupted tuning wrote {out:?}");
+    }
+}

@@ -152,7 +152,8 @@ def tune(
     out: Optional[_Path] = None,
 ) -> "TuneResult":
     """Tunes one controller's gains as ``pmsm tune`` (``spec``: a built-in such as
-    ``fig3-drive-adaptive`` or a spec file; ``max_time`` in s). GIL released."""
+    ``fig3-drive-adaptive`` or a spec file; ``max_time`` in s). GIL released; Ctrl-C stops
+    it and raises KeyboardInterrupt (nothing written)."""
 
 class TuneResult:
     paths: List[str]
