@@ -11,13 +11,23 @@ Same motor on both sides: paper Table 1, P = 2 (R = 1.47 Ω, L_d = L_q = 5.33 mH
 * Ours, drive mode: ``pmsm_servo/Position-v0`` on ``fig3-drive`` with friction off (GEM has
   no friction model) and ``timing.substeps = 2`` (one RK4 step per 20 kHz current-loop
   sample; bench/gem shows this step size is accurate to ~5e-8 A against a DOP853
-  reference): per step the encoder + PLL, the adaptive SMC's reference and supervisor, two
-  current-loop samples with the inverter limit, two RK4 steps of the dq plant. Random
-  actions in [-1, 1] (residual on top of the adaptive SMC, so the plant stays in range).
-* Ours, paper mode: the same on ``fig3`` (ideal current source, exact ZOH step).
-* The vector environment steps N = 64 plants in one call (``PositionVectorEnv``).
+  reference): per step the encoder + PLL and sensor noise, the adaptive SMC's reference and
+  supervisor, two current-loop samples with the inverter limit, two RK4 steps of the dq
+  plant. Random actions in [-1, 1] (residual on top of the adaptive SMC, so the plant stays
+  in range).
+* Ours, paper mode: ``fig3`` (ideal current source) with friction off as in the drive
+  (the same motor as GEM's) and ``timing.integrator = "exact"``: the exact zero-order-hold
+  step of the frictionless mechanics, plus the adaptive SMC.
+* The vector environment steps N = 64 plants in one call (``PositionVectorEnv``), with its
+  default ``copy=True`` (fresh arrays returned every step) and with ``copy=False`` (its own
+  buffers returned).
 
-Each measurement is the best of 3 runs of about BENCH_SECONDS (default 2) s.
+Load on a shared machine distorts timings, so the environments are measured in turns: each
+of REPEATS rounds times every environment once for about BENCH_SECONDS (default 2) s, and
+each rate is the best over the rounds. Two rates are reported: steps per wall-clock second
+and per CPU second of the stepping thread (``time.thread_time``; every environment here
+steps on the calling thread, so CPU time is the work done, whatever the load let it run).
+Ratios are against GEM's rate of the same kind.
 """
 
 import argparse
@@ -54,24 +64,22 @@ def gem_env():
 
 
 def time_steps(env, actions, vector=False):
-    """Best steps/s over REPEATS runs, each stepping until SECONDS have passed."""
-    best = 0.0
+    """(steps per wall-clock second, steps per CPU second) of one run stepping until SECONDS
+    of wall time have passed."""
     per_call = actions.shape[1] if vector else 1
-    for rep in range(REPEATS):
-        env.reset(seed=rep)
-        n = 0
-        t0 = time.perf_counter()
-        while True:
-            for a in actions:
-                _, _, terminated, truncated, _ = env.step(a)
-                if not vector and (terminated or truncated):
-                    env.reset()
-            n += len(actions)
-            wall = time.perf_counter() - t0
-            if wall >= SECONDS:
-                break
-        best = max(best, n * per_call / wall)
-    return best
+    n = 0
+    w0, c0 = time.perf_counter(), time.thread_time()
+    while True:
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if not vector and (terminated or truncated):
+                env.reset()
+        n += len(actions)
+        wall = time.perf_counter() - w0
+        if wall >= SECONDS:
+            break
+    cpu = time.thread_time() - c0
+    return n * per_call / wall, n * per_call / cpu
 
 
 def main():
@@ -79,43 +87,58 @@ def main():
     ap.add_argument("--out", default="out/gym")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
-    results = {}
+    load_before = open("/proc/loadavg").read().split()[:3]
 
+    # (label, env, actions, vector)
+    cases = []
     env = gem_env()
     acts = rng.uniform(-0.2, 0.2, size=(2000,) + env.action_space.shape).astype(env.action_space.dtype)
-    results["GEM Cont-CC-PMSM-v0 env.step"] = time_steps(env, acts)
-    env.close()
-
+    cases.append(("GEM Cont-CC-PMSM-v0 env.step", env, acts, False))
     drive = {"friction.kind": "none", "timing.substeps": 2}
+    paper = {"friction.kind": "none", "timing.integrator": "exact"}
     single = rng.uniform(-1, 1, size=(20000, 1)).astype(np.float32)
-    for label, scenario, sets in (("drive (fig3-drive)", "fig3-drive", drive), ("paper mode (fig3)", "fig3", None)):
-        env = gymnasium.make("pmsm_servo/Position-v0", scenario=scenario, set=sets, controller="adaptive")
-        results[f"ours {label}, gymnasium.make env.step"] = time_steps(env, single)
+    batch = rng.uniform(-1, 1, size=(2000, N_VEC, 1)).astype(np.float32)
+    for label, scenario, sets in (("drive (fig3-drive)", "fig3-drive", drive), ("paper mode (fig3)", "fig3", paper)):
+        made = gymnasium.make("pmsm_servo/Position-v0", scenario=scenario, set=sets, controller="adaptive")
+        cases.append((f"ours {label}, gymnasium.make env.step", made, single, False))
         raw = PositionEnv(scenario, set=sets, controller="adaptive")
-        results[f"ours {label}, PositionEnv.step (no wrappers)"] = time_steps(raw, single)
-        vec = PositionVectorEnv(N_VEC, scenario, set=sets, controller="adaptive")
-        batch = rng.uniform(-1, 1, size=(2000, N_VEC, 1)).astype(np.float32)
-        results[f"ours {label}, PositionVectorEnv N={N_VEC}"] = time_steps(vec, batch, vector=True)
+        cases.append((f"ours {label}, PositionEnv.step (no wrappers)", raw, single, False))
+        for copy in (True, False):
+            vec = PositionVectorEnv(N_VEC, scenario, set=sets, controller="adaptive", copy=copy)
+            cases.append((f"ours {label}, PositionVectorEnv N={N_VEC} copy={copy}", vec, batch, True))
 
-    gem_rate = results["GEM Cont-CC-PMSM-v0 env.step"]
-    rows = [(k, v, v / gem_rate) for k, v in results.items()]
-    print(f"\n{'environment':<58} {'steps/s':>12} {'× GEM':>9}")
-    for k, v, ratio in rows:
-        print(f"{k:<58} {v:>12,.0f} {ratio:>9.1f}")
+    best = {label: (0.0, 0.0) for label, *_ in cases}
+    for rep in range(REPEATS):
+        for label, env, actions, vector in cases:
+            env.reset(seed=rep)
+            wall, cpu = time_steps(env, actions, vector)
+            b = best[label]
+            best[label] = (max(b[0], wall), max(b[1], cpu))
+
+    gem_wall, gem_cpu = best[cases[0][0]]
+    rows = [(k, w, c, w / gem_wall, c / gem_cpu) for k, (w, c) in best.items()]
+    print(f"\n{'environment':<62} {'steps/s wall':>13} {'× GEM':>8} {'steps/s CPU':>13} {'× GEM':>8}")
+    for k, w, c, rw, rc in rows:
+        print(f"{k:<62} {w:>13,.0f} {rw:>8.1f} {c:>13,.0f} {rc:>8.1f}")
     machine = {
-        "date": time.strftime("%Y-%m-%d"),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "python": platform.python_version(),
         "cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?"),
         "cores": os.cpu_count(),
-        "load": open("/proc/loadavg").read().split()[:3],
+        "load_before": load_before,
+        "load_after": open("/proc/loadavg").read().split()[:3],
         "gem": gem.__version__ if hasattr(gem, "__version__") else "3.0.3",
         "pmsm_servo": pmsm_servo.__version__,
         "seconds_per_measurement": SECONDS,
+        "rounds": REPEATS,
     }
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "results.json"), "w") as f:
-        json.dump({"machine": machine, "steps_per_second": results,
-                   "ratio_vs_gem": {k: r for k, _, r in rows}}, f, indent=2)
+        json.dump({"machine": machine,
+                   "steps_per_second_wall": {k: w for k, w, *_ in rows},
+                   "steps_per_second_cpu": {k: c for k, _, c, *_ in rows},
+                   "ratio_vs_gem_wall": {k: rw for k, _, _, rw, _ in rows},
+                   "ratio_vs_gem_cpu": {k: rc for k, *_, rc in rows}}, f, indent=2)
     print(f"\n{machine}")
 
 

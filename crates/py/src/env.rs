@@ -12,7 +12,9 @@
 //! * terminated: the stepper stopped (divergence, controller fault, supervisor trip);
 //!   truncated: k reached the scenario's sample count.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyReadwriteArray1, PyReadwriteArray2,
+};
 use pmsm_control::{Reference, ReferenceGenerator};
 use pmsm_sim::{
     AnyController, CommandOverride, ControllerConfig, ControllerLaw, CurrentMode, NullSink,
@@ -286,64 +288,66 @@ impl PositionCore {
         Ok((PyArray1::from_slice(py, &obs[..d]), reward, terminated, truncated))
     }
 
-    /// step_all(actions) -> (observations (N, d), rewards (N,), terminated (N,), truncated (N,)):
-    /// one step of every plant, without the GIL. A plant whose episode ended at the previous
-    /// step is reset instead (next-step autoreset: its action ignored, reward 0, both flags
-    /// false), with its last seed + N.
-    #[allow(clippy::type_complexity)]
-    fn step_all<'py>(
+    /// step_all(actions, obs, rewards, terminated, truncated): one step of every plant, in one
+    /// call without the GIL, written into the caller's buffers (C-contiguous numpy arrays:
+    /// actions float32 (N,) or (N, 1); obs float32 (N, d); rewards float64 (N,);
+    /// terminated, truncated bool (N,)), so that a step allocates nothing. A plant whose
+    /// episode ended at the previous step is reset instead (next-step autoreset: its action
+    /// ignored, reward 0, both flags false), with its last seed + N.
+    fn step_all(
         &mut self,
-        py: Python<'py>,
-        actions: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+        py: Python<'_>,
+        actions: PyReadonlyArrayDyn<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
         let n = self.plants.len();
-        let a = actions
-            .as_slice()
-            .map_err(|_| PyValueError::new_err("actions must be a contiguous array"))?;
-        if a.len() != n {
-            return Err(PyValueError::new_err(format!(
-                "{} actions for {} environments",
-                a.len(),
-                n
-            )));
-        }
         let d = self.obs_dim();
-        let mut obs = vec![0f32; n * d];
-        let mut rewards = vec![0f64; n];
-        let mut term = vec![false; n];
-        let mut trunc = vec![false; n];
-        let mut to_reset = Vec::new();
-        let p = self.p;
+        let contiguous =
+            |what: &str| PyValueError::new_err(format!("`{what}` must be a C-contiguous array"));
+        let a = actions.as_slice().map_err(|_| contiguous("actions"))?;
+        let obs = obs.as_slice_mut().map_err(|_| contiguous("obs"))?;
+        let rewards = rewards.as_slice_mut().map_err(|_| contiguous("rewards"))?;
+        let term = terminated.as_slice_mut().map_err(|_| contiguous("terminated"))?;
+        let trunc = truncated.as_slice_mut().map_err(|_| contiguous("truncated"))?;
+        for (what, len, want) in [
+            ("actions", a.len(), n),
+            ("obs", obs.len(), n * d),
+            ("rewards", rewards.len(), n),
+            ("terminated", term.len(), n),
+            ("truncated", trunc.len(), n),
+        ] {
+            if len != want {
+                return Err(PyValueError::new_err(format!(
+                    "`{what}` has {len} elements, expected {want} ({n} environments)"
+                )));
+            }
+        }
         py.detach(|| {
+            let p = self.p;
+            let mut any_done = false;
             for (i, plant) in self.plants.iter_mut().enumerate() {
                 if plant.done {
-                    to_reset.push(i);
+                    any_done = true;
+                    (rewards[i], term[i], trunc[i]) = (0.0, false, false);
                     continue;
                 }
-                let (r, te, tr) = Self::advance(&p, plant, a[i]);
-                rewards[i] = r;
-                term[i] = te;
-                trunc[i] = tr;
+                (rewards[i], term[i], trunc[i]) = Self::advance(&p, plant, f64::from(a[i]));
+                Self::observe(&p, plant, &mut obs[i * d..(i + 1) * d]);
             }
-        });
-        for i in to_reset {
-            let seed = self.plants[i].seed.wrapping_add(n as u64);
-            self.plants[i] = self.plant(seed)?;
-        }
-        for (plant, o) in self.plants.iter().zip(obs.chunks_mut(d)) {
-            Self::observe(&p, plant, o);
-        }
-        Ok((
-            PyArray1::from_vec(py, obs).reshape([n, d])?,
-            PyArray1::from_vec(py, rewards),
-            PyArray1::from_vec(py, term),
-            PyArray1::from_vec(py, trunc),
-        ))
+            if any_done {
+                for i in 0..n {
+                    if self.plants[i].done {
+                        let seed = self.plants[i].seed.wrapping_add(n as u64);
+                        self.plants[i] = self.plant(seed)?;
+                        Self::observe(&p, &self.plants[i], &mut obs[i * d..(i + 1) * d]);
+                    }
+                }
+            }
+            Ok(())
+        })
     }
 
     /// reason(index) -> str: why plant `index`'s episode was terminated ('' if it was not).

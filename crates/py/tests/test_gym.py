@@ -123,6 +123,24 @@ def test_vector_env_equals_single_envs_including_autoreset():
     assert vec.observation_space.shape == (n, 7)
 
 
+def test_vector_env_without_copies_returns_its_buffers_with_the_same_values():
+    n, sets = 3, {"timing.duration": 0.002}  # 20 steps per episode: autoresets included
+    a, b = (PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive", copy=c) for c in (True, False))
+    np.testing.assert_array_equal(a.reset(seed=4)[0], b.reset(seed=4)[0])
+    rng = np.random.default_rng(2)
+    first = None
+    for _ in range(45):
+        act = rng.uniform(-1, 1, size=(n, 1))  # float64: converted to the action space's float32
+        ra, rb = a.step(act), b.step(act)
+        for x, y in zip(ra[:4], rb[:4]):
+            np.testing.assert_array_equal(x, y)
+        first = first or rb
+        assert all(x is y for x, y in zip(rb[:4], first[:4])), "copy=False returns the same buffers"
+        assert ra[0] is not a._obs, "copy=True returns copies"
+    with pytest.raises(ValueError, match="`actions` has 2 elements, expected 3"):
+        a.step(np.zeros((2, 1), np.float32))
+
+
 def test_make_vec_and_bad_arguments():
     v = gymnasium.make_vec("pmsm_servo/Position-v0", num_envs=3, vectorization_mode="vector_entry_point",
                            scenario="fig3", set=SHORT)

@@ -134,7 +134,12 @@ class PositionEnv(gymnasium.Env):
 
 class PositionVectorEnv(VectorEnv):
     """``num_envs`` servos stepped inside Rust in one call (Gymnasium's VectorEnv API, next-step
-    autoreset). Same arguments as PositionEnv; every copy runs the same scenario."""
+    autoreset). Same arguments as PositionEnv; every copy runs the same scenario.
+
+    The step writes into buffers the environment owns (no allocation in Rust). With
+    ``copy=True`` (the default, as in Gymnasium's ``SyncVectorEnv``) ``step`` returns copies
+    of them; with ``copy=False`` it returns the buffers themselves, which the next ``step``
+    or ``reset`` overwrites (faster; copy what you keep)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -149,10 +154,17 @@ class PositionVectorEnv(VectorEnv):
         omega_scale: float = 100.0,
         effort_weight: float = 0.01,
         termination_penalty: float = 100.0,
+        copy: bool = True,
     ):
         self._core = _core(scenario, set, num_envs, controller, current_limit, theta_scale, omega_scale,
                            effort_weight, termination_penalty)
         self.num_envs = num_envs
+        self._copy = bool(copy)
+        self._obs = np.zeros((num_envs, self._core.obs_dim), dtype=np.float32)
+        self._rewards = np.zeros(num_envs, dtype=np.float64)
+        self._terminated = np.zeros(num_envs, dtype=np.bool_)
+        self._truncated = np.zeros(num_envs, dtype=np.bool_)
+        self._step_all = self._core.step_all
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(self._core.obs_dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(num_envs, 1), dtype=np.float32)
@@ -161,11 +173,16 @@ class PositionVectorEnv(VectorEnv):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         first = _seed_of(seed, self.np_random)
-        return self._core.reset_all([(first + i) % 2**64 for i in range(self.num_envs)]), {}
+        self._obs[...] = self._core.reset_all([(first + i) % 2**64 for i in range(self.num_envs)])
+        return (self._obs.copy() if self._copy else self._obs), {}
 
     def step(self, actions):
-        obs, rewards, terminated, truncated = self._core.step_all(np.asarray(actions, dtype=np.float64))
-        return obs, rewards, terminated, truncated, {}
+        # No copy for a C-contiguous float32 array (the action space's dtype).
+        self._step_all(np.ascontiguousarray(actions, dtype=np.float32), self._obs, self._rewards,
+                       self._terminated, self._truncated)
+        if self._copy:
+            return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), {}
+        return self._obs, self._rewards, self._terminated, self._truncated, {}
 
 
 def register_envs() -> None:
