@@ -1,7 +1,8 @@
 use crate::error::check;
+use crate::model::deadband;
 use crate::pid::{Pi, PiGains};
 use crate::{
-    clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
+    clamp_or, AccelFeedforward, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
     PositionController, Real, Reference, Telemetry,
 };
 
@@ -36,6 +37,12 @@ pub struct CascadeConfig<T> {
     pub limit: OutputLimit<T>,
     /// Input sanity bounds.
     pub bounds: InputBounds<T>,
+    /// Acceleration feed-forward `(Ĵ/K̂_t) θ̈_d` added to i_q* (default `None`: off, as in
+    /// the paper). See [`AccelFeedforward`].
+    pub accel_feedforward: Option<AccelFeedforward<T>>,
+    /// Position deadband against hunting, rad (`≥ 0`, default 0 = off): a position error
+    /// `|e| ≤ deadband` is taken as 0 in `ω*` (see [`Cascade`]).
+    pub deadband: T,
 }
 
 impl<T: Real> Default for CascadeConfig<T> {
@@ -49,6 +56,8 @@ impl<T: Real> Default for CascadeConfig<T> {
             anti_windup: true,
             limit: OutputLimit::unlimited(),
             bounds: InputBounds::default(),
+            accel_feedforward: None,
+            deadband: T::zero(),
         }
     }
 }
@@ -69,9 +78,17 @@ impl<T: Real> Default for CascadeConfig<T> {
 /// conditional-integration anti-windup against the output limit; see [`Pi`]).
 /// The speed feed-forward `θ̇_d` (velocity feed-forward from the reference's analytic
 /// derivative) is off in the paper's configuration.
+///
+/// Options (off by default): `accel_feedforward` adds `(Ĵ/K̂_t) θ̈_d` to i_q* (as the PI
+/// block's offset, so anti-windup sees the total); `deadband = δ` replaces the position
+/// error by 0 for `|e| ≤ δ` in `ω* = K_pθ e_δ (+ θ̇_d)`. At rest in the band `ω* = 0`, the
+/// speed error is `−ω = 0` and the speed integrator **holds** the torque it has (the same
+/// choice and reasons as [`Pid`]'s deadband).
 #[derive(Clone, Copy, Debug)]
 pub struct Cascade<T> {
     cfg: CascadeConfig<T>,
+    /// `Ĵ/K̂_t` of the feed-forward (0 when off), A·s²/rad.
+    ff: T,
     speed_pi: Pi<T>,
     omega_ref: T,
     tele: Telemetry<T>,
@@ -79,7 +96,8 @@ pub struct Cascade<T> {
 
 impl<T: Real> Cascade<T> {
     /// Validates `cfg` with sample period `ts` (s); errors name the field (`kp_pos`,
-    /// `kp_speed`, `ki_speed`, `speed_limit`, `limit.max`, `bounds.*`, `ts`).
+    /// `kp_speed`, `ki_speed`, `speed_limit`, `limit.max`, `bounds.*`,
+    /// `accel_feedforward.*`, `deadband`, `ts`).
     pub fn new(cfg: CascadeConfig<T>, ts: T) -> Result<Self, ConfigError> {
         check::non_negative("kp_pos", cfg.kp_pos)?;
         check::non_negative("kp_speed", cfg.kp_speed)?;
@@ -93,9 +111,12 @@ impl<T: Real> Cascade<T> {
         }
         cfg.limit.validate()?;
         cfg.bounds.validate()?;
+        let ff = AccelFeedforward::gain_of(cfg.accel_feedforward)?;
+        check::non_negative("deadband", cfg.deadband)?;
         let ts = check::sample_period(ts)?;
         Ok(Self {
             cfg,
+            ff,
             speed_pi: Pi::from_valid(
                 PiGains { kp: cfg.kp_speed, ki: cfg.ki_speed },
                 ts,
@@ -128,12 +149,13 @@ impl<T: Real> PositionController<T> for Cascade<T> {
         if !fault.is_none() {
             return Command::safe(fault);
         }
-        let e = r.theta - m.theta;
+        let e = deadband(r.theta - m.theta, self.cfg.deadband);
         let ff = if self.cfg.speed_feedforward { r.omega } else { T::zero() };
         let w_lim = self.cfg.speed_limit;
         let omega_ref = clamp_or(self.cfg.kp_pos * e + ff, -w_lim, w_lim, T::zero());
         let max = self.cfg.limit.max;
-        let step = self.speed_pi.propose(omega_ref - m.omega, T::zero(), -max, max);
+        let i_ff = self.ff * r.alpha;
+        let step = self.speed_pi.propose(omega_ref - m.omega, i_ff, -max, max);
         if !(step.u.is_finite() && step.i.is_finite()) {
             return Command::safe(Fault::NON_FINITE_STATE);
         }
@@ -203,6 +225,38 @@ mod tests {
         let mut c = Cascade::new(cfg, 1e-3).unwrap();
         c.update(&Reference { theta: 1.0, omega: 2.0, alpha: 0.0 }, &Measurement::new(0.0, 0.0));
         assert_eq!(c.omega_ref(), 12.0);
+    }
+
+    #[test]
+    fn accel_feedforward_and_deadband() {
+        // Paper gains, Ts = 1e-3, Ĵ/K̂t = 1.32e-3/0.6732, θ̈_d = 510 -> i_ff = 1 A.
+        // θ_d = 1, θ = 0.5, ω = 2: 15.15 (see above) + 1.
+        let ff = Some(AccelFeedforward { j: 1.32e-3, kt: 0.6732 });
+        let cfg = CascadeConfig { accel_feedforward: ff, ..CascadeConfig::<f64>::default() };
+        let mut c = Cascade::new(cfg, 1e-3).unwrap();
+        let r = Reference { theta: 1.0, omega: 0.0, alpha: 0.6732 / 1.32e-3 };
+        assert!((c.update(&r, &Measurement::new(0.5, 2.0)).iq_ref - 16.15).abs() < 1e-9);
+        // Deadband 0.1 rad, e = 0.05 at rest: ω* = 0, e_ω = 0, the integrator holds.
+        let cfg = CascadeConfig { deadband: 0.1, ..CascadeConfig::<f64>::default() };
+        let mut c = Cascade::new(cfg, 1e-3).unwrap();
+        c.update(&Reference::hold(1.0), &Measurement::new(0.0, 0.0)); // ω* = 10: I = 0.5
+        for _ in 0..5 {
+            let u = c.update(&Reference::hold(1.0), &Measurement::new(0.95, 0.0));
+            assert_eq!(c.omega_ref(), 0.0);
+            assert!((u.iq_ref - 0.5).abs() < 1e-12);
+        }
+        // Outside the band: e = 0.2 -> ω* = 2 (not shifted by the band).
+        c.update(&Reference::hold(1.0), &Measurement::new(0.8, 0.0));
+        assert!((c.omega_ref() - 2.0).abs() < 1e-12);
+        let e =
+            Cascade::new(CascadeConfig { deadband: -0.1, ..CascadeConfig::<f64>::default() }, 1e-3);
+        assert_eq!(e.unwrap_err().field, "deadband");
+        let bad_ff = Some(AccelFeedforward { j: 1.0, kt: 0.0 });
+        let e = Cascade::new(
+            CascadeConfig { accel_feedforward: bad_ff, ..CascadeConfig::<f64>::default() },
+            1e-3,
+        );
+        assert_eq!(e.unwrap_err().field, "accel_feedforward.kt");
     }
 
     #[test]

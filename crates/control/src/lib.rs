@@ -78,6 +78,7 @@ mod model;
 mod pid;
 mod real;
 mod reference;
+mod scurve;
 mod signals;
 mod smc;
 mod super_twisting;
@@ -90,12 +91,13 @@ pub use drive::{
     CurrentLoopConfig, VoltageCommand,
 };
 pub use error::{ConfigError, ConfigErrorKind, Short};
-pub use model::{surface, EquivalentControl, NominalModel};
+pub use model::{surface, AccelFeedforward, EquivalentControl, NominalModel};
 pub use pid::{DerivativeOn, Pi, PiGains, PiStep, Pid, PidConfig};
 pub use real::{clamp_or, sat, sgn, Real};
 pub use reference::{
     MoveLimits, ReferenceConfig, ReferenceGenerator, TrapezoidalMove, TrapezoidalProfile,
 };
+pub use scurve::{SCurveLimits, SCurveProfile};
 pub use signals::{
     Command, Dq, Fault, InputBounds, Measurement, OutputLimit, PositionController, Reference,
     Telemetry,

@@ -95,6 +95,66 @@ impl<T: Real> NominalModel<T> {
     }
 }
 
+/// Acceleration feed-forward of the linear baselines ([`Pid`](crate::Pid),
+/// [`Cascade`](crate::Cascade)): `i_ff = (Ĵ/K̂_t) θ̈_d`, A, added to their command.
+///
+/// # Design notes
+///
+/// With the mechanics `J ω̇ = K_t i_q − B ω − T_L` (eqs. 7–8), the current that makes the
+/// rotor follow `θ̈_d` is `(J/K_t) θ̈_d` plus what B and T_L take; the feedback then only has
+/// to correct the model error, so the tracking error of a move shrinks (classic
+/// feed-forward, e.g. Åström & Murray, *Feedback Systems*, 2nd ed. 2021, §8.5; Lorenz,
+/// "motion control with feedforward", and the S-curve planner's smooth θ̈_d). It is the
+/// `g·θ̈_d` term of the sliding-mode equivalent control (eq. 39, [`EquivalentControl`]),
+/// which [`SlidingMode`](crate::SlidingMode) and [`SuperTwisting`](crate::SuperTwisting)
+/// already contain: they have no such option (it would count θ̈_d twice).
+/// TOML: `accel_feedforward = { j = 1.32e-3, kt = 0.6732 }`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct AccelFeedforward<T> {
+    /// Nominal inertia Ĵ, kg·m² (> 0).
+    pub j: T,
+    /// Nominal torque constant K̂_t, N·m/A (> 0).
+    pub kt: T,
+}
+
+impl<T: Real> AccelFeedforward<T> {
+    /// The gain `Ĵ/K̂_t`, A·s²/rad, for a field named `accel_feedforward` (errors name
+    /// `accel_feedforward.j`, `accel_feedforward.kt`; the ratio must be finite).
+    pub fn gain(&self) -> Result<T, ConfigError> {
+        let j = check::positive("accel_feedforward.j", self.j)?;
+        let kt = check::positive("accel_feedforward.kt", self.kt)?;
+        let g = j / kt;
+        if !(g.is_finite() && g > T::zero()) {
+            return Err(ConfigError {
+                field: "accel_feedforward.j",
+                value: j.to_f64_lossy(),
+                kind: ConfigErrorKind::Inconsistent("Ĵ/K̂t must be finite and > 0"),
+            });
+        }
+        Ok(g)
+    }
+
+    /// The gain of an optional feed-forward (0 when `None`).
+    pub(crate) fn gain_of(ff: Option<Self>) -> Result<T, ConfigError> {
+        ff.map_or(Ok(T::zero()), |f| f.gain())
+    }
+}
+
+/// The position-error deadband of the linear baselines: `e` if `|e| > band`, else 0.
+///
+/// Outside the band the error passes unchanged (not shifted by the band), so the loop's
+/// gains and its small-signal response away from rest are those without deadband.
+#[inline(always)]
+pub(crate) fn deadband<T: Real>(e: T, band: T) -> T {
+    if e.abs() <= band {
+        T::zero()
+    } else {
+        e
+    }
+}
+
 /// Sliding variable, eq. 38: `s = C e + ė` with `e = θ_d − θ`, `ė = θ̇_d − ω`; rad/s.
 ///
 /// `c` is the surface slope C, 1/s (paper: C = 100). On `s = 0` the error obeys
@@ -155,6 +215,24 @@ mod tests {
         let model = NominalModel { j: 2.0, b: 0.4, kt: 0.5, tl: 1.0 };
         assert!((model.u_eq(100.0, &r, &m) - 215.2).abs() < 1e-9);
         assert!((EquivalentControl::new(100.0, &model).eval(&r, &m) - 215.2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn feedforward_gain_and_deadband() {
+        let f = AccelFeedforward { j: 2.0_f64, kt: 0.5 };
+        assert_eq!(f.gain().unwrap(), 4.0);
+        assert_eq!(AccelFeedforward::gain_of(None::<AccelFeedforward<f64>>).unwrap(), 0.0);
+        let e = AccelFeedforward { j: 0.0_f64, kt: 0.5 }.gain().unwrap_err();
+        assert_eq!(e.field, "accel_feedforward.j");
+        let e = AccelFeedforward { j: 1.0_f64, kt: f64::NAN }.gain().unwrap_err();
+        assert_eq!(e.field, "accel_feedforward.kt");
+        let e = AccelFeedforward { j: 1e30_f32, kt: 1e-30 }.gain().unwrap_err();
+        assert_eq!(e.field, "accel_feedforward.j");
+        assert_eq!(deadband(0.01_f64, 0.01), 0.0);
+        assert_eq!(deadband(-0.01_f64, 0.01), 0.0);
+        assert_eq!(deadband(0.0101_f64, 0.01), 0.0101);
+        assert_eq!(deadband(-0.5_f64, 0.0), -0.5);
+        assert_eq!(deadband(0.0_f64, 0.0), 0.0);
     }
 
     #[test]

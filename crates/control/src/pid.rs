@@ -1,6 +1,7 @@
 use crate::error::check;
+use crate::model::deadband;
 use crate::{
-    clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
+    clamp_or, AccelFeedforward, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
     PositionController, Real, Reference, Telemetry,
 };
 
@@ -146,6 +147,12 @@ pub struct PidConfig<T> {
     pub limit: OutputLimit<T>,
     /// Input sanity bounds (default [`InputBounds::default`]).
     pub bounds: InputBounds<T>,
+    /// Acceleration feed-forward `(Ĵ/K̂_t) θ̈_d` added to i_q* (default `None`: off, as in
+    /// the paper). See [`AccelFeedforward`].
+    pub accel_feedforward: Option<AccelFeedforward<T>>,
+    /// Position deadband against hunting, rad (`≥ 0`, default 0 = off): an error
+    /// `|e| ≤ deadband` is taken as 0 by the P and I parts (the integrator holds); see [`Pid`].
+    pub deadband: T,
 }
 
 impl<T: Real> Default for PidConfig<T> {
@@ -159,6 +166,8 @@ impl<T: Real> Default for PidConfig<T> {
             anti_windup: true,
             limit: OutputLimit::unlimited(),
             bounds: InputBounds::default(),
+            accel_feedforward: None,
+            deadband: T::zero(),
         }
     }
 }
@@ -217,9 +226,26 @@ struct PidState<T> {
 /// otherwise `I_k = I'`; in both cases `I_k` is then clamped into `[lo, hi]`, so the
 /// integrator can never hold more than the limit and recovery from saturation starts at once.
 /// Disabled (`anti_windup = false`) the integrator is the plain sum, for comparison.
+///
+/// # Acceleration feed-forward and deadband (options, off by default)
+///
+/// * `accel_feedforward = { j, kt }` adds `i_ff = (Ĵ/K̂_t) θ̈_d` ([`AccelFeedforward`]) to the
+///   output, as an offset of the PI step (so anti-windup sees the total):
+///   `i_q* = K_P e + I + D + i_ff`.
+/// * `deadband = δ` (rad): the P and I parts use `e_δ = 0` for `|e| ≤ δ`, `e_δ = e`
+///   otherwise (the D part is unchanged: it only damps). Inside the band the integrator
+///   **holds** its value rather than bleeding to 0: at rest the integrator carries the torque
+///   that balances the load (T_L, gravity), and bleeding it would let the load push the
+///   rotor out of the band and start the hunting again; with stiction (Karnopp friction)
+///   the held torque is below break-away and the rotor stays put. Without the deadband a
+///   PI(D) loop with stiction hunts: the integrator winds until the rotor breaks away, the
+///   rotor jumps past the set-point and sticks, and the integrator winds back
+///   (Armstrong-Hélouvry et al. 1994, §5 "hunting"; Olsson & Åström 2001).
 #[derive(Clone, Copy, Debug)]
 pub struct Pid<T> {
     cfg: PidConfig<T>,
+    /// `Ĵ/K̂_t` of the feed-forward (0 when off), A·s²/rad.
+    ff: T,
     /// `a = T_f/(T_f + T_s)`.
     a: T,
     /// `b = K_D/(T_f + T_s)` (differencing modes).
@@ -233,7 +259,7 @@ pub struct Pid<T> {
 
 impl<T: Real> Pid<T> {
     /// Validates `cfg` with sample period `ts` (s). Errors name the field (`kp`, `ki`, `kd`,
-    /// `tf`, `limit.max`, `bounds.*`, `ts`).
+    /// `tf`, `limit.max`, `bounds.*`, `accel_feedforward.*`, `deadband`, `ts`).
     pub fn new(cfg: PidConfig<T>, ts: T) -> Result<Self, ConfigError> {
         check::non_negative("kp", cfg.kp)?;
         check::non_negative("ki", cfg.ki)?;
@@ -241,10 +267,13 @@ impl<T: Real> Pid<T> {
         check::non_negative("tf", cfg.tf)?;
         cfg.limit.validate()?;
         cfg.bounds.validate()?;
+        let ff = AccelFeedforward::gain_of(cfg.accel_feedforward)?;
+        check::non_negative("deadband", cfg.deadband)?;
         let ts = check::sample_period(ts)?;
         let den = cfg.tf + ts;
         Ok(Self {
             cfg,
+            ff,
             a: cfg.tf / den,
             b: cfg.kd / den,
             b_rate: cfg.kd * ts / den,
@@ -284,7 +313,8 @@ impl<T: Real> PositionController<T> for Pid<T> {
             }
         };
         let max = self.cfg.limit.max;
-        let step = self.pi.propose(e, d, -max, max);
+        let ff = self.ff * r.alpha;
+        let step = self.pi.propose(deadband(e, self.cfg.deadband), d + ff, -max, max);
         if !(step.u.is_finite() && d.is_finite() && step.i.is_finite()) {
             return Command::safe(Fault::NON_FINITE_STATE);
         }
@@ -344,6 +374,61 @@ mod tests {
         assert!((t.p.unwrap() - 1.4).abs() < 1e-12);
         assert!((t.i.unwrap() - 0.25).abs() < 1e-12);
         assert!((t.d.unwrap() + 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn feedforward_adds_j_over_kt_times_alpha_and_deadband_zeroes_p_and_i() {
+        // kp = 2, ki = 10, kd = 0, Ts = 0.01, Ĵ/K̂t = 2/0.5 = 4, θ̈_d = 3: ff = 12.
+        // e = 1: 2 + 0.1 + 12 = 14.1.
+        let ff = Some(AccelFeedforward { j: 2.0, kt: 0.5 });
+        let mut c = Pid::new(
+            PidConfig { accel_feedforward: ff, ..cfg(2.0, 10.0, 0.0, 0.0, DerivativeOn::Error) },
+            0.01,
+        )
+        .unwrap();
+        let r = Reference { theta: 1.0, omega: 0.0, alpha: 3.0 };
+        assert!((c.update(&r, &meas(0.0)).iq_ref - 14.1).abs() < 1e-12);
+        // The feed-forward counts in the output limit and the anti-windup: limit 13 A,
+        // e = 1 > 0, u' = 2 + 0.1 + 12 = 14.1 > 13 -> the integrator stays at 0.
+        let lim = OutputLimit::new(13.0).unwrap();
+        let mut c = Pid::new(
+            PidConfig {
+                accel_feedforward: ff,
+                limit: lim,
+                ..cfg(2.0, 10.0, 0.0, 0.0, DerivativeOn::Error)
+            },
+            0.01,
+        )
+        .unwrap();
+        let u = c.update(&r, &meas(0.0));
+        assert!(u.saturated && u.iq_ref == 13.0);
+        assert!((c.integral() - 0.0).abs() < 1e-12, "{}", c.integral());
+        // Deadband 0.05 rad: e = 0.04 -> P = I = 0, the integrator holds what it had.
+        let mut c = Pid::new(
+            PidConfig { deadband: 0.05, ..cfg(2.0, 10.0, 0.0, 0.0, DerivativeOn::Error) },
+            0.01,
+        )
+        .unwrap();
+        c.update(&Reference::hold(1.0), &meas(0.0)); // e = 1: I = 0.1
+        for _ in 0..10 {
+            let u = c.update(&Reference::hold(1.0), &meas(0.96));
+            assert!((u.iq_ref - 0.1).abs() < 1e-12, "{}", u.iq_ref);
+        }
+        assert!((c.integral() - 0.1).abs() < 1e-12);
+        // Just outside the band the error is used unchanged: e = 0.06 -> 0.12 + 0.1 + 0.006.
+        let u = c.update(&Reference::hold(1.0), &meas(0.94));
+        assert!((u.iq_ref - 0.226).abs() < 1e-12, "{}", u.iq_ref);
+        let bad = |f: fn(&mut PidConfig<f64>)| {
+            let mut c = PidConfig::default();
+            f(&mut c);
+            Pid::new(c, 1e-4).unwrap_err().field
+        };
+        assert_eq!(bad(|c| c.deadband = -1e-3), "deadband");
+        assert_eq!(bad(|c| c.deadband = f64::NAN), "deadband");
+        assert_eq!(
+            bad(|c| c.accel_feedforward = Some(AccelFeedforward { j: -1.0, kt: 1.0 })),
+            "accel_feedforward.j"
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
 use crate::error::check;
-use crate::{ConfigError, ConfigErrorKind, Real, Reference};
+use crate::{ConfigError, ConfigErrorKind, Real, Reference, SCurveLimits, SCurveProfile};
 
 /// Velocity and acceleration limits of a planned move.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -13,7 +13,8 @@ pub struct MoveLimits<T> {
 }
 
 /// Which reference, with its parameters. Serde: internally tagged by `kind`
-/// (`hold`, `step`, `square`, `sine`, `move`, `planned_square`), e.g. in TOML
+/// (`hold`, `step`, `square`, `sine`, `move`, `planned_square`, `s_curve_move`,
+/// `s_curve_square`), e.g. in TOML
 /// `reference = { kind = "planned_square", low = 0.0, high = 4.0, period = 2.0, v_max = 40.0, a_max = 400.0 }`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -76,6 +77,38 @@ pub enum ReferenceConfig<T> {
         v_max: T,
         /// Acceleration limit, rad/s² (> 0).
         a_max: T,
+    },
+    /// Jerk-limited (S-curve, [`SCurveProfile`]) move from `from` to `to` (rad) starting at
+    /// `start` (s).
+    SCurveMove {
+        /// Start position, rad.
+        from: T,
+        /// Target position, rad.
+        to: T,
+        /// Start time, s.
+        start: T,
+        /// Speed limit, rad/s (> 0).
+        v_max: T,
+        /// Acceleration limit, rad/s² (> 0).
+        a_max: T,
+        /// Jerk limit, rad/s³ (> 0).
+        j_max: T,
+    },
+    /// Square wave whose edges are jerk-limited moves (as `planned_square`, with
+    /// [`SCurveProfile`] edges).
+    SCurveSquare {
+        /// Lower level, rad.
+        low: T,
+        /// Upper level, rad.
+        high: T,
+        /// Period, s (> 0).
+        period: T,
+        /// Speed limit, rad/s (> 0).
+        v_max: T,
+        /// Acceleration limit, rad/s² (> 0).
+        a_max: T,
+        /// Jerk limit, rad/s³ (> 0).
+        j_max: T,
     },
 }
 
@@ -184,8 +217,49 @@ impl<T: Real> TrapezoidalMove<T> {
         if tau >= self.profile.total {
             return Reference::hold(self.to);
         }
-        let (s, v, a) = self.profile.eval(tau);
-        Reference { theta: self.from + self.dir * s, omega: self.dir * v, alpha: self.dir * a }
+        point(self.from, self.dir, self.profile.eval(tau))
+    }
+}
+
+/// The reference `from + dir·s`, `dir·v`, `dir·a` of a profile value `(s, v, a)`.
+#[inline(always)]
+fn point<T: Real>(from: T, dir: T, (s, v, a): (T, T, T)) -> Reference<T> {
+    Reference { theta: from + dir * s, omega: dir * v, alpha: dir * a }
+}
+
+/// The velocity profile of a planned move: trapezoidal or jerk-limited.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Shape<T> {
+    Trapezoid(TrapezoidalProfile<T>),
+    SCurve(SCurveProfile<T>),
+}
+
+impl<T: Real> Shape<T> {
+    /// Plans `distance` with `v_max`, `a_max` and, if given, `j_max` (errors name them).
+    fn new(distance: T, v_max: T, a_max: T, j_max: Option<T>) -> Result<Self, ConfigError> {
+        Ok(match j_max {
+            None => {
+                Shape::Trapezoid(TrapezoidalProfile::new(distance, MoveLimits { v_max, a_max })?)
+            }
+            Some(j_max) => {
+                Shape::SCurve(SCurveProfile::new(distance, SCurveLimits { v_max, a_max, j_max })?)
+            }
+        })
+    }
+
+    fn duration(&self) -> T {
+        match self {
+            Shape::Trapezoid(p) => p.duration(),
+            Shape::SCurve(p) => p.duration(),
+        }
+    }
+
+    #[inline(always)]
+    fn eval(&self, tau: T) -> (T, T, T) {
+        match self {
+            Shape::Trapezoid(p) => p.eval(tau),
+            Shape::SCurve(p) => p.eval(tau),
+        }
     }
 }
 
@@ -217,8 +291,8 @@ enum Gen<T> {
     Step { amplitude: T, time: T },
     Square { low: T, high: T, period: T },
     Sine { amplitude: T, w: T, phase: T, offset: T },
-    Move(TrapezoidalMove<T>),
-    PlannedSquare { low: T, high: T, half: T, profile: TrapezoidalProfile<T> },
+    Move { from: T, to: T, dir: T, start: T, shape: Shape<T> },
+    PlannedSquare { low: T, high: T, half: T, shape: Shape<T> },
 }
 
 /// A validated reference generator built from a [`ReferenceConfig`].
@@ -250,6 +324,10 @@ enum Gen<T> {
 ///   each move ends before the next edge (`T ≤ period/2`), hence O(1) evaluation: the
 ///   segment index is `floor(2t/period)` and the move is evaluated at `t − t_n`.
 ///   This is the realistic drive's version of the Fig. 3 wave (scenario `fig3-drive`).
+/// * **S-curve move / square** (`s_curve_move`, `s_curve_square`): the same with the
+///   jerk-limited seven-segment profile [`SCurveProfile`] (Biagiotti & Melchiorri 2008,
+///   §3.4) instead of the trapezoid: θ_d is C², θ̈_d continuous and piecewise linear with
+///   |jerk| ≤ `j_max`, so an acceleration feed-forward `Ĵ/K̂_t · θ̈_d` has no steps.
 ///
 /// A non-finite `t` returns the reference at `t = 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -281,26 +359,61 @@ impl<T: Real> ReferenceGenerator<T> {
                 offset: check::finite("offset", offset)?,
             },
             ReferenceConfig::Move { from, to, start, v_max, a_max } => {
-                Gen::Move(TrapezoidalMove::new(from, to, start, MoveLimits { v_max, a_max })?)
+                Self::planned_move(from, to, start, v_max, a_max, None)?
+            }
+            ReferenceConfig::SCurveMove { from, to, start, v_max, a_max, j_max } => {
+                Self::planned_move(from, to, start, v_max, a_max, Some(j_max))?
             }
             ReferenceConfig::PlannedSquare { low, high, period, v_max, a_max } => {
-                let low = check::finite("low", low)?;
-                let high = check::finite("high", high)?;
-                let period = check::positive("period", period)?;
-                let profile =
-                    TrapezoidalProfile::new((high - low).abs(), MoveLimits { v_max, a_max })?;
-                let half = period * T::lit(0.5);
-                if profile.duration() > half {
-                    return Err(ConfigError {
-                        field: "period",
-                        value: period.to_f64_lossy(),
-                        kind: ConfigErrorKind::Inconsistent("each planned move must end within period/2: raise v_max/a_max or the period"),
-                    });
-                }
-                Gen::PlannedSquare { low, high, half, profile }
+                Self::planned_square(low, high, period, v_max, a_max, None)?
+            }
+            ReferenceConfig::SCurveSquare { low, high, period, v_max, a_max, j_max } => {
+                Self::planned_square(low, high, period, v_max, a_max, Some(j_max))?
             }
         };
         Ok(Self { cfg, gen })
+    }
+
+    /// A move `from → to` from `start` (trapezoidal, or S-curve with `j_max`).
+    fn planned_move(
+        from: T,
+        to: T,
+        start: T,
+        v_max: T,
+        a_max: T,
+        j_max: Option<T>,
+    ) -> Result<Gen<T>, ConfigError> {
+        let from = check::finite("from", from)?;
+        let to = check::finite("to", to)?;
+        let start = check::finite("start", start)?;
+        let shape = Shape::new((to - from).abs(), v_max, a_max, j_max)?;
+        Ok(Gen::Move { from, to, dir: crate::sgn(to - from), start, shape })
+    }
+
+    /// A square wave with planned edges, each ending within `period/2`.
+    fn planned_square(
+        low: T,
+        high: T,
+        period: T,
+        v_max: T,
+        a_max: T,
+        j_max: Option<T>,
+    ) -> Result<Gen<T>, ConfigError> {
+        let low = check::finite("low", low)?;
+        let high = check::finite("high", high)?;
+        let period = check::positive("period", period)?;
+        let shape = Shape::new((high - low).abs(), v_max, a_max, j_max)?;
+        let half = period * T::lit(0.5);
+        if shape.duration() > half {
+            return Err(ConfigError {
+                field: "period",
+                value: period.to_f64_lossy(),
+                kind: ConfigErrorKind::Inconsistent(
+                    "each planned move must end within period/2: raise v_max/a_max or the period",
+                ),
+            });
+        }
+        Ok(Gen::PlannedSquare { low, high, half, shape })
     }
 
     /// The configuration.
@@ -334,19 +447,26 @@ impl<T: Real> ReferenceGenerator<T> {
                     alpha: -w * w * amplitude * s,
                 }
             }
-            Gen::Move(m) => m.at(t),
-            Gen::PlannedSquare { low, high, half, profile } => {
+            Gen::Move { from, to, dir, start, shape } => {
+                let tau = t - start;
+                if tau >= shape.duration() {
+                    Reference::hold(to)
+                } else {
+                    point(from, dir, shape.eval(tau))
+                }
+            }
+            Gen::PlannedSquare { low, high, half, shape } => {
                 let n = floor(t / half);
                 let tau = t - n * half;
                 // even segment: low → high; odd: high → low (n may be negative before t = 0).
                 let even = floor(n * T::lit(0.5)) * T::lit(2.0) == n;
-                let (from, dir) = if even {
-                    (low, crate::sgn(high - low))
+                let (from, to) = if even { (low, high) } else { (high, low) };
+                if tau >= shape.duration() {
+                    // Exactly the level, not `from ± d` rounded.
+                    Reference::hold(to)
                 } else {
-                    (high, crate::sgn(low - high))
-                };
-                let (s, v, a) = profile.eval(tau);
-                Reference { theta: from + dir * s, omega: dir * v, alpha: dir * a }
+                    point(from, crate::sgn(to - from), shape.eval(tau))
+                }
             }
         }
     }
@@ -476,6 +596,56 @@ mod tests {
             ((m.at(mid + h).theta - m.at(mid - h).theta) / (2.0 * h) - m.at(mid).omega).abs()
                 < 1e-4
         );
+    }
+
+    #[test]
+    fn s_curve_move_and_square_reach_the_levels_exactly() {
+        // d = 4, v = 40, a = 2000, j = 1e6: T = 4/40 + 40/2000 + 2000/1e6 = 0.122 s.
+        let m = gen(ReferenceConfig::SCurveMove {
+            from: 1.0,
+            to: -3.0,
+            start: 0.5,
+            v_max: 40.0,
+            a_max: 2000.0,
+            j_max: 1e6,
+        });
+        assert_eq!(m.at(0.5), Reference::hold(1.0));
+        assert_eq!(m.at(0.6221), Reference::hold(-3.0));
+        assert!(m.at(0.6).omega < 0.0 && m.at(0.6).omega >= -40.0);
+        assert!((m.at(0.561).theta + 1.0).abs() < 1e-9); // symmetric: half-way at T/2
+        let q = gen(ReferenceConfig::SCurveSquare {
+            low: 0.0,
+            high: 4.0,
+            period: 2.0,
+            v_max: 40.0,
+            a_max: 2000.0,
+            j_max: 1e6,
+        });
+        assert_eq!(q.at(0.0), Reference::hold(0.0));
+        assert_eq!(q.at(0.1221), Reference::hold(4.0));
+        assert_eq!(q.at(1.5), Reference::hold(0.0));
+        // Second edge, one jerk time in: a = −j·T_j = −2000 rad/s² exactly at T_j = 2 ms.
+        assert!((q.at(1.002).alpha + 2000.0).abs() < 1e-6);
+        // The acceleration is continuous (no step as in the trapezoid).
+        let h = 1e-7;
+        for t in [0.0005, 0.002, 0.02, 0.1, 0.12, 1.002, 1.1] {
+            assert!((q.at(t + h).alpha - q.at(t - h).alpha).abs() <= 1e6 * 2.0 * h * 1.001, "{t}");
+        }
+        let bad = |j_max: f64, period: f64| {
+            ReferenceGenerator::new(ReferenceConfig::SCurveSquare {
+                low: 0.0,
+                high: 4.0,
+                period,
+                v_max: 40.0,
+                a_max: 2000.0,
+                j_max,
+            })
+            .unwrap_err()
+            .field
+        };
+        assert_eq!(bad(0.0, 2.0), "j_max");
+        assert_eq!(bad(f64::NAN, 2.0), "j_max");
+        assert_eq!(bad(1e6, 0.2), "period"); // 0.122 s > period/2 = 0.1 s
     }
 
     #[test]

@@ -35,10 +35,10 @@
 #define PMSM_STW_WORDS 12
 
 // Words of [`PmsmPid`].
-#define PMSM_PID_WORDS 19
+#define PMSM_PID_WORDS 22
 
 // Words of [`PmsmCascade`].
-#define PMSM_CASCADE_WORDS 17
+#define PMSM_CASCADE_WORDS 19
 
 // Words of [`PmsmCurrent`].
 #define PMSM_CURRENT_WORDS 14

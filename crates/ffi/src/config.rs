@@ -472,6 +472,9 @@ impl CConfig for PmsmPidConfig {
             anti_windup: flag(self.anti_windup),
             limit: self.limit.into(),
             bounds: self.bounds.into(),
+            // Not in the C struct (its layout is kept): off, as in the paper.
+            accel_feedforward: None,
+            deadband: 0.0,
         })
     }
 }
@@ -503,6 +506,9 @@ impl CConfig for PmsmCascadeConfig {
             anti_windup: flag(self.anti_windup),
             limit: self.limit.into(),
             bounds: self.bounds.into(),
+            // Not in the C struct (its layout is kept): off, as in the paper.
+            accel_feedforward: None,
+            deadband: 0.0,
         })
     }
 }

@@ -182,9 +182,9 @@ pub const PMSM_SMC_WORDS: usize = 21;
 /// Words of [`PmsmStw`].
 pub const PMSM_STW_WORDS: usize = 12;
 /// Words of [`PmsmPid`].
-pub const PMSM_PID_WORDS: usize = 19;
+pub const PMSM_PID_WORDS: usize = 22;
 /// Words of [`PmsmCascade`].
-pub const PMSM_CASCADE_WORDS: usize = 17;
+pub const PMSM_CASCADE_WORDS: usize = 19;
 /// Words of [`PmsmCurrent`].
 pub const PMSM_CURRENT_WORDS: usize = 14;
 /// Words of [`PmsmEncoder`].
