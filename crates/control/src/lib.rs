@@ -48,6 +48,10 @@
 //! | — | encoder counter with wrap (`wrapping_sub` + sign extension) | [`Encoder`] |
 //! | Lorenz & Van Patten 1991 | 2nd-order tracking PLL `k_p = 2ω_o`, `k_i = ω_o²`; filtered difference | [`VelocityEstimator`], [`VelocityEstimatorConfig`] |
 //! | §5, Figs. 3–5; Biagiotti & Melchiorri 2008, §3.2 | step, square, sine, trapezoidal move, planner-shaped square | [`ReferenceGenerator`], [`ReferenceConfig`], [`TrapezoidalMove`] |
+//! | Biagiotti & Melchiorri 2008, §3.4 | jerk-limited (double S) move and square | [`SCurveProfile`], [`SCurveLimits`], [`ReferenceConfig::SCurveMove`], [`ReferenceConfig::SCurveSquare`] |
+//! | eq. 39's `Ĵ/K̂_t θ̈_d` term | acceleration feed-forward option of PID and cascade (the SMC laws have it in `u_eq`) | [`AccelFeedforward`], [`PidConfig::accel_feedforward`], [`CascadeConfig::accel_feedforward`] |
+//! | Armstrong-Hélouvry et al. 1994 (hunting) | position deadband of PID and cascade, integrator holds | [`PidConfig::deadband`], [`CascadeConfig::deadband`] |
+//! | Zhu & Howe 2000; Jahns & Soong 1996 | cogging torque `Σ A_k sin(k N_c θ + φ_k)`, `N_c = lcm(slots, 2P)`; anticogging table `−T_cog/K̂_t`, identified or from harmonics | [`cogging_torque`], [`cogging_periods`], [`CoggingHarmonic`], [`AnticoggingTable`], [`AnticoggingIdentifier`] |
 //! | ODrive error bits (spirit) | following error, overspeed, stale-measurement watchdog, latched | [`Supervisor`] |
 #![no_std]
 #![forbid(unsafe_code)]
@@ -72,6 +76,7 @@ extern crate std;
 // `pmsm_control::SlidingMode` is the only name (as in embedded-hal and idsp).
 
 mod cascade;
+mod cogging;
 mod drive;
 mod error;
 mod model;
@@ -86,6 +91,9 @@ mod supervisor;
 mod velocity;
 
 pub use cascade::{Cascade, CascadeConfig};
+pub use cogging::{
+    cogging_periods, cogging_torque, AnticoggingIdentifier, AnticoggingTable, CoggingHarmonic,
+};
 pub use drive::{
     bandwidth_gains, clarke, inverse_clarke, inverse_park, park, Abc, AlphaBeta, CurrentLoop,
     CurrentLoopConfig, VoltageCommand,

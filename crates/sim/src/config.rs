@@ -11,7 +11,9 @@ use crate::events::Event;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
-use pmsm_control::{CurrentLoopConfig, ReferenceConfig, SupervisorConfig, VelocityEstimatorConfig};
+use pmsm_control::{
+    CoggingHarmonic, CurrentLoopConfig, ReferenceConfig, SupervisorConfig, VelocityEstimatorConfig,
+};
 use serde::{Deserialize, Serialize};
 
 /// A complete scenario: plant, drive, sensors, reference, controllers, events, metrics.
@@ -29,6 +31,11 @@ pub struct SimConfig {
     pub motor: MotorParams,
     /// Friction law (default none).
     pub friction: Friction,
+    /// Cogging torque of the motor, TOML table `[cogging]`; absent = none (the paper's
+    /// motor).
+    pub cogging: Option<Cogging>,
+    /// The drive's anticogging table, TOML table `[anticogging]`; absent = none.
+    pub anticogging: Option<Anticogging>,
     /// Initial load torque.
     pub load: Load,
     /// Initial mechanical state.
@@ -68,6 +75,8 @@ impl Default for SimConfig {
             timing: Timing::default(),
             motor: MotorParams::table1(),
             friction: Friction::None,
+            cogging: None,
+            anticogging: None,
             load: Load::default(),
             initial: Initial::default(),
             current: CurrentMode::default(),
@@ -119,6 +128,85 @@ pub enum Integrator {
     /// without friction, where it is exact up to rounding and one step per sample: the fast
     /// choice for sweeps and tuning. `substeps` is ignored.
     Exact,
+}
+
+/// Cogging torque of the motor (not in the paper): `T_cog(θ) = Σ_k A_k sin(k N_c θ + φ_k)`
+/// with `N_c = lcm(slots, 2·motor.pole_pairs)` periods per mechanical revolution (Zhu & Howe
+/// 2000; see [`pmsm_control::CoggingHarmonic`]), added to the mechanical equation (eq. 7) in
+/// both current modes. TOML table `[cogging]`, e.g.
+/// `slots = 12`, `harmonics = [{ order = 1, amplitude = 0.05, phase = 0.0 }]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Cogging {
+    /// Stator slots Q_s (≥ 1). Default 12 (with P = 2: N_c = lcm(12, 4) = 12).
+    pub slots: u32,
+    /// The harmonics (order k ≥ 1, amplitude A_k in N·m, phase φ_k in rad). Default none.
+    pub harmonics: Vec<CoggingHarmonic<f64>>,
+}
+
+impl Default for Cogging {
+    fn default() -> Self {
+        Self { slots: 12, harmonics: Vec::new() }
+    }
+}
+
+/// The drive's anticogging table ([`pmsm_control::AnticoggingTable`], 256 points over one
+/// cogging period): `i_q* += −T̂_cog(θ_meas)/K̂_t` after the controller (before the supervisor
+/// and the current limit), indexed by the *measured* angle. The period comes from
+/// `[cogging]`, which must be present. TOML table `[anticogging]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Anticogging {
+    /// The drive's torque constant K̂_t, N·m/A (> 0). Default 0.6732 (Table 1).
+    pub kt: f64,
+    /// The harmonics the table is built from (the drive's knowledge of the motor). Default
+    /// absent: the plant's `[cogging]` harmonics (exact design data).
+    pub harmonics: Option<Vec<CoggingHarmonic<f64>>>,
+}
+
+impl Default for Anticogging {
+    fn default() -> Self {
+        Self { kt: 0.6732, harmonics: None }
+    }
+}
+
+/// Points of the drive's anticogging table over one cogging period.
+pub const ANTICOGGING_POINTS: usize = 256;
+
+impl SimConfig {
+    /// The plant's cogging model (`None` without `[cogging]` or for an invalid one, which
+    /// [`SimConfig::validate`] rejects).
+    pub fn cogging_model(&self) -> Option<crate::plant::CoggingModel> {
+        let c = self.cogging.as_ref()?;
+        let n_c = pmsm_control::cogging_periods(c.slots, self.motor.pole_pairs)?;
+        Some(crate::plant::CoggingModel { n_c: f64::from(n_c), harmonics: c.harmonics.clone() })
+    }
+
+    /// The drive's anticogging table, if configured; errors name `anticogging.*`.
+    pub fn anticogging_table(
+        &self,
+    ) -> Result<Option<pmsm_control::AnticoggingTable<f64, ANTICOGGING_POINTS>>, SimError> {
+        let Some(a) = &self.anticogging else { return Ok(None) };
+        let Some(c) = &self.cogging else {
+            return Err(SimError::invalid(
+                "anticogging",
+                "needs a [cogging] table (its slots and the motor's pole pairs set the table's period)",
+            ));
+        };
+        let n_c =
+            pmsm_control::cogging_periods(c.slots, self.motor.pole_pairs).ok_or_else(|| {
+                SimError::invalid("cogging.slots", "lcm(slots, 2·pole_pairs) overflows")
+            })?;
+        let harmonics = a.harmonics.as_ref().unwrap_or(&c.harmonics);
+        let prefix = if a.harmonics.is_some() { "anticogging" } else { "cogging" };
+        for (i, h) in harmonics.iter().enumerate() {
+            h.validate()
+                .map_err(|e| SimError::from_control(&format!("{prefix}.harmonics[{i}]"), e))?;
+        }
+        pmsm_control::AnticoggingTable::from_harmonics(n_c, harmonics, a.kt)
+            .map(Some)
+            .map_err(|e| SimError::from_control("anticogging", e))
+    }
 }
 
 /// Initial load. TOML table `[load]`.
@@ -298,14 +386,16 @@ impl SimConfig {
         self.motor.validate("motor")?;
         if t.integrator == Integrator::Exact
             && !(matches!(self.current, CurrentMode::Ideal(_))
-                && matches!(self.friction, Friction::None))
+                && matches!(self.friction, Friction::None)
+                && self.cogging.is_none())
         {
             return Err(SimError::invalid(
                 "timing.integrator",
-                "\"exact\" needs current.kind = \"ideal\" and friction.kind = \"none\" \
-                 (the mechanics must be linear); use \"rk4\"",
+                "\"exact\" needs current.kind = \"ideal\", friction.kind = \"none\" and no \
+                 [cogging] (the mechanics must be linear); use \"rk4\"",
             ));
         }
+        self.validate_cogging()?;
         let h = t.ts / t.substeps as f64;
         self.friction.validate("friction", h, self.motor.j)?;
         check::finite("load.torque", self.load.torque)?;
@@ -332,6 +422,26 @@ impl SimConfig {
             return Err(SimError::invalid("output.decimation", "must be an integer >= 1, got 0"));
         }
         Ok(())
+    }
+
+    /// `[cogging]` and `[anticogging]`: slots, harmonics, the table.
+    fn validate_cogging(&self) -> Result<(), SimError> {
+        if let Some(c) = &self.cogging {
+            if c.slots == 0 {
+                return Err(SimError::invalid("cogging.slots", "must be an integer >= 1, got 0"));
+            }
+            if pmsm_control::cogging_periods(c.slots, self.motor.pole_pairs).is_none() {
+                return Err(SimError::invalid(
+                    "cogging.slots",
+                    "lcm(slots, 2·motor.pole_pairs) overflows a 32-bit integer",
+                ));
+            }
+            for (i, h) in c.harmonics.iter().enumerate() {
+                h.validate()
+                    .map_err(|e| SimError::from_control(&format!("cogging.harmonics[{i}]"), e))?;
+            }
+        }
+        self.anticogging_table().map(|_| ())
     }
 
     /// `[timing]`: the sample period, the substeps and the duration.

@@ -15,6 +15,8 @@
 //!
 //! ## Modes
 //!
+//! * **Cogging and anticogging** (`[cogging]`, `[anticogging]`, off by default): the
+//!   motor's cogging torque in the mechanical equation and the drive's compensation table.
 //! * **Paper mode** (`current.kind = "ideal"`, default): the paper's §5 simulation, an ideal
 //!   current source `i_q = i_q*`, `T_e = K_t i_q`, plant state (θ, ω).
 //! * **Drive mode** (`current.kind = "dq"`): the dq electrical dynamics (eqs. 1–2) driven by
@@ -77,8 +79,8 @@ pub mod stepper;
 pub mod trace;
 
 pub use config::{
-    CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Integrator, Load, Noise, Output,
-    RunawayLimits, Sensors, SimConfig, Timing,
+    Anticogging, Cogging, CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Integrator,
+    Load, Noise, Output, RunawayLimits, Sensors, SimConfig, Timing, ANTICOGGING_POINTS,
 };
 pub use controller::{file_stem, AnyController, ControllerConfig, ControllerLaw};
 pub use error::SimError;
@@ -86,7 +88,7 @@ pub use events::{Action, Event, Param};
 pub use friction::{Friction, StickSlip, Stribeck};
 pub use metrics::{EventMetrics, Metrics, MetricsConfig, MetricsSink, StepMetrics};
 pub use motor::MotorParams;
-pub use plant::{rk4, DqPlant, DqState, PlantParams, Zoh};
+pub use plant::{rk4, CoggingModel, DqPlant, DqState, PlantParams, Zoh};
 pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};
 pub use stepper::{CommandOverride, StepInput, Stepper};

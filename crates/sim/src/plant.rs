@@ -8,9 +8,12 @@
 //! L_q di_q/dt = u_q − R i_q − ω_e (L_d i_d + λ_af)      eqs. 1, 3, 4     ω_e = P ω   (eq. 5)
 //! L_d di_d/dt = u_d − R i_d + ω_e L_q i_q               eqs. 2, 3
 //! T_e = (3P/2) [λ_af i_q + (L_d − L_q) i_d i_q]          eq. 6
-//! J dω/dt = T_e − B ω − T_L − T_f(ω)                     eq. 7 (+ friction, eq. 12 / SPEC §1)
+//! J dω/dt = T_e − B ω − T_L − T_f(ω) + T_cog(θ)          eq. 7 (+ friction, eq. 12 / SPEC §1, + cogging)
 //! dθ/dt = ω                                              eq. 9
 //! ```
+//!
+//! `T_cog(θ) = Σ_k A_k sin(k N_c θ + φ_k)` is the optional cogging torque ([`CoggingModel`],
+//! [`pmsm_control::CoggingHarmonic`]; not in the paper), in both current modes.
 //!
 //! In the **ideal** current mode (the paper's §5 simulation, eqs. 8, 10, 11) the currents
 //! are not states: `i_d = 0`, `i_q = i_q*` and `T_e = K_t i_q` with `K_t = (3P/2) λ_af`.
@@ -21,7 +24,26 @@
 
 use crate::friction::Friction;
 use crate::motor::MotorParams;
-use pmsm_control::Dq;
+use pmsm_control::{cogging_torque, CoggingHarmonic, Dq};
+
+/// The plant's cogging torque `T_cog(θ) = Σ_k A_k sin(k N_c θ + φ_k)`, N·m, with
+/// `N_c = lcm(slots, 2P)` periods per mechanical revolution (see
+/// [`pmsm_control::CoggingHarmonic`] for the model and its sources).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoggingModel {
+    /// `N_c`, periods per revolution.
+    pub n_c: f64,
+    /// The harmonics.
+    pub harmonics: Vec<CoggingHarmonic<f64>>,
+}
+
+impl CoggingModel {
+    /// `T_cog(θ)`, N·m, at mechanical angle `theta` (rad).
+    #[inline(always)]
+    pub fn torque(&self, theta: f64) -> f64 {
+        cogging_torque(self.n_c, &self.harmonics, theta)
+    }
+}
 
 /// The plant's true parameters at the current instant (events change them).
 #[derive(Clone, Debug, PartialEq)]
@@ -44,6 +66,8 @@ pub struct PlantParams {
     pub load_torque: f64,
     /// Friction law T_f(ω).
     pub friction: Friction,
+    /// Cogging torque T_cog(θ) (`None`: none, the paper's motor).
+    pub cogging: Option<CoggingModel>,
 }
 
 impl PlantParams {
@@ -59,7 +83,23 @@ impl PlantParams {
             b: motor.b,
             load_torque,
             friction,
+            cogging: None,
         }
+    }
+
+    /// Cogging torque at mechanical angle `theta` (rad), N·m (0 without cogging).
+    #[inline(always)]
+    pub fn cogging_torque(&self, theta: f64) -> f64 {
+        match &self.cogging {
+            Some(c) => c.torque(theta),
+            None => 0.0,
+        }
+    }
+
+    /// True when the mechanics are linear (no friction law, no cogging): the fast paths.
+    #[inline(always)]
+    fn is_linear(&self) -> bool {
+        matches!(self.friction, Friction::None) && self.cogging.is_none()
     }
 
     /// K_t = (3P/2) λ_af, N·m/A (eq. 8).
@@ -80,10 +120,12 @@ impl PlantParams {
         te - self.b * omega - self.load_torque
     }
 
-    /// dω/dt, rad/s² (eq. 7 with friction): `(T_a − T_f(ω, T_a)) / J`.
+    /// dω/dt, rad/s² (eq. 7 with friction), at an angle where the cogging torque is 0:
+    /// `(T_a − T_f(ω, T_a)) / J`. [`Self::ideal_rhs`] and [`Self::dq_rhs`] include cogging.
     #[inline(always)]
     pub fn accel(&self, te: f64, omega: f64) -> f64 {
-        self.accel_with(&self.coeffs(), te, omega)
+        let ta = self.applied_torque(te, omega);
+        (ta - self.friction.torque(omega, ta)) / self.j
     }
 
     /// The reciprocals the right-hand sides use, computed once per integration call (the
@@ -93,13 +135,15 @@ impl PlantParams {
         Coeffs { inv_j: 1.0 / self.j, inv_ld: 1.0 / self.ld, inv_lq: 1.0 / self.lq }
     }
 
+    /// dω/dt with friction and cogging: `T_a = T_e − Bω − T_L + T_cog(θ)`,
+    /// `(T_a − T_f(ω, T_a)) / J` (the stick–slip friction balances cogging too).
     #[inline(always)]
-    fn accel_with(&self, c: &Coeffs, te: f64, omega: f64) -> f64 {
-        let ta = self.applied_torque(te, omega);
+    fn accel_with(&self, c: &Coeffs, te: f64, theta: f64, omega: f64) -> f64 {
+        let ta = self.applied_torque(te, omega) + self.cogging_torque(theta);
         (ta - self.friction.torque(omega, ta)) * c.inv_j
     }
 
-    /// [`Self::dq_rhs_with`] for `Friction::None` (the caller has checked).
+    /// [`Self::dq_rhs_with`] for `Friction::None` without cogging (the caller has checked).
     #[inline(always)]
     fn dq_rhs_frictionless(&self, c: &Coeffs, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
         self.dq_rhs_gen(c, x, u, |te, omega| self.applied_torque(te, omega) * c.inv_j)
@@ -107,7 +151,7 @@ impl PlantParams {
 
     #[inline(always)]
     fn dq_rhs_with(&self, c: &Coeffs, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
-        self.dq_rhs_gen(c, x, u, |te, omega| self.accel_with(c, te, omega))
+        self.dq_rhs_gen(c, x, u, |te, omega| self.accel_with(c, te, x[0], omega))
     }
 
     /// Eqs. 1–2 (electrical) and 7, 9 (mechanical) with `accel(T_e, ω)` = dω/dt.
@@ -126,11 +170,11 @@ impl PlantParams {
         [omega, accel(self.torque(id, iq), omega), did, diq]
     }
 
-    /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction):
-    /// state `[θ, ω]`, input i_q (A), `T_e = K_t i_q`.
+    /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction +
+    /// cogging): state `[θ, ω]`, input i_q (A), `T_e = K_t i_q`.
     #[inline(always)]
     pub fn ideal_rhs(&self, x: &[f64; 2], iq: f64) -> [f64; 2] {
-        [x[1], self.accel(self.kt() * iq, x[1])]
+        [x[1], self.accel_with(&self.coeffs(), self.kt() * iq, x[0], x[1])]
     }
 
     /// Right-hand side of the full state equations (eqs. 1–9 + friction):
@@ -141,11 +185,13 @@ impl PlantParams {
     }
 
     /// Applies the stick–slip holding rule after a substep (see [`Friction::stuck`]):
-    /// sets `*omega = 0` when the rotor sticks. `te` is the torque at the end of the step.
+    /// sets `*omega = 0` when the rotor sticks. `te` is the torque and `theta` the angle at
+    /// the end of the step.
     #[inline(always)]
-    fn hold(&self, omega_old: f64, omega: &mut f64, te: f64, h: f64) {
+    fn hold(&self, theta: f64, omega_old: f64, omega: &mut f64, te: f64, h: f64) {
+        let at_rest = self.applied_torque(te, 0.0) + self.cogging_torque(theta);
         if self.friction.is_stick_slip()
-            && self.friction.stuck(omega_old, *omega, self.applied_torque(te, 0.0), h, self.j)
+            && self.friction.stuck(omega_old, *omega, at_rest, h, self.j)
         {
             *omega = 0.0;
         }
@@ -156,13 +202,14 @@ impl PlantParams {
     pub fn step_ideal(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
         // Dispatch on the friction model once, outside the substep loop, so that the
         // frictionless loop is compiled (and inlined into the run loop) without it.
-        match &self.friction {
-            Friction::None => self.step_ideal_frictionless(x, iq, h, n),
-            _ => self.step_ideal_friction(x, iq, h, n),
+        if self.is_linear() {
+            self.step_ideal_frictionless(x, iq, h, n)
+        } else {
+            self.step_ideal_friction(x, iq, h, n)
         }
     }
 
-    /// [`Self::step_ideal`] without friction. Eq. 11 with i_q held is ω̇ = f − a·ω with
+    /// [`Self::step_ideal`] without friction or cogging. Eq. 11 with i_q held is ω̇ = f − a·ω with
     /// a = B/J and f = (K_t i_q − T_L)/J, both constant over the call: they are computed
     /// once (per sample), so each RK4 stage is one multiply and one subtract on the
     /// dependency chain (the arithmetic of the project's floor, `shared/perf/fused_fig3.rs`).
@@ -177,16 +224,16 @@ impl PlantParams {
         }
     }
 
-    /// [`Self::step_ideal`] with friction (kept out of line: the run loop inlines only the
-    /// frictionless dispatch).
+    /// [`Self::step_ideal`] with friction or cogging (kept out of line: the run loop inlines
+    /// only the linear dispatch).
     #[inline(never)]
     fn step_ideal_friction(&self, x: &mut [f64; 2], iq: f64, h: f64, n: u32) {
         let c = self.coeffs();
         let te = self.kt() * iq;
         for _ in 0..n {
             let w0 = x[1];
-            *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[1])]);
-            self.hold(w0, &mut x[1], te, h);
+            *x = rk4(x, h, |y| [y[1], self.accel_with(&c, te, y[0], y[1])]);
+            self.hold(x[0], w0, &mut x[1], te, h);
         }
     }
 
@@ -223,19 +270,16 @@ impl PlantParams {
     pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
         let c = self.coeffs();
         // As in `step_ideal`: one friction dispatch per call, not per RK4 stage.
-        match &self.friction {
-            Friction::None => {
-                for _ in 0..n {
-                    *x = rk4(x, h, |y| self.dq_rhs_frictionless(&c, y, u));
-                }
+        if self.is_linear() {
+            for _ in 0..n {
+                *x = rk4(x, h, |y| self.dq_rhs_frictionless(&c, y, u));
             }
-            _ => {
-                for _ in 0..n {
-                    let w0 = x[1];
-                    *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
-                    let te = self.torque(x[2], x[3]);
-                    self.hold(w0, &mut x[1], te, h);
-                }
+        } else {
+            for _ in 0..n {
+                let w0 = x[1];
+                *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
+                let te = self.torque(x[2], x[3]);
+                self.hold(x[0], w0, &mut x[1], te, h);
             }
         }
     }

@@ -10,7 +10,8 @@
 //! 2. sample the plant through the sensors → measurement (θ, ω, and in dq mode i_d, i_q);
 //! 3. evaluate the reference θ_d(t), θ̇_d(t), θ̈_d(t) (or take [`StepInput::reference`]);
 //! 4. the controller computes i_q* ([`StepInput::command`] may replace it or add to it);
-//!    the supervisor, if any, gates it; the drive's current limit clips it;
+//!    the drive's anticogging table, if any, adds `−T̂_cog(θ_meas)/K̂_t`; the supervisor,
+//!    if any, gates it; the drive's current limit clips it;
 //! 5. the row is handed to the sink (plant state at t, the command as sent to the current
 //!    source or current loop after both limits, [`Row::iq_ref`]); if the controller raised
 //!    a fault at this sample the step stops here with [`SimError::ControllerFault`] at t
@@ -26,6 +27,7 @@
 //!
 //! After an error the stepper is halted: every later [`Stepper::step`] returns that error.
 
+use crate::config::ANTICOGGING_POINTS;
 use crate::config::{CurrentMode, Integrator, RunawayLimits};
 use crate::error::SimError;
 use crate::plant::{DqState, PlantParams, Zoh};
@@ -33,8 +35,8 @@ use crate::run::{ReferenceSource, Simulation};
 use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use pmsm_control::{
-    clamp_or, Command, CurrentLoop, Dq, Fault, Measurement, PositionController, Reference,
-    ReferenceGenerator, Supervisor, Telemetry,
+    clamp_or, AnticoggingTable, Command, CurrentLoop, Dq, Fault, Measurement, PositionController,
+    Reference, ReferenceGenerator, Supervisor, Telemetry,
 };
 use std::borrow::Cow;
 
@@ -110,6 +112,8 @@ pub struct Stepper<'a, C, R = ReferenceGenerator<f64>> {
     p: PlantParams,
     sensors: SensorState,
     supervisor: Option<Supervisor<f64>>,
+    /// The drive's anticogging table.
+    anticogging: Option<AnticoggingTable<f64, ANTICOGGING_POINTS>>,
     mode: ModeState,
     /// Index of the next event of the schedule to apply.
     next_event: usize,
@@ -152,7 +156,9 @@ where
     fn from_cow(sim: Cow<'a, Simulation>, controller: C, reference: R) -> Result<Self, SimError> {
         let cfg = sim.config();
         let ts = cfg.timing.ts;
-        let p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        let mut p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        p.cogging = cfg.cogging_model();
+        let anticogging = cfg.anticogging_table()?;
         let sensors = SensorState::new(&cfg.sensors, &cfg.noise, ts)?;
         let nsub = cfg.timing.substeps;
         let supervisor = match cfg.supervisor {
@@ -190,6 +196,7 @@ where
             p,
             sensors,
             supervisor,
+            anticogging,
             mode,
             next_event: 0,
             k: 0,
@@ -319,6 +326,7 @@ where
                 };
                 let meas = Measurement { theta: theta_m, omega: omega_m, currents: None };
                 let cmd = overridden(self.controller.update(&r, &meas), input.command);
+                let cmd = anticog(&self.anticogging, theta_m, cmd);
                 let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
                 let sent = Sent::new(&cmd, self.imax);
                 let iq = sent.iq_ref;
@@ -349,6 +357,7 @@ where
                 };
                 let meas = Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) };
                 let cmd = overridden(self.controller.update(&r, &meas), input.command);
+                let cmd = anticog(&self.anticogging, theta_m, cmd);
                 let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
                 let sent = Sent::new(&cmd, self.imax);
                 let i_ref = Dq { d: 0.0, q: sent.iq_ref };
@@ -386,6 +395,22 @@ fn overridden(mut cmd: Command<f64>, o: CommandOverride) -> Command<f64> {
             cmd.saturated = false;
         }
         CommandOverride::Add(v) => cmd.iq_ref += v,
+    }
+    cmd
+}
+
+/// The command with the drive's anticogging current `i_ac(θ_meas)` added (not to a
+/// faulted, safe command).
+#[inline(always)]
+fn anticog(
+    table: &Option<AnticoggingTable<f64, ANTICOGGING_POINTS>>,
+    theta_m: f64,
+    mut cmd: Command<f64>,
+) -> Command<f64> {
+    if let Some(t) = table {
+        if cmd.fault.is_none() {
+            cmd.iq_ref += t.current(theta_m);
+        }
     }
     cmd
 }

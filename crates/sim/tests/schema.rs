@@ -49,6 +49,13 @@ fn unknown_keys_are_rejected_everywhere() {
         ("[[events]]\ntime = 1.0\naction = { kind = \"set\", param = \"j\", value = 1.0, extra = 2 }\n", "events"),
         ("[[events]]\ntime = 1.0\naction = { kind = \"set\", param = \"mass\", value = 1.0 }\n", "param"),
         ("[metrics]\nbandd = 0.1\n", "metrics"),
+        ("[cogging]\nslot = 12\n", "cogging"),
+        ("[cogging]\nharmonics = [{ order = 1, amplitude = 0.1, phase = 0.0, k = 2 }]\n", "cogging harmonic"),
+        ("[cogging]\nharmonics = [{ order = 1, amplitude = 0.1 }]\n", "cogging harmonic without phase"),
+        ("[anticogging]\nk_t = 0.6\n", "anticogging"),
+        ("[[controllers]]\nkind = \"pid\"\naccel_feedforward = { j = 1.0, kt = 1.0, b = 0.0 }\n", "accel_feedforward"),
+        ("[[controllers]]\nkind = \"cascade\"\ndead_band = 0.1\n", "cascade"),
+        ("[reference]\nkind = \"s_curve_move\"\nfrom = 0.0\nto = 1.0\nstart = 0.0\nv_max = 1.0\na_max = 1.0\n", "s_curve_move without j_max"),
     ];
     for (src, what) in cases {
         assert!(toml::from_str::<SimConfig>(src).is_err(), "{what}: `{src}` was accepted");
@@ -106,4 +113,27 @@ fn validation_errors_name_the_key_path() {
     assert_eq!(path_of("[metrics]\nhp_cutoff = 6000.0\n"), "metrics.hp_cutoff");
     assert_eq!(path_of("[output]\ndecimation = 0\n"), "output.decimation");
     assert_eq!(path_of("[limits]\nomega = nan\n"), "limits.omega");
+    assert_eq!(path_of("[cogging]\nslots = 0\n"), "cogging.slots");
+    let cog = "[cogging]\nharmonics = [{ order = 1, amplitude = 0.1, phase = 0.0 }, { order = 0, amplitude = 0.1, phase = 0.0 }]\n";
+    assert_eq!(path_of(cog), "cogging.harmonics[1].order");
+    let cog = "[cogging]\nharmonics = [{ order = 1, amplitude = inf, phase = 0.0 }]\n";
+    assert_eq!(path_of(cog), "cogging.harmonics[0].amplitude");
+    assert_eq!(path_of("[anticogging]\n"), "anticogging");
+    assert_eq!(path_of("[cogging]\n[anticogging]\nkt = 0.0\n"), "anticogging.kt");
+    let anti = "[cogging]\n[anticogging]\nharmonics = [{ order = 2, amplitude = 0.1, phase = nan }]\n";
+    assert_eq!(path_of(anti), "anticogging.harmonics[0].phase");
+    assert_eq!(
+        path_of("[timing]\nintegrator = \"exact\"\n[cogging]\n"),
+        "timing.integrator"
+    );
+    assert_eq!(
+        path_of("[[controllers]]\nkind = \"pid\"\ndeadband = -1.0\n"),
+        "controllers[0].deadband"
+    );
+    assert_eq!(
+        path_of("[[controllers]]\nkind = \"cascade\"\naccel_feedforward = { j = 1e-3, kt = 0.0 }\n"),
+        "controllers[0].accel_feedforward.kt"
+    );
+    let r = "[reference]\nkind = \"s_curve_square\"\nlow = 0.0\nhigh = 4.0\nperiod = 2.0\nv_max = 40.0\na_max = 2000.0\nj_max = 0.0\n";
+    assert_eq!(path_of(r), "reference.j_max");
 }
