@@ -162,11 +162,16 @@ pub struct Anticogging {
     /// The harmonics the table is built from (the drive's knowledge of the motor). Default
     /// absent: the plant's `[cogging]` harmonics (exact design data).
     pub harmonics: Option<Vec<CoggingHarmonic<f64>>>,
+    /// Or the table itself: [`ANTICOGGING_POINTS`] currents (A) at `θ_i = i·2π/(N_c·256)`,
+    /// e.g. identified from a slow constant-speed run with
+    /// [`pmsm_control::AnticoggingIdentifier`]. Exclusive with `harmonics`; `kt` is then
+    /// unused.
+    pub table: Option<Vec<f64>>,
 }
 
 impl Default for Anticogging {
     fn default() -> Self {
-        Self { kt: 0.6732, harmonics: None }
+        Self { kt: 0.6732, harmonics: None, table: None }
     }
 }
 
@@ -197,6 +202,23 @@ impl SimConfig {
             pmsm_control::cogging_periods(c.slots, self.motor.pole_pairs).ok_or_else(|| {
                 SimError::invalid("cogging.slots", "lcm(slots, 2·pole_pairs) overflows")
             })?;
+        if let Some(t) = &a.table {
+            if a.harmonics.is_some() {
+                return Err(SimError::invalid(
+                    "anticogging.table",
+                    "give either `table` or `harmonics`, not both",
+                ));
+            }
+            let values: [f64; ANTICOGGING_POINTS] = t.as_slice().try_into().map_err(|_| {
+                SimError::invalid(
+                    "anticogging.table",
+                    format!("must have {ANTICOGGING_POINTS} values, got {}", t.len()),
+                )
+            })?;
+            return pmsm_control::AnticoggingTable::from_values(n_c, values)
+                .map(Some)
+                .map_err(|e| SimError::invalid("anticogging.table", e.to_string()));
+        }
         let harmonics = a.harmonics.as_ref().unwrap_or(&c.harmonics);
         let prefix = if a.harmonics.is_some() { "anticogging" } else { "cogging" };
         for (i, h) in harmonics.iter().enumerate() {

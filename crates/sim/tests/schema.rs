@@ -120,18 +120,24 @@ fn validation_errors_name_the_key_path() {
     assert_eq!(path_of(cog), "cogging.harmonics[0].amplitude");
     assert_eq!(path_of("[anticogging]\n"), "anticogging");
     assert_eq!(path_of("[cogging]\n[anticogging]\nkt = 0.0\n"), "anticogging.kt");
-    let anti = "[cogging]\n[anticogging]\nharmonics = [{ order = 2, amplitude = 0.1, phase = nan }]\n";
+    let anti =
+        "[cogging]\n[anticogging]\nharmonics = [{ order = 2, amplitude = 0.1, phase = nan }]\n";
     assert_eq!(path_of(anti), "anticogging.harmonics[0].phase");
-    assert_eq!(
-        path_of("[timing]\nintegrator = \"exact\"\n[cogging]\n"),
-        "timing.integrator"
-    );
+    assert_eq!(path_of("[cogging]\n[anticogging]\ntable = [0.0, 1.0]\n"), "anticogging.table");
+    let table = format!("[cogging]\n[anticogging]\ntable = [nan{}]\n", ", 0.0".repeat(255));
+    assert_eq!(path_of(&table), "anticogging.table");
+    let table =
+        format!("[cogging]\n[anticogging]\nharmonics = []\ntable = [0.0{}]\n", ", 0.0".repeat(255));
+    assert_eq!(path_of(&table), "anticogging.table");
+    assert_eq!(path_of("[timing]\nintegrator = \"exact\"\n[cogging]\n"), "timing.integrator");
     assert_eq!(
         path_of("[[controllers]]\nkind = \"pid\"\ndeadband = -1.0\n"),
         "controllers[0].deadband"
     );
     assert_eq!(
-        path_of("[[controllers]]\nkind = \"cascade\"\naccel_feedforward = { j = 1e-3, kt = 0.0 }\n"),
+        path_of(
+            "[[controllers]]\nkind = \"cascade\"\naccel_feedforward = { j = 1e-3, kt = 0.0 }\n"
+        ),
         "controllers[0].accel_feedforward.kt"
     );
     let r = "[reference]\nkind = \"s_curve_square\"\nlow = 0.0\nhigh = 4.0\nperiod = 2.0\nv_max = 40.0\na_max = 2000.0\nj_max = 0.0\n";
