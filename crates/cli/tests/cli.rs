@@ -145,7 +145,7 @@ fn usage_errors_exit_2() {
 fn scenario_list_names_every_builtin() {
     let out = pmsm().args(["scenario", "list"]).assert().success().get_output().stdout.clone();
     let text = String::from_utf8(out).unwrap();
-    for name in ["fig3", "fig4", "fig5", "fig6", "fig3-drive"] {
+    for name in ["fig3", "fig4", "fig5", "fig6", "fig3-drive", "scurve-cogging"] {
         assert!(
             text.lines().any(|l| l.starts_with(&format!("{name} "))),
             "{name} not listed:\n{text}"
@@ -155,7 +155,7 @@ fn scenario_list_names_every_builtin() {
 
 #[test]
 fn scenario_show_round_trips_through_validate_and_run_for_every_builtin() {
-    for name in ["fig3", "fig4", "fig5", "fig6", "fig3-drive"] {
+    for name in ["fig3", "fig4", "fig5", "fig6", "fig3-drive", "scurve-cogging"] {
         let out =
             pmsm().args(["scenario", "show", name]).assert().success().get_output().stdout.clone();
         let text = String::from_utf8(out).unwrap();
