@@ -83,7 +83,7 @@ impl<T: Real> Default for CascadeConfig<T> {
 /// block's offset, so anti-windup sees the total); `deadband = δ` replaces the position
 /// error by 0 for `|e| ≤ δ` in `ω* = K_pθ e_δ (+ θ̇_d)`. At rest in the band `ω* = 0`, the
 /// speed error is `−ω = 0` and the speed integrator **holds** the torque it has (the same
-/// choice and reasons as [`Pid`]'s deadband).
+/// choice and reasons as [`Pid`](crate::Pid)'s deadband).
 #[derive(Clone, Copy, Debug)]
 pub struct Cascade<T> {
     cfg: CascadeConfig<T>,

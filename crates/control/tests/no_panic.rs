@@ -97,6 +97,12 @@ fn reference_f32(g: &ReferenceGenerator<f32>, t: f32) -> Reference<f32> {
     g.at(t)
 }
 
+#[no_panic]
+#[inline(never)]
+fn anticogging_f32(t: &pmsm_control::AnticoggingTable<f32, 256>, theta: f32) -> f32 {
+    t.current(theta)
+}
+
 fn implicit<T: pmsm_control::Real>(q: T) -> pmsm_control::SlidingModeConfig<T> {
     pmsm_control::SlidingModeConfig {
         switching: pmsm_control::Switching::Implicit { q },
@@ -147,6 +153,20 @@ fn update_paths_link_without_panic_paths() {
     assert_eq!(g.iq_ref, 0.0);
     let gen = ReferenceGenerator::new(ReferenceConfig::default()).unwrap();
     assert!(reference_f32(&gen, 0.7).theta.is_finite());
+    let s_curve = ReferenceConfig::SCurveSquare {
+        low: 0.0,
+        high: 4.0,
+        period: 2.0,
+        v_max: 40.0,
+        a_max: 2000.0,
+        j_max: 2e5,
+    };
+    let gen = ReferenceGenerator::new(s_curve).unwrap();
+    assert!(reference_f32(&gen, 1.05).alpha.is_finite());
+    let h = [CoggingHarmonic { order: 1, amplitude: 0.05, phase: 0.0 }];
+    let table = AnticoggingTable::<f32, 256>::from_harmonics(12, &h, 0.6732).unwrap();
+    assert!(anticogging_f32(&table, std::hint::black_box(1.3)).is_finite());
+    assert_eq!(anticogging_f32(&table, std::hint::black_box(f32::NAN)), 0.0);
 }
 
 #[no_panic]
