@@ -109,6 +109,43 @@ mod tests {
     }
 
     #[test]
+    fn servo_feature_errors_are_located_at_their_line() {
+        // scurve-cogging: a bad jerk limit, a bad cogging harmonic, an unknown controller
+        // key and a bad deadband, each named by path and found at its line.
+        let b = crate::builtin::builtin(Kind::Scenario, "scurve-cogging").unwrap();
+        // (text, its replacement, the path named, a text found only on the bad line).
+        let cases = [
+            ("j_max = 2e5", "j_max = -1.0", "reference.j_max", "j_max = -1.0"),
+            (
+                "{ order = 2, amplitude = 0.02, phase = 0.7 }",
+                "{ order = 0, amplitude = 0.02, phase = 0.7 }",
+                "cogging.harmonics[1].order",
+                "order = 0",
+            ),
+            (
+                "deadband = 2e-3    # rad",
+                "deadbnd = 2e-3    # rad",
+                "controllers[1].deadbnd",
+                "deadbnd",
+            ),
+            (
+                "kt = 0.6732 }\ndeadband = 2e-3\n",
+                "kt = 0.6732 }\ndeadband = -2e-3\n",
+                "controllers[2].deadband",
+                "deadband = -2e-3",
+            ),
+            ("kt = 0.6732\n\n[current]", "kt = 0.0\n\n[current]", "anticogging.kt", "kt = 0.0"),
+        ];
+        for (from, to, path, marker) in cases {
+            assert!(b.text.contains(from), "{from}");
+            let text = b.text.replacen(from, to, 1);
+            let line = text.lines().position(|l| l.contains(marker)).map(|i| i as u32 + 1);
+            let e = load("s.toml", &text, &[]).unwrap_err();
+            assert_eq!((e.path.as_str(), e.line), (path, line), "{e}");
+        }
+    }
+
+    #[test]
     fn empty_and_controllerless_files_are_rejected() {
         let e = load("e.toml", " \n", &[]).unwrap_err();
         assert!(e.message.contains("empty"), "{e}");
