@@ -228,6 +228,9 @@ mod tests {
         assert_eq!(e.field, "accel_feedforward.kt");
         let e = AccelFeedforward { j: 1e30_f32, kt: 1e-30 }.gain().unwrap_err();
         assert_eq!(e.field, "accel_feedforward.j");
+        // Ĵ/K̂t underflows to 0 (f32): refused, not a silent "off".
+        let e = AccelFeedforward { j: 1e-30_f32, kt: 1e30 }.gain().unwrap_err();
+        assert_eq!(e.field, "accel_feedforward.j");
         assert_eq!(deadband(0.01_f64, 0.01), 0.0);
         assert_eq!(deadband(-0.01_f64, 0.01), 0.0);
         assert_eq!(deadband(0.0101_f64, 0.01), 0.0101);
