@@ -138,6 +138,10 @@ pub struct RunArgs {
     /// by itself once the run takes longer than 2 s).
     #[arg(long)]
     pub progress: bool,
+    /// Precision of the CSV values: `f32` (≤ 9 significant digits, the default) or `f64`
+    /// (shortest round-trip of the exact values, ≤ 17 digits, about twice the size).
+    #[arg(long, value_enum, default_value = "f32")]
+    pub precision: crate::csv::Precision,
 }
 
 /// The work limit of `run` and `validate`.

@@ -6,6 +6,7 @@ use std::path::Path;
 use serde_json::{Map, Value};
 
 use crate::cli::{RunArgs, ScenarioAction, ValidateArgs};
+use crate::csv::Precision;
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun};
 use crate::scenario::{check_first_sample, check_work, load_builtin, load_file, work};
@@ -145,20 +146,22 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let title = if head.is_empty() { cfg.name.clone() } else { head.to_string() };
     let run = simulate(&loaded, &id, &title, Some(args.progress))?;
     // Nothing is written before the whole run succeeded.
-    write_run_outputs(&args.out, &args.scenario, &run, Vec::new(), &[])
+    write_run_outputs(&args.out, &args.scenario, &run, args.precision, Vec::new(), &[])
 }
 
 /// Writes what `pmsm run` writes (traces, plots, metrics.json, summary.md, printed), with
-/// `extra` sections after the metrics and `files` (name, text) beside them (`pmsm pil`).
+/// traces at `precision`, `extra` sections after the metrics and `files` (name, text)
+/// beside them (`pmsm pil`).
 pub fn write_run_outputs(
     out: &Path,
     scenario: &Path,
     run: &ScenarioRun,
+    precision: Precision,
     extra: Vec<Section>,
     files: &[(&str, String)],
 ) -> Result<()> {
     // Every file is staged and the destinations checked before the first is renamed.
-    let (written, mut staging) = write_scenario(out, run, true)?;
+    let (written, mut staging) = write_scenario(out, run, true, precision)?;
     staging.add(out.join("metrics.json"), json_text(&metrics_json(&[run])?)?);
     for (name, text) in files {
         staging.add(out.join(name), text.clone());

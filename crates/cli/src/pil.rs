@@ -36,6 +36,7 @@ use serde_json::{json, Value};
 
 use crate::cli::PilArgs;
 use crate::commands::{json_text, write_run_outputs};
+use crate::csv::Precision;
 use crate::error::{CliError, Result};
 use crate::runs::{ControllerRun, ScenarioRun};
 use crate::scenario::sim_error;
@@ -708,6 +709,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
         &args.out,
         Path::new(&source.name),
         &run,
+        Precision::F32,
         sections,
         &[("pil.json", json_text(&report_json)?)],
     )?;

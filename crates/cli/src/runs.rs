@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use pmsm_sim::{CurrentMode, Metrics, MetricsSink, SimConfig, Sink, Trace};
 use rayon::prelude::*;
 
-use crate::csv::{to_csv, Column};
+use crate::csv::{to_csv, Column, Precision};
 use crate::error::Result;
 use crate::plot::{render_png, render_svg, Figure, Panel, Series};
 use crate::scenario::{sim_error, Loaded};
@@ -202,16 +202,21 @@ pub struct Written {
     pub svg: Option<String>,
 }
 
-/// Stages `root/<id>/<controller>.csv` for every controller and, with `plots`,
-/// `root/<id>/<id>.png` and `.svg`.
-pub fn write_scenario(root: &Path, run: &ScenarioRun, plots: bool) -> Result<(Written, Staging)> {
+/// Stages `root/<id>/<controller>.csv` (values at `precision`) for every controller and,
+/// with `plots`, `root/<id>/<id>.png` and `.svg`.
+pub fn write_scenario(
+    root: &Path,
+    run: &ScenarioRun,
+    plots: bool,
+    precision: Precision,
+) -> Result<(Written, Staging)> {
     let dir = root.join(&run.id);
     let drive = run.is_drive();
     // Render in parallel: CSV formatting and PNG encoding dominate the output time.
     let csvs: Vec<(String, String)> = run
         .runs
         .par_iter()
-        .map(|r| (format!("{}.csv", r.stem), to_csv(&csv_columns(&r.trace, drive))))
+        .map(|r| (format!("{}.csv", r.stem), to_csv(&csv_columns(&r.trace, drive), precision)))
         .collect();
     let mut written = Written::default();
     let mut staging = Staging::new();

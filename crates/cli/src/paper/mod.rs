@@ -22,6 +22,7 @@ use serde_json::Value;
 
 use crate::cli::PaperArgs;
 use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, print};
+use crate::csv::Precision;
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
 use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
@@ -78,7 +79,7 @@ pub fn paper(args: &PaperArgs) -> Result<()> {
     let staged: Vec<(Written, Staging)> = runs
         .par_iter()
         .filter(|(_, files)| *files)
-        .map(|(r, _)| write_scenario(out, r, true))
+        .map(|(r, _)| write_scenario(out, r, true, Precision::F32))
         .collect::<Result<_>>()?;
     let mut staging = Staging::new();
     let mut written = Vec::with_capacity(staged.len());
