@@ -8,6 +8,8 @@ import csv
 import ctypes
 import os
 import pathlib
+import struct
+import zipfile
 
 import numpy as np
 import pytest
@@ -35,10 +37,17 @@ def fmu_path(scenario, part):
 
 
 def trace(scenario):
-    """The `pmsm run` trace of the adaptive controller (f32-precision CSV) as arrays."""
+    """The `pmsm run --precision f64` trace of the adaptive controller as arrays (empty
+    cell: NaN)."""
     with open(DIR / scenario / "adaptive.csv") as f:
         rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+
+
+def same(a, b):
+    """Bit-for-bit equal values (NaN equals NaN): the CSV holds shortest round-trip f64."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and bool(np.all((a == b) | (np.isnan(a) & np.isnan(b))))
 
 
 class Logged:
@@ -102,6 +111,23 @@ def test_fmpy_validation_finds_no_problem(scenario, part):
     assert validate_fmu(fmu_path(scenario, part)) == []
 
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("part", PARTS)
+def test_the_archive_carries_the_linux64_and_the_win64_binary(scenario, part):
+    # .ci/fmu.sh builds the DLL with mingw-w64 (and checks its exports); it cannot run here.
+    md = read_model_description(fmu_path(scenario, part))
+    ident = md.coSimulation.modelIdentifier
+    with zipfile.ZipFile(fmu_path(scenario, part)) as z:
+        names = z.namelist()
+        dll = z.read(f"binaries/win64/{ident}.dll")
+        so = z.read(f"binaries/linux64/{ident}.so")
+    assert f"binaries/win64/{ident}.dll" in names and f"binaries/linux64/{ident}.so" in names
+    pe = int.from_bytes(dll[0x3C:0x40], "little")  # PE header offset (PE/COFF spec)
+    assert dll[:2] == b"MZ" and dll[pe : pe + 4] == b"PE\0\0"
+    assert int.from_bytes(dll[pe + 4 : pe + 6], "little") == 0x8664  # IMAGE_FILE_MACHINE_AMD64
+    assert so[:4] == b"\x7fELF"
+
+
 def test_the_controller_exposes_its_gains_and_nominal_model_as_parameters():
     md = read_model_description(fmu_path("fig3", "controller"))
     p = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
@@ -124,67 +150,83 @@ def test_the_controller_exposes_its_gains_and_nominal_model_as_parameters():
 # ---- the closed loop against `pmsm run` ----
 
 
-def f32_equal(a, b):
-    """Equal at the trace's f32 precision (NaN equals NaN)."""
-    a32, b32 = np.float32(a), np.float32(b)
-    return np.all((a32 == b32) | (np.isnan(a32) & np.isnan(b32)))
-
-
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_simulate_fmu_of_the_closed_loop_reproduces_pmsm_run(scenario):
     tr = trace(scenario)
     n = len(tr["t"])
     res = simulate_fmu(fmu_path(scenario, "closed-loop"), output_interval=TS, step_size=TS)
     assert np.allclose(res["time"][:n], tr["t"], rtol=0, atol=1e-12)
-    # The plant state at t_k is row k; the CSV stores f32 (half an ulp of 4 rad is 2.4e-7
-    # rad), so the FMU's f64 theta must round to exactly the trace's f32 at every sample.
     ideal = np.all(np.isnan(res["u_d"][1:]))  # paper mode: no voltages
     assert ideal == (scenario == "fig3")
-    for col in ["theta", "omega"]:
-        assert f32_equal(res[col][:n], tr[col]), col
-    # i_q: a state in drive mode; with the ideal source, the command of the last sample.
-    assert f32_equal(res["i_q"][1 : n + 1] if ideal else res["i_q"][:n], tr["iq"])
-    # Outputs of a sample (held over the step that follows it) appear one point later.
-    for col in ["iq_ref", "s", "e_hat"]:
-        assert f32_equal(res[col][1 : n + 1], tr[col]), col
+    # The plant state at t_k is row k (the CSV is written with --precision f64, so it holds
+    # the exact f64 values: the issue's 1e-9 rad is checked, and in fact 0 is found).
     err = np.max(np.abs(res["theta"][:n] - tr["theta"]))
-    print(f"{scenario}: max |theta_FMU - theta_csv| = {err:.3g} rad (CSV is f32)")
+    print(f"{scenario}: max |theta_FMU - theta_run| = {err:.3g} rad over {n} samples")
+    assert err <= 1e-9
+    for col in ["theta", "omega"]:
+        assert same(res[col][:n], tr[col]), col
+    # i_q: a state in drive mode; with the ideal source, the command of the last sample.
+    assert same(res["i_q"][1 : n + 1] if ideal else res["i_q"][:n], tr["iq"])
+    # Outputs of a sample (held over the step that follows it) appear one point later.
+    for col in ["iq_ref", "s", "e_hat"] + ([] if ideal else ["u_d", "u_q"]):
+        assert same(res[col][1 : n + 1], tr[col if col[0] != "u" else col.replace("_", "")]), col
+    # What the controller gets at sample k, read at point k before the step (the trace has
+    # the measurement columns in drive mode only; fig3's sensors are ideal: measured = true).
+    meas = ("theta_meas", "omega_meas") if not ideal else ("theta", "omega")
+    for out, col in [("theta_meas", meas[0]), ("omega_meas", meas[1]),
+                     ("theta_d", "theta_ref"), ("omega_d", "omega_ref")]:
+        assert same(res[out][:n], tr[col]), out
 
 
-def square(t):
-    """fig3's reference (square 0 -> 4 rad, period 2 s), as pmsm-control evaluates it."""
-    x = t / 2.0
-    return 4.0 if x - np.floor(x) < 0.5 else 0.0
+def test_the_drive_measurements_are_the_encoder_and_noise_not_the_true_state():
+    # fig3-drive: 4096-count encoder after theta noise sigma = 2e-4 rad, PLL speed estimate.
+    d = trace("fig3-drive")
+    quantum = 2 * np.pi / 4096
+    dev = np.abs(d["theta_meas"] - d["theta"])
+    assert np.all(dev < quantum + 6 * 2e-4)
+    assert np.max(dev) > quantum / 4
 
 
-def test_the_controller_fmu_stepped_against_the_closed_loop_plant_reproduces_the_adaptive_run():
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_the_controller_fmu_stepped_against_the_closed_loop_plant_reproduces_the_adaptive_run(scenario):
     # The closed-loop FMU's plant with its controller's output replaced (command_mode = 1)
-    # by the controller FMU's i_q*, Gauss-Seidel: read theta(t_k), omega(t_k), step the
-    # controller, hand its i_q* to the plant, step the plant.
-    tr = trace("fig3")
+    # by the controller FMU's i_q*, Gauss-Seidel: read at t_k what the plant's sensors and
+    # reference give the controller (theta_meas, omega_meas; theta_d, omega_d, alpha_d),
+    # step the controller FMU on them, hand its i_q* to the plant, step the plant.
+    # fig3-drive: encoder + PLL + noise, planned moves, dq current loops, supervisor, 11.1 A.
+    tr = trace(scenario)
     n = len(tr["t"])
-    reference = simulate_fmu(fmu_path("fig3", "closed-loop"), output_interval=TS, step_size=TS)
-    ctl, cv, _ = open_slave("fig3", "controller")
-    plant, pv, _ = open_slave("fig3", "closed-loop", params={"command_mode": 1})
+    ctl, cv, _ = open_slave(scenario, "controller")
+    plant, pv, _ = open_slave(scenario, "closed-loop", params={"command_mode": 1})
+    reads = [pv[x] for x in ["theta", "theta_d", "omega_d", "alpha_d", "theta_meas", "omega_meas"]]
+    writes = [cv[x] for x in ["theta_ref", "omega_ref", "alpha_ref", "theta", "omega"]]
+    outs = [cv[x] for x in ["iq_ref", "s", "e_hat"]]
     theta = np.empty(n)
-    iq_ref = np.empty(n)
-    e_hat = np.empty(n)
+    got = np.empty((n, 3))
+    sent = np.empty(n)
     for k in range(n):
         t = k * TS
-        th, w = plant.getReal([pv["theta"], pv["omega"]])
+        th, *seen = plant.getReal(reads)
         theta[k] = th
-        ctl.setReal([cv["theta_ref"], cv["omega_ref"], cv["alpha_ref"], cv["theta"], cv["omega"]],
-                    [square(t), 0.0, 0.0, th, w])
+        ctl.setReal(writes, seen)
         ctl.doStep(currentCommunicationPoint=t, communicationStepSize=TS)
-        iq_ref[k], e_hat[k] = ctl.getReal([cv["iq_ref"], cv["e_hat"]])
-        plant.setReal([pv["iq_in"]], [iq_ref[k]])
+        got[k] = ctl.getReal(outs)
+        plant.setReal([pv["iq_in"]], [got[k, 0]])
         plant.doStep(currentCommunicationPoint=t, communicationStepSize=TS)
-    dtheta = np.max(np.abs(theta - reference["theta"][:n]))
-    print(f"controller FMU + plant vs closed-loop FMU: max |dtheta| = {dtheta:.3g} rad")
+        sent[k] = plant.getReal([pv["iq_ref"]])[0]
+    dtheta = np.max(np.abs(theta - tr["theta"]))
+    print(f"{scenario}: controller FMU + closed-loop plant vs pmsm run: max |dtheta| = {dtheta:.3g} rad, "
+          f"max |d iq*| = {np.max(np.abs(got[:, 0] - tr['iq_ref'])):.3g} A")
     assert dtheta <= 1e-9
-    assert f32_equal(theta, tr["theta"])
-    assert f32_equal(iq_ref, tr["iq_ref"])
-    assert f32_equal(e_hat, tr["e_hat"])
+    assert same(theta, tr["theta"])
+    # The controller's i_q* (its own 11.1 A limit in fig3-drive), s and Ê: the run's, bit for
+    # bit; the plant sent exactly that command (the drive's limit equals the controller's).
+    assert same(got[:, 0], tr["iq_ref"])
+    assert same(got[:, 1], tr["s"])
+    assert same(got[:, 2], tr["e_hat"])
+    assert same(sent, tr["iq_ref"])
+    if scenario == "fig3-drive":
+        assert np.max(np.abs(tr["iq_ref"])) == 11.1  # the limit is reached: the test sees it
     for s in (ctl, plant):
         s.terminate()
         s.freeInstance()
@@ -220,20 +262,21 @@ def test_get_state_step_set_state_step_gives_identical_outputs(scenario, part):
     inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
     t = 0.0
 
-    def run(steps):
+    def run(steps, s=slave):
         nonlocal t
         seen = []
         for j in range(steps):
             # controller part: inputs that excite it; closed loop: a small extra load
             if part == "controller":
-                slave.setReal(inputs, [4.0, 0.0, 0.0, 0.01 * j, rng.normal()])
+                s.setReal(inputs, [0.01 * j + 0.02, 0.0, 0.0, 0.01 * j, rng.normal()])
             else:
-                slave.setReal([vr["load_torque"]], [0.1 * rng.normal()])
-            slave.doStep(currentCommunicationPoint=t, communicationStepSize=2 * TS)
+                s.setReal([vr["load_torque"]], [0.1 * rng.normal()])
+            s.doStep(currentCommunicationPoint=t, communicationStepSize=2 * TS)
             t += 2 * TS
-            seen.append(outputs(slave, md))
+            seen.append(outputs(s, md))
         return seen
 
+    at_start = len(slave.serializeFMUstate(slave.getFMUstate()))
     run(300)
     state = slave.getFMUstate()
     t0, seed = t, rng.bit_generator.state
@@ -242,16 +285,25 @@ def test_get_state_step_set_state_step_gives_identical_outputs(scenario, part):
     t, rng.bit_generator.state = t0, seed
     again = run(200)
     assert first == again
-    # Serialised, deserialised (a replay of the logged steps), set: the same again.
+    # Serialised (the state itself, not a log: the same size after 0 and 300 steps),
+    # deserialised into the same instance and into a fresh one (only instantiated): the same.
     blob = slave.serializeFMUstate(state)
+    assert len(blob) == at_start, (len(blob), at_start)
     restored = slave.deSerializeFMUstate(blob)
     slave.setFMUstate(restored)
     t, rng.bit_generator.state = t0, seed
     assert run(200) == first
-    slave.freeFMUstate(state)
-    slave.freeFMUstate(restored)
-    slave.terminate()
-    slave.freeInstance()
+    fresh, _, _ = open_slave(scenario, part, init=False)
+    into = fresh.deSerializeFMUstate(blob)
+    fresh.setFMUstate(into)
+    t, rng.bit_generator.state = t0, seed
+    assert run(200, fresh) == first
+    print(f"{scenario} {part}: serialised state {len(blob)} bytes at every step count")
+    for s, st in ((slave, state), (slave, restored), (fresh, into)):
+        s.freeFMUstate(st)
+    for s in (slave, fresh):
+        s.terminate()
+        s.freeInstance()
 
 
 # ---- misuse: documented status, a logged reason, and the process survives ----
@@ -317,6 +369,23 @@ def test_misuse_is_refused_with_the_documented_status_and_a_logged_reason(part):
     garbage = (ctypes.c_char * 16)(*b"PMSMFMU1garbage!")
     out = ctypes.c_void_p()
     assert dll.fmi2DeSerializeFMUstate(c, garbage, 16, ctypes.byref(out)) == ERROR and not out.value
+    assert "bad magic" in log.last()[2]
+    # A real serialised state, corrupted: another layout version, truncated, and a NaN in
+    # the first real state variable (closed loop: theta, word 1 after k; controller: E_hat).
+    st = slave.getFMUstate()
+    good = slave.serializeFMUstate(st)
+    slave.freeFMUstate(st)
+    v = bytearray(good)
+    v[8] = 1
+    expect(ERROR, "layout version 1, this FMU reads version 2", slave.deSerializeFMUstate, bytes(v))
+    expect(ERROR, "but its header says", slave.deSerializeFMUstate, good[:-8])
+    expect(ERROR, "too short", slave.deSerializeFMUstate, good[:10])
+    words = 20 + 8 + len(md.guid) + 1 + 24 + 9 * len(md.modelVariables) + 8
+    at = words + (8 if part == "closed-loop" else 0)
+    v = bytearray(good)
+    v[at : at + 8] = struct.pack("<d", float("nan"))
+    name = "theta (word 1)" if part == "closed-loop" else "e_hat (word 0)"
+    expect(ERROR, f"state variable {name} is NaN", slave.deSerializeFMUstate, bytes(v))
     # Unsupported functions answer instead of crashing.
     assert dll.fmi2CancelStep(c) == ERROR
     assert dll.fmi2SetRealInputDerivatives(c, None, 0, None, None) == ERROR

@@ -8,6 +8,13 @@
 //! `target/release/pmsm` finds `target/release/libpmsm_fmu.so`. The environment variable
 //! `PMSM_FMU_LIB` names another copy. The same library serves every FMU: it reads its
 //! scenario from the archive's resources at `fmi2Instantiate`.
+//!
+//! If the win64 DLL was built as well (`cargo build --release -p pmsm-fmu --target
+//! x86_64-pc-windows-gnu`, with Debian's mingw-w64 linker; `.ci/fmu.sh` does it), it goes
+//! in as `binaries/win64/<modelIdentifier>.dll`: found at
+//! `target/x86_64-pc-windows-gnu/<profile>/pmsm_fmu.dll` beside this executable's target
+//! directory, or named by `PMSM_FMU_DLL` (empty: leave it out). Without it the FMU is
+//! linux64 only, and the command says so.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -21,6 +28,10 @@ use pmsm_output::write_atomic;
 
 /// File name of the cdylib on Linux.
 const LIB: &str = "libpmsm_fmu.so";
+
+/// File name of the cdylib for Windows, and the Rust target that builds it.
+const DLL: &str = "pmsm_fmu.dll";
+const WIN64_TARGET: &str = "x86_64-pc-windows-gnu";
 
 /// `pmsm fmu SCENARIO --controller NAME --part controller|closed-loop [--out X.fmu]`.
 pub fn fmu(a: &FmuArgs) -> Result<()> {
@@ -36,15 +47,30 @@ pub fn fmu(a: &FmuArgs) -> Result<()> {
     let so = std::fs::read(&lib).map_err(|e| {
         CliError::failed(format!("cannot read the FMU binary {}: {e}", lib.display()))
     })?;
+    let dll = match win64_library()? {
+        Some(p) => Some(std::fs::read(&p).map_err(|e| {
+            CliError::failed(format!("cannot read the win64 FMU binary {}: {e}", p.display()))
+        })?),
+        None => None,
+    };
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("{id}.fmu")));
-    let entries = [
+    let mut entries = vec![
         ("modelDescription.xml".to_string(), fmu.model_description().into_bytes()),
         (format!("binaries/linux64/{id}.so"), so),
-        ("resources/pmsm.toml".to_string(), fmu.resource().into_bytes()),
     ];
+    let platforms = if let Some(dll) = dll {
+        entries.push((format!("binaries/win64/{id}.dll"), dll));
+        "binaries linux64 and win64".to_string()
+    } else {
+        format!(
+            "binaries linux64 only: no win64 DLL (build it with `cargo build --release -p \
+             pmsm-fmu --target {WIN64_TARGET}` and mingw-w64, or set PMSM_FMU_DLL)"
+        )
+    };
+    entries.push(("resources/pmsm.toml".to_string(), fmu.resource().into_bytes()));
     write_atomic(&out, &zip(&entries)?)?;
     println!(
-        "wrote {} ({} part of controller {:?}, T_s = {} s, GUID {})",
+        "wrote {} ({} part of controller {:?}, T_s = {} s, GUID {}; {platforms})",
         out.display(),
         part.as_str(),
         a.controller,
@@ -52,6 +78,37 @@ pub fn fmu(a: &FmuArgs) -> Result<()> {
         fmu.guid
     );
     Ok(())
+}
+
+/// The win64 DLL, if there is one: `$PMSM_FMU_DLL` (set but empty: none), else
+/// `<target dir>/x86_64-pc-windows-gnu/<profile>/pmsm_fmu.dll` for this executable's
+/// `<target dir>/<profile>/`.
+fn win64_library() -> Result<Option<PathBuf>> {
+    if let Some(p) = std::env::var_os("PMSM_FMU_DLL") {
+        if p.is_empty() {
+            return Ok(None);
+        }
+        let p = PathBuf::from(p);
+        return if p.is_file() {
+            Ok(Some(p))
+        } else {
+            Err(CliError::failed(format!("PMSM_FMU_DLL = {}: no such file", p.display())))
+        };
+    }
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::failed(format!("cannot locate this executable: {e}")))?;
+    // Test binaries live in `<profile>/deps/`: the profile is the first directory up that
+    // is not `deps`.
+    let mut dir = exe.parent();
+    if dir.and_then(Path::file_name).is_some_and(|n| n == "deps") {
+        dir = dir.and_then(Path::parent);
+    }
+    let (Some(profile), Some(root)) = (dir.and_then(Path::file_name), dir.and_then(Path::parent))
+    else {
+        return Ok(None);
+    };
+    let p = root.join(WIN64_TARGET).join(profile).join(DLL);
+    Ok(p.is_file().then_some(p))
 }
 
 /// The cdylib: `$PMSM_FMU_LIB`, else `libpmsm_fmu.so` beside this executable.

@@ -53,11 +53,13 @@ fn the_archive_holds_the_model_description_the_binary_and_the_scenario() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("c.fmu");
     pmsm()
+        .env("PMSM_FMU_DLL", "") // without the win64 DLL, whatever this machine has built
         .args(["fmu", "fig3", "--controller", "adaptive", "--part", "controller", "--out"])
         .arg(&out)
         .assert()
         .success()
-        .stdout(predicate::str::contains("wrote"));
+        .stdout(predicate::str::contains("wrote"))
+        .stdout(predicate::str::contains("binaries linux64 only: no win64 DLL"));
     let entries = unzip(&std::fs::read(&out).unwrap());
     let names: Vec<_> = entries.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
@@ -88,11 +90,51 @@ fn the_archive_holds_the_model_description_the_binary_and_the_scenario() {
     // The same inputs give the same archive (fixed dates, deterministic deflate).
     let again = dir.path().join("d.fmu");
     pmsm()
+        .env("PMSM_FMU_DLL", "")
         .args(["fmu", "fig3", "--controller", "adaptive", "--part", "controller", "--out"])
         .arg(&again)
         .assert()
         .success();
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&again).unwrap());
+}
+
+#[test]
+fn a_win64_dll_goes_in_beside_the_linux_binary_and_a_missing_one_is_an_error() {
+    // The DLL's bytes are copied as they are (the real one is built and its exports checked
+    // by .ci/fmu.sh with x86_64-w64-mingw32-objdump; it cannot run here).
+    let dir = tempfile::tempdir().unwrap();
+    let dll = dir.path().join("pmsm_fmu.dll");
+    std::fs::write(&dll, b"MZ not really a DLL").unwrap();
+    let out = dir.path().join("w.fmu");
+    pmsm()
+        .env("PMSM_FMU_DLL", &dll)
+        .args(["fmu", "fig3", "--controller", "adaptive", "--part", "closed-loop", "--out"])
+        .arg(&out)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("binaries linux64 and win64"));
+    let entries = unzip(&std::fs::read(&out).unwrap());
+    let names: Vec<_> = entries.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "modelDescription.xml",
+            "binaries/linux64/pmsm_fig3_adaptive_closed_loop.so",
+            "binaries/win64/pmsm_fig3_adaptive_closed_loop.dll",
+            "resources/pmsm.toml"
+        ]
+    );
+    assert_eq!(entries[2].1, b"MZ not really a DLL");
+    // Named but absent: a failure naming it, and nothing written.
+    let missing = dir.path().join("m.fmu");
+    pmsm()
+        .env("PMSM_FMU_DLL", dir.path().join("nope.dll"))
+        .args(["fmu", "fig3", "--controller", "adaptive", "--part", "controller", "--out"])
+        .arg(&missing)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("PMSM_FMU_DLL").and(predicate::str::contains("nope.dll")));
+    assert!(!missing.exists());
 }
 
 #[test]

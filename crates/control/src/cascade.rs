@@ -1,5 +1,6 @@
 use crate::error::check;
 use crate::pid::{Pi, PiGains};
+use crate::state::{self, StateVisitor, Stateful};
 use crate::{
     clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
     PositionController, Real, Reference, Telemetry,
@@ -156,6 +157,15 @@ impl<T: Real> PositionController<T> for Cascade<T> {
 
     fn telemetry(&self) -> Telemetry<T> {
         self.tele
+    }
+}
+
+impl<T: Real> Stateful for Cascade<T> {
+    /// The speed PI's integral, the last ω*, and telemetry.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        self.speed_pi.visit_state(v);
+        state::real(v, "omega_ref", &mut self.omega_ref);
+        self.tele.visit_state(v);
     }
 }
 

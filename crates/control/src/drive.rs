@@ -1,5 +1,6 @@
 use crate::error::check;
 use crate::pid::{Pi, PiGains};
+use crate::state::{StateVisitor, Stateful};
 use crate::{ConfigError, ConfigErrorKind, Dq, Fault, InputBounds, Real};
 
 /// `1/√3` (written out: `f64::sqrt` is not available in `no_std`).
@@ -353,6 +354,14 @@ impl<T: Real> CurrentLoop<T> {
 #[inline]
 fn clamp_sym<T: Real>(x: T, m: T) -> T {
     crate::clamp_or(x, -m, m, T::zero())
+}
+
+impl<T: Real> Stateful for CurrentLoop<T> {
+    /// The d and q PI integrals.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        self.pi_d.visit_state(v);
+        self.pi_q.visit_state(v);
+    }
 }
 
 #[cfg(test)]

@@ -80,6 +80,7 @@ mod real;
 mod reference;
 mod signals;
 mod smc;
+mod state;
 mod super_twisting;
 mod supervisor;
 mod velocity;
@@ -101,6 +102,7 @@ pub use signals::{
     Telemetry,
 };
 pub use smc::{AdaptiveConfig, SlidingMode, SlidingModeConfig, Switching};
+pub use state::{StateVisitor, Stateful};
 pub use super_twisting::{SuperTwisting, SuperTwistingConfig};
 pub use supervisor::{Supervisor, SupervisorConfig};
 pub use velocity::{

@@ -1,4 +1,5 @@
 use crate::error::check;
+use crate::state::{self, StateVisitor, Stateful};
 use crate::{
     clamp_or, Command, ConfigError, Fault, InputBounds, Measurement, OutputLimit,
     PositionController, Real, Reference, Telemetry,
@@ -308,6 +309,24 @@ impl<T: Real> PositionController<T> for Pid<T> {
 
     fn telemetry(&self) -> Telemetry<T> {
         self.tele
+    }
+}
+
+impl<T: Real> Stateful for Pi<T> {
+    /// The integral.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        state::real(v, "integral", &mut self.integral);
+    }
+}
+
+impl<T: Real> Stateful for Pid<T> {
+    /// The PI integral, the derivative filter's previous input and output, and telemetry.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        self.pi.visit_state(v);
+        state::real(v, "x_prev", &mut self.state.x_prev);
+        state::real(v, "d_prev", &mut self.state.d_prev);
+        v.flag("primed", &mut self.state.primed);
+        self.tele.visit_state(v);
     }
 }
 

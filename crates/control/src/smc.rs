@@ -1,5 +1,6 @@
 use crate::error::check;
 use crate::model::{surface, EquivalentControl, NominalModel};
+use crate::state::{self, StateVisitor, Stateful};
 use crate::{
     clamp_or, sat, sgn, Command, ConfigError, ConfigErrorKind, Fault, InputBounds, Measurement,
     OutputLimit, PositionController, Real, Reference, Telemetry,
@@ -586,6 +587,20 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
             u_ks: Some(self.state.u_ks),
             ..Telemetry::default()
         }
+    }
+}
+
+impl<T: Real> Stateful for SlidingMode<T> {
+    /// Ê, the last sample's s, u_eq, u_sw, K·s and Ê used, and whether one was healthy.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        let st = &mut self.state;
+        state::real(v, "e_hat", &mut st.e_hat);
+        state::real(v, "s", &mut st.s);
+        state::real(v, "u_eq", &mut st.u_eq);
+        state::real(v, "u_sw", &mut st.u_sw);
+        state::real(v, "u_ks", &mut st.u_ks);
+        state::real(v, "e_hat_used", &mut st.e_hat_used);
+        v.flag("valid", &mut st.valid);
     }
 }
 

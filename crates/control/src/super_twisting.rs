@@ -1,6 +1,7 @@
 use crate::error::check;
 use crate::model::{surface, EquivalentControl, NominalModel};
 use crate::smc::validate_common;
+use crate::state::{self, StateVisitor, Stateful};
 use crate::{
     clamp_or, sgn, Command, ConfigError, ConfigErrorKind, Fault, InputBounds, Measurement,
     OutputLimit, PositionController, Real, Reference, Telemetry,
@@ -216,6 +217,18 @@ impl<T: Real> PositionController<T> for SuperTwisting<T> {
             u_ks: Some(T::zero()),
             ..Telemetry::default()
         }
+    }
+}
+
+impl<T: Real> Stateful for SuperTwisting<T> {
+    /// The integral term v, the last sample's s, u_eq, u_sw, and whether one was healthy.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        let st = &mut self.state;
+        state::real(v, "v", &mut st.v);
+        state::real(v, "s", &mut st.s);
+        state::real(v, "u_eq", &mut st.u_eq);
+        state::real(v, "u_sw", &mut st.u_sw);
+        v.flag("valid", &mut st.valid);
     }
 }
 

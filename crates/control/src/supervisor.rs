@@ -1,4 +1,5 @@
 use crate::error::check;
+use crate::state::{StateVisitor, Stateful};
 use crate::{Command, ConfigError, ConfigErrorKind, Fault, Measurement, Real, Reference};
 
 /// Supervisor limits.
@@ -139,6 +140,14 @@ impl<T: Real> Supervisor<T> {
     pub fn clear(&mut self) {
         self.latched = Fault::NONE;
         self.stale_samples = 0;
+    }
+}
+
+impl<T: Real> Stateful for Supervisor<T> {
+    /// Samples since the last fresh measurement, and the latched trip bits.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        v.word32("supervisor.stale_samples", &mut self.stale_samples);
+        v.fault("supervisor.latched", &mut self.latched);
     }
 }
 

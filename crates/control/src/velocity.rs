@@ -1,4 +1,5 @@
 use crate::error::check;
+use crate::state::{self, StateVisitor, Stateful};
 use crate::{ConfigError, ConfigErrorKind, Fault, Real};
 
 /// Encoder configuration.
@@ -292,6 +293,24 @@ impl<T: Real> VelocityEstimator<T> {
         self.theta = T::zero();
         self.omega = T::zero();
         self.primed = false;
+    }
+}
+
+impl Stateful for Encoder {
+    /// The last raw count, the unwrapped count, and whether a count was seen.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        v.word32("encoder.last_raw", &mut self.last_raw);
+        v.int("encoder.count", &mut self.count);
+        v.flag("encoder.primed", &mut self.primed);
+    }
+}
+
+impl<T: Real> Stateful for VelocityEstimator<T> {
+    /// The position and speed estimates, and whether a sample was seen.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        state::real(v, "estimator.theta", &mut self.theta);
+        state::real(v, "estimator.omega", &mut self.omega);
+        v.flag("estimator.primed", &mut self.primed);
     }
 }
 

@@ -225,8 +225,14 @@ pub extern "C" fn fmi2SetDebugLogging(
 // ---- Creation and destruction ----
 
 /// The local path of an `fmuResourceLocation` URI (`file:///p`, `file://localhost/p`,
-/// `file:/p`), percent-decoded.
+/// `file:/p`), percent-decoded; on Windows `file:///C:/p` is `C:/p` (RFC 8089 appendix E.2:
+/// the drive letter follows the root slash).
 fn resource_path(uri: &str) -> Option<std::path::PathBuf> {
+    resource_path_on(uri, cfg!(windows)).map(std::path::PathBuf::from)
+}
+
+/// [`resource_path`] as a string, for Windows (`windows`) or not.
+fn resource_path_on(uri: &str, windows: bool) -> Option<String> {
     let rest = uri
         .strip_prefix("file://localhost")
         .or_else(|| uri.strip_prefix("file://"))
@@ -244,7 +250,12 @@ fn resource_path(uri: &str) -> Option<std::path::PathBuf> {
             i += 1;
         }
     }
-    Some(std::path::PathBuf::from(String::from_utf8(out).ok()?))
+    let path = String::from_utf8(out).ok()?;
+    let b = path.as_bytes();
+    if windows && b.len() >= 3 && b[0] == b'/' && b[1].is_ascii_alphabetic() && b[2] == b':' {
+        return Some(path[1..].to_string());
+    }
+    Some(path)
 }
 
 /// `fmi2Instantiate`: reads `pmsm.toml` from the resource folder. NULL on failure (logged
@@ -842,4 +853,25 @@ fn status_query(c: Fmi2Component, call: &str) -> Fmi2Status {
             message: format!("{call}: no asynchronous step, nothing to report"),
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resource_path_on;
+
+    #[test]
+    fn resource_uris_become_local_paths_on_linux_and_windows() {
+        let linux = |u| resource_path_on(u, false);
+        let win = |u| resource_path_on(u, true);
+        assert_eq!(linux("file:///tmp/x%20y/resources").as_deref(), Some("/tmp/x y/resources"));
+        assert_eq!(linux("file://localhost/tmp/r").as_deref(), Some("/tmp/r"));
+        assert_eq!(linux("file:/tmp/r").as_deref(), Some("/tmp/r"));
+        assert_eq!(
+            win("file:///C:/Users/a%20b/resources").as_deref(),
+            Some("C:/Users/a b/resources")
+        );
+        assert_eq!(win("file:/D:/r").as_deref(), Some("D:/r"));
+        assert_eq!(win("file:///tmp/r").as_deref(), Some("/tmp/r"));
+        assert_eq!(linux("http://x/r"), None);
+    }
 }

@@ -13,11 +13,12 @@
 //! message, and changes nothing.
 
 use crate::model::{Causality, Fmu, Input, Output, Part, Role, Ty, Value, Variable, N_INPUTS};
-use pmsm_control::{Command, Measurement, PositionController, Reference, Telemetry};
+use pmsm_control::{
+    Command, Measurement, PositionController, Reference, StateVisitor, Stateful, Telemetry,
+};
 use pmsm_sim::{
     AnyController, CommandOverride, ControllerConfig, NullSink, Simulation, StepInput, Stepper,
 };
-use std::sync::Arc;
 
 /// The status a refused call returns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -74,15 +75,109 @@ enum Run {
     Closed(Stepper<'static, AnyController>),
 }
 
-/// One logged `fmi2DoStep`: the inputs it held and how many samples it took, `count` times
-/// in a row. The log is what a serialised state replays (the model is deterministic: seeded
-/// noise, integer sample clock), shared between FMU states as a persistent list.
-#[derive(Debug)]
-struct LogNode {
-    prev: Option<Arc<LogNode>>,
-    inputs: [f64; N_INPUTS],
-    samples: u64,
-    count: u64,
+impl Run {
+    /// Visits the running model's dynamic state: the controller's (and, in the controller
+    /// part, its last command and telemetry) or the whole loop's ([`Stepper`]'s
+    /// [`Stateful`] impl: plant, sensors, supervisor, controller, last row).
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        match self {
+            Run::Controller { ctrl, cmd, tel } => {
+                ctrl.visit_state(v);
+                v.signal("command.iq_ref", &mut cmd.iq_ref);
+                v.flag("command.saturated", &mut cmd.saturated);
+                v.fault("command.fault", &mut cmd.fault);
+                tel.visit_state(v);
+            }
+            Run::Closed(st) => st.visit_state(v),
+        }
+    }
+
+    /// The state as 64-bit words (f64 bits, flags 0/1, integers).
+    fn save(&self) -> Vec<u64> {
+        let mut saver = Saver(Vec::new());
+        self.clone().visit_state(&mut saver);
+        saver.0
+    }
+}
+
+/// Collects the state words.
+struct Saver(Vec<u64>);
+
+impl StateVisitor for Saver {
+    fn real(&mut self, _: &'static str, x: &mut f64) {
+        self.0.push(x.to_bits());
+    }
+    fn signal(&mut self, _: &'static str, x: &mut f64) {
+        self.0.push(x.to_bits());
+    }
+    fn flag(&mut self, _: &'static str, b: &mut bool) {
+        self.0.push(u64::from(*b));
+    }
+    fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
+        self.0.push(*w);
+    }
+}
+
+/// Writes the state words back, checking each; the first violation is kept (the host
+/// then discards the half-restored model).
+struct Restorer<'a> {
+    words: &'a [u64],
+    at: usize,
+    error: Option<String>,
+}
+
+impl Restorer<'_> {
+    fn next(&mut self, name: &str) -> Option<u64> {
+        if self.error.is_some() {
+            return None;
+        }
+        let w = self.words.get(self.at).copied();
+        if w.is_none() {
+            self.error = Some(format!("the state ends before {name} (word {})", self.at));
+        }
+        self.at += 1;
+        w
+    }
+    fn fail(&mut self, message: String) {
+        if self.error.is_none() {
+            self.error = Some(message);
+        }
+    }
+}
+
+impl StateVisitor for Restorer<'_> {
+    fn real(&mut self, name: &'static str, x: &mut f64) {
+        if let Some(w) = self.next(name) {
+            let y = f64::from_bits(w);
+            if y.is_finite() {
+                *x = y;
+            } else {
+                self.fail(format!("state variable {name} (word {}) is {y}", self.at - 1));
+            }
+        }
+    }
+    fn signal(&mut self, name: &'static str, x: &mut f64) {
+        if let Some(w) = self.next(name) {
+            *x = f64::from_bits(w);
+        }
+    }
+    fn flag(&mut self, name: &'static str, b: &mut bool) {
+        match self.next(name) {
+            Some(0) => *b = false,
+            Some(1) => *b = true,
+            Some(w) => self.fail(format!("flag {name} (word {}) is {w}, not 0 or 1", self.at - 1)),
+            None => {}
+        }
+    }
+    fn word(&mut self, name: &'static str, w: &mut u64, max: u64) {
+        match self.next(name) {
+            Some(x) if x <= max => *w = x,
+            Some(x) => {
+                self.fail(format!("{name} (word {}) = {x} exceeds {max}", self.at - 1));
+            }
+            None => {}
+        }
+    }
 }
 
 /// Everything that changes while the instance runs (an FMU state is a copy of it).
@@ -94,7 +189,6 @@ pub struct Snapshot {
     /// Samples taken since the start.
     k: u64,
     run: Option<Run>,
-    log: Option<Arc<LogNode>>,
 }
 
 /// An FMU instance.
@@ -106,8 +200,12 @@ pub struct Instance {
     s: Snapshot,
 }
 
-/// Magic and version of a serialised state.
-const MAGIC: &[u8; 8] = b"PMSMFMU1";
+/// Magic of a serialised state.
+const MAGIC: &[u8; 8] = b"PMSMFMUS";
+
+/// Layout version of a serialised state (1: the replay log of earlier builds; 2: the state
+/// itself, fixed size).
+const VERSION: u32 = 2;
 
 impl Instance {
     /// `fmi2Instantiate`: reads `resources/pmsm.toml` (its text) and checks the GUID.
@@ -122,14 +220,7 @@ impl Instance {
         let vars = fmu.variables();
         let ts = fmu.scenario.timing.ts;
         let values = start_values(&vars);
-        let s = Snapshot {
-            phase: Phase::Instantiated,
-            values,
-            start_time: 0.0,
-            k: 0,
-            run: None,
-            log: None,
-        };
+        let s = Snapshot { phase: Phase::Instantiated, values, start_time: 0.0, k: 0, run: None };
         Ok(Self { fmu, vars, ts, s })
     }
 
@@ -329,6 +420,11 @@ impl Instance {
             None => match o {
                 Output::Theta => Value::Real(self.fmu.scenario.initial.theta),
                 Output::Omega => Value::Real(self.fmu.scenario.initial.omega),
+                Output::ThetaMeas
+                | Output::OmegaMeas
+                | Output::ThetaD
+                | Output::OmegaD
+                | Output::AlphaD => Value::Real(f64::NAN),
                 Output::Saturated => Value::Boolean(false),
                 Output::Fault => Value::Integer(0),
                 _ => Value::Real(0.0),
@@ -345,7 +441,23 @@ impl Instance {
                 let x = st.state();
                 let row = st.row();
                 let ideal = matches!(self.fmu.scenario.current, pmsm_sim::CurrentMode::Ideal(_));
+                let reference = || {
+                    if self.flag(Role::ReferenceOverride) == Value::Boolean(true) {
+                        Reference {
+                            theta: self.input(Input::ThetaRef),
+                            omega: self.input(Input::OmegaRef),
+                            alpha: self.input(Input::AlphaRef),
+                        }
+                    } else {
+                        st.next_reference()
+                    }
+                };
                 match o {
+                    Output::ThetaMeas => Value::Real(st.next_measurement().0),
+                    Output::OmegaMeas => Value::Real(st.next_measurement().1),
+                    Output::ThetaD => Value::Real(reference().theta),
+                    Output::OmegaD => Value::Real(reference().omega),
+                    Output::AlphaD => Value::Real(reference().alpha),
                     Output::Theta => Value::Real(x.theta),
                     Output::Omega => Value::Real(x.omega),
                     Output::Id => Value::Real(x.id),
@@ -390,7 +502,6 @@ impl Instance {
             self.s.phase = Phase::Failed;
             return error(format!("fmi2DoStep at t = {now} s: {message}"));
         }
-        self.push_log(inputs, samples);
         Ok(())
     }
 
@@ -437,18 +548,6 @@ impl Instance {
         Ok(())
     }
 
-    fn push_log(&mut self, inputs: [f64; N_INPUTS], samples: u64) {
-        if let Some(head) = self.s.log.as_mut().and_then(Arc::get_mut) {
-            if head.inputs.map(f64::to_bits) == inputs.map(f64::to_bits) && head.samples == samples
-            {
-                head.count += 1;
-                return;
-            }
-        }
-        let prev = self.s.log.take();
-        self.s.log = Some(Arc::new(LogNode { prev, inputs, samples, count: 1 }));
-    }
-
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Res<()> {
         self.expect(&[Phase::Stepping, Phase::Failed], "fmi2Terminate")?;
@@ -464,7 +563,6 @@ impl Instance {
             start_time: 0.0,
             k: 0,
             run: None,
-            log: None,
         };
     }
 
@@ -486,11 +584,16 @@ impl Instance {
         Ok(())
     }
 
-    /// `fmi2SerializeFMUstate`: GUID, phase, values, start time, and the log of steps that
-    /// [`Instance::deserialize`] replays (exact: the model is deterministic).
+    /// `fmi2SerializeFMUstate`: magic, layout version, total length, GUID, phase, start
+    /// time, sample count, the variables' values, and the running model's state words
+    /// ([`Stateful`]: plant, sensors, supervisor, controller; never its configuration, which
+    /// the FMU rebuilds from its parameters). The size depends on the FMU and the phase only,
+    /// never on the number of steps taken.
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
         let mut b = Vec::new();
         b.extend_from_slice(MAGIC);
+        b.extend_from_slice(&VERSION.to_le_bytes());
+        put_u64(&mut b, 0); // total length, filled in below
         put_u64(&mut b, self.fmu.guid.len() as u64);
         b.extend_from_slice(self.fmu.guid.as_bytes());
         b.push(match s.phase {
@@ -512,105 +615,124 @@ impl Instance {
             b.push(tag);
             put_u64(&mut b, bits);
         }
-        let mut nodes = Vec::new();
-        let mut at = s.log.as_deref();
-        while let Some(n) = at {
-            nodes.push(n);
-            at = n.prev.as_deref();
+        let words = s.run.as_ref().map(Run::save).unwrap_or_default();
+        put_u64(&mut b, words.len() as u64);
+        for w in words {
+            put_u64(&mut b, w);
         }
-        put_u64(&mut b, nodes.len() as u64);
-        for n in nodes.iter().rev() {
-            for x in n.inputs {
-                put_u64(&mut b, x.to_bits());
-            }
-            put_u64(&mut b, n.samples);
-            put_u64(&mut b, n.count);
-        }
+        let n = b.len() as u64;
+        b[12..20].copy_from_slice(&n.to_le_bytes());
         b
     }
 
-    /// `fmi2DeSerializeFMUstate`: rebuilds the state by replaying its log from the start.
+    /// `fmi2DeSerializeFMUstate`: checks the header (magic, version, length, GUID), the
+    /// values (types; no NaN, finite inputs), then builds the model from the parameters
+    /// and writes the state words into it, each checked (reals of the state
+    /// finite, flags 0 or 1, counts in range; exactly this FMU's number of words). Any
+    /// violation is refused with its reason; nothing is kept of a refused state.
     pub fn deserialize(&self, bytes: &[u8]) -> Res<Snapshot> {
         let bad = |what: &str| Refused {
             status: Refusal::Error,
-            message: format!("fmi2DeSerializeFMUstate: not a state of this FMU ({what})"),
+            message: format!("fmi2DeSerializeFMUstate: not a valid state of this FMU: {what}"),
         };
+        let short = || bad(&format!("too short ({} bytes)", bytes.len()));
         let mut r = Reader { b: bytes };
-        if r.take(8).ok_or_else(|| bad("too short"))? != MAGIC {
-            return Err(bad("bad magic"));
+        if r.take(8).ok_or_else(short)? != MAGIC {
+            return Err(bad("bad magic (not a serialised pmsm fmu state)"));
         }
-        let n = r.u64().ok_or_else(|| bad("too short"))? as usize;
-        if r.take(n).ok_or_else(|| bad("too short"))? != self.fmu.guid.as_bytes() {
-            return Err(bad("other GUID"));
+        let version = u32::from_le_bytes(r.take(4).ok_or_else(short)?.try_into().expect("4"));
+        if version != VERSION {
+            return Err(bad(&format!(
+                "layout version {version}, this FMU reads version {VERSION}"
+            )));
         }
-        let phase = match r.take(1).ok_or_else(|| bad("too short"))?[0] {
+        let n = r.u64().ok_or_else(short)?;
+        if n != bytes.len() as u64 {
+            return Err(bad(&format!("{} bytes, but its header says {n}", bytes.len())));
+        }
+        let n = r.u64().ok_or_else(short)? as usize;
+        if r.take(n).ok_or_else(short)? != self.fmu.guid.as_bytes() {
+            return Err(bad("made by an FMU with another GUID"));
+        }
+        let phase = match r.take(1).ok_or_else(short)?[0] {
             0 => Phase::Instantiated,
             1 => Phase::Initialization,
             2 => Phase::Stepping,
             3 => Phase::Terminated,
-            4 => Phase::Failed,
-            _ => return Err(bad("phase")),
+            p => return Err(bad(&format!("phase {p}"))),
         };
-        let start_time = f64::from_bits(r.u64().ok_or_else(|| bad("too short"))?);
-        let k = r.u64().ok_or_else(|| bad("too short"))?;
-        let nv = r.u64().ok_or_else(|| bad("too short"))? as usize;
+        let start_time = f64::from_bits(r.u64().ok_or_else(short)?);
+        if !start_time.is_finite() {
+            return Err(bad(&format!("start time {start_time}")));
+        }
+        let k = r.u64().ok_or_else(short)?;
+        let nv = r.u64().ok_or_else(short)? as usize;
         if nv != self.vars.len() {
-            return Err(bad("variable count"));
+            return Err(bad(&format!("{nv} variables, this FMU has {}", self.vars.len())));
         }
         let mut values = Vec::with_capacity(nv);
         for v in &self.vars {
-            let tag = r.take(1).ok_or_else(|| bad("too short"))?[0];
-            let bits = r.u64().ok_or_else(|| bad("too short"))?;
+            let tag = r.take(1).ok_or_else(short)?[0];
+            let bits = r.u64().ok_or_else(short)?;
             values.push(match (tag, v.ty) {
-                (0, Ty::Real) => Value::Real(f64::from_bits(bits)),
-                (1, Ty::Integer) => Value::Integer(bits as i64 as i32),
-                (2, Ty::Boolean) => Value::Boolean(bits != 0),
-                _ => return Err(bad("variable type")),
+                (0, Ty::Real) => {
+                    let x = f64::from_bits(bits);
+                    if x.is_nan() || (v.causality == Causality::Input && !x.is_finite()) {
+                        return Err(bad(&format!("{} = {x}", v.name)));
+                    }
+                    Value::Real(x)
+                }
+                (1, Ty::Integer) => Value::Integer(
+                    i32::try_from(bits as i64).map_err(|_| bad(&format!("{} = {bits}", v.name)))?,
+                ),
+                (2, Ty::Boolean) if bits <= 1 => Value::Boolean(bits != 0),
+                _ => return Err(bad(&format!("value of {} (tag {tag}, {bits:#x})", v.name))),
             });
         }
-        let nodes = r.u64().ok_or_else(|| bad("too short"))?;
-        let mut log = Vec::new();
-        for _ in 0..nodes {
-            let mut inputs = [0.0; N_INPUTS];
-            for x in &mut inputs {
-                *x = f64::from_bits(r.u64().ok_or_else(|| bad("too short"))?);
-            }
-            let samples = r.u64().ok_or_else(|| bad("too short"))?;
-            let count = r.u64().ok_or_else(|| bad("too short"))?;
-            log.push((inputs, samples, count));
-        }
+        let nw = r.u64().ok_or_else(short)?;
+        let words: Vec<u64> = (0..nw)
+            .map(|_| r.u64())
+            .collect::<Option<_>>()
+            .ok_or_else(|| bad(&format!("{nw} state words announced, fewer present")))?;
         if !r.b.is_empty() {
             return Err(bad("trailing bytes"));
         }
-        let mut replay = Instance {
+        let mut fresh = Instance {
             fmu: self.fmu.clone(),
             vars: self.vars.clone(),
             ts: self.ts,
-            s: Snapshot {
-                phase: Phase::Instantiated,
-                values,
-                start_time,
-                k: 0,
-                run: None,
-                log: None,
-            },
+            s: Snapshot { phase: Phase::Instantiated, values, start_time, k, run: None },
         };
-        if matches!(phase, Phase::Stepping | Phase::Terminated | Phase::Failed) {
-            replay.s.run = Some(replay.build()?);
-            for (inputs, samples, count) in log {
-                for _ in 0..count {
-                    // A logged step succeeded when it was taken, and replays identically;
-                    // the last step of a failed state is not logged.
-                    replay.advance(&inputs, samples).map_err(|e| bad(&e))?;
-                    replay.push_log(inputs, samples);
+        if matches!(phase, Phase::Stepping | Phase::Terminated) {
+            // The model as fmi2ExitInitializationMode builds it from these parameters (an
+            // invalid one is refused there), then its state from the words.
+            let mut run = fresh.build().map_err(|e| bad(&e.message))?;
+            let expected = run.save().len();
+            if words.len() != expected {
+                return Err(bad(&format!(
+                    "{} state words, this FMU's model has {expected}",
+                    words.len()
+                )));
+            }
+            let mut restorer = Restorer { words: &words, at: 0, error: None };
+            run.visit_state(&mut restorer);
+            if let Some(e) = restorer.error {
+                return Err(bad(&e));
+            }
+            if let Run::Closed(st) = &run {
+                if st.tick() != k {
+                    return Err(bad(&format!(
+                        "sample count {k}, but the loop is at {}",
+                        st.tick()
+                    )));
                 }
             }
+            fresh.s.run = Some(run);
+        } else if !words.is_empty() {
+            return Err(bad(&format!("{} state words before initialisation", words.len())));
         }
-        if replay.s.k != k {
-            return Err(bad("sample count"));
-        }
-        replay.s.phase = phase;
-        Ok(replay.s)
+        fresh.s.phase = phase;
+        Ok(fresh.s)
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
@@ -711,5 +833,139 @@ mod tests {
             assert_eq!(i.get(theta, Ty::Real, "get").unwrap(), Value::Real(row.theta), "tick {k}");
             i.do_step(k as f64 * 1e-4, 1e-4).unwrap();
         }
+    }
+
+    fn fig3_drive(duration: f64) -> SimConfig {
+        let mut cfg: SimConfig =
+            toml::from_str(include_str!("../../../scenarios/fig3-drive.toml")).unwrap();
+        cfg.timing.duration = duration;
+        cfg
+    }
+
+    /// Every output's value (bits), after `n` steps of 1 or 2 samples with inputs that vary.
+    fn run(i: &mut Instance, n: usize) -> Vec<Vec<u64>> {
+        let inputs: Vec<u32> = (0..i.vars.len() as u32)
+            .filter(|&vr| i.vars[vr as usize].causality == Causality::Input)
+            .collect();
+        let outputs: Vec<(u32, Ty)> = (0..i.vars.len() as u32)
+            .filter_map(|vr| {
+                let v = &i.vars[vr as usize];
+                matches!(v.role, Role::Output(_)).then_some((vr, v.ty))
+            })
+            .collect();
+        let part = i.fmu.part;
+        (0..n)
+            .map(|j| {
+                let k = i.s.k;
+                let x = (k as f64 * 0.37).sin();
+                let values: Vec<Value> = inputs
+                    .iter()
+                    .enumerate()
+                    .map(|(n, _)| match part {
+                        // theta_ref, omega_ref, alpha_ref, theta, omega: a tracking error of
+                        // a few 0.01 rad (s of a few rad/s, beyond the adaptive dead zone,
+                        // i_q* below the 11.1 A limit, so Ê grows)
+                        Part::Controller => {
+                            let th = 1e-3 * k as f64;
+                            Value::Real([th + 0.02 + 0.01 * x, 0.0, 0.0, th, 0.1][n])
+                        }
+                        // a small extra load torque (the 4th input), the rest 0
+                        Part::ClosedLoop => Value::Real(if n == 3 { 0.1 * x } else { 0.0 }),
+                    })
+                    .collect();
+                i.set(&inputs, &values, "set").unwrap();
+                let h = if j % 3 == 0 { 2e-4 } else { 1e-4 };
+                i.do_step(i.time(), h).unwrap();
+                outputs
+                    .iter()
+                    .map(|&(vr, ty)| match i.get(vr, ty, "get").unwrap() {
+                        Value::Real(x) => x.to_bits(),
+                        Value::Integer(n) => n as u64,
+                        Value::Boolean(b) => u64::from(b),
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_serialised_state_is_the_real_state_of_fixed_size_and_continues_exactly() {
+        for (cfg, part) in [
+            (fig3(1.0), Part::ClosedLoop),
+            (fig3_drive(1.0), Part::ClosedLoop),
+            (fig3(1.0), Part::Controller),
+            (fig3_drive(1.0), Part::Controller),
+        ] {
+            let fmu = Fmu::new(cfg, "adaptive", part).unwrap();
+            let mut i = started(&fmu);
+            let early = i.serialize(&i.get_state().unwrap());
+            run(&mut i, 700);
+            let state = i.get_state().unwrap();
+            let bytes = i.serialize(&state);
+            // Fixed size: the same after 0 and 700 steps (~1000 samples).
+            assert_eq!(bytes.len(), early.len(), "{part:?}");
+            let ahead = run(&mut i, 300);
+            // Set state in the same instance, and deserialise into a fresh one (instantiated
+            // only): the same continuation, bit for bit.
+            i.set_state(&state).unwrap();
+            assert_eq!(run(&mut i, 300), ahead, "{part:?}: set state");
+            let mut fresh = Instance::new(&fmu.resource(), &fmu.guid).unwrap();
+            let restored = fresh.deserialize(&bytes).unwrap();
+            fresh.set_state(&restored).unwrap();
+            assert_eq!(fresh.phase(), Phase::Stepping);
+            assert_eq!(run(&mut fresh, 300), ahead, "{part:?}: deserialised");
+            // And the state is not the initial one: a fresh start does not continue so.
+            let mut cold = started(&fmu);
+            cold.s.k = state.k;
+            if part == Part::Controller {
+                assert!(run(&mut cold, 300) != ahead, "{part:?}: the state made no difference");
+            }
+        }
+    }
+
+    #[test]
+    fn a_corrupt_serialised_state_is_refused_with_its_reason() {
+        let fmu = Fmu::new(fig3_drive(1.0), "adaptive", Part::ClosedLoop).unwrap();
+        let mut i = started(&fmu);
+        run(&mut i, 50);
+        let good = i.serialize(&i.get_state().unwrap());
+        let words = i.s.run.as_ref().unwrap().save().len();
+        let refused = |b: &[u8]| i.deserialize(b).unwrap_err().message;
+        assert!(i.deserialize(&good).is_ok());
+        let mut v = good.clone();
+        v[8] = 1; // layout version 1 (the old replay log)
+        assert!(
+            refused(&v).contains("layout version 1, this FMU reads version 2"),
+            "{}",
+            refused(&v)
+        );
+        assert!(refused(&good[..good.len() - 8]).contains("bytes, but its header says"));
+        assert!(refused(&good[..5]).contains("too short"));
+        let mut v = good.clone();
+        v.push(0);
+        assert!(refused(&v).contains("header says"));
+        // θ (word 1, after k) replaced by NaN, then by +inf.
+        let at = good.len() - words * 8 + 8;
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut v = good.clone();
+            v[at..at + 8].copy_from_slice(&bad.to_bits().to_le_bytes());
+            let m = refused(&v);
+            assert!(m.contains("state variable theta (word 1) is"), "{m}");
+        }
+        // One state word fewer, with the lengths made consistent: a layout mismatch.
+        let mut v = good[..good.len() - 8].to_vec();
+        let n = v.len() as u64;
+        v[12..20].copy_from_slice(&n.to_le_bytes());
+        let start = v.len() - (words - 1) * 8;
+        v[start - 8..start].copy_from_slice(&(words as u64 - 1).to_le_bytes());
+        let m = refused(&v);
+        assert!(
+            m.contains(&format!("{} state words, this FMU's model has {words}", words - 1)),
+            "{m}"
+        );
+        // A state of another FMU.
+        let other = Fmu::new(fig3_drive(1.0), "CVSC", Part::ClosedLoop).unwrap();
+        let o = started(&other);
+        assert!(refused(&o.serialize(&o.get_state().unwrap())).contains("another GUID"));
     }
 }

@@ -83,6 +83,16 @@ pub enum Output {
     Theta,
     /// ω, rad/s.
     Omega,
+    /// Measured θ the controller gets at the next sample, rad.
+    ThetaMeas,
+    /// Measured ω the controller gets at the next sample, rad/s.
+    OmegaMeas,
+    /// θ_d the controller gets at the next sample, rad.
+    ThetaD,
+    /// θ̇_d the controller gets at the next sample, rad/s.
+    OmegaD,
+    /// θ̈_d the controller gets at the next sample, rad/s².
+    AlphaD,
     /// i_d, A.
     Id,
     /// i_q, A.
@@ -337,6 +347,28 @@ impl Fmu {
                     Some("rad/s"),
                     Output::Omega,
                     "true rotor speed omega",
+                ));
+                v.push(out("theta_meas", Ty::Real, Cont, Some("rad"), Output::ThetaMeas,
+                    "measured rotor position the controller gets at the next sample: the sensors (noise, encoder) read theta at this communication point (NaN before fmi2ExitInitializationMode)"));
+                v.push(out("omega_meas", Ty::Real, Cont, Some("rad/s"), Output::OmegaMeas,
+                    "measured rotor speed the controller gets at the next sample (noise, or the encoder's speed estimator) at this communication point (NaN before fmi2ExitInitializationMode)"));
+                v.push(out("theta_d", Ty::Real, Cont, Some("rad"), Output::ThetaD,
+                    "reference position theta_d the controller gets at the next sample (the scenario's reference at this communication point, or the input theta_ref with reference_override)"));
+                v.push(out(
+                    "omega_d",
+                    Ty::Real,
+                    Cont,
+                    Some("rad/s"),
+                    Output::OmegaD,
+                    "reference speed the controller gets at the next sample (as theta_d)",
+                ));
+                v.push(out(
+                    "alpha_d",
+                    Ty::Real,
+                    Cont,
+                    Some("rad/s2"),
+                    Output::AlphaD,
+                    "reference acceleration the controller gets at the next sample (as theta_d)",
                 ));
                 v.push(out(
                     "i_d",

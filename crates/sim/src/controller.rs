@@ -123,6 +123,17 @@ pub enum AnyController {
     SuperTwisting(SuperTwisting<f64>),
 }
 
+impl pmsm_control::Stateful for AnyController {
+    fn visit_state(&mut self, v: &mut dyn pmsm_control::StateVisitor) {
+        match self {
+            AnyController::Cascade(c) => c.visit_state(v),
+            AnyController::Pid(c) => c.visit_state(v),
+            AnyController::SlidingMode(c) => c.visit_state(v),
+            AnyController::SuperTwisting(c) => c.visit_state(v),
+        }
+    }
+}
+
 impl PositionController<f64> for AnyController {
     #[inline(always)]
     fn update(&mut self, r: &Reference<f64>, m: &Measurement<f64>) -> Command<f64> {

@@ -69,6 +69,16 @@ impl Rng {
     }
 }
 
+impl pmsm_control::Stateful for Rng {
+    /// The four xoshiro256++ words and the spare normal of Box–Muller.
+    fn visit_state(&mut self, v: &mut dyn pmsm_control::StateVisitor) {
+        for w in &mut self.s {
+            v.word("rng.s", w, u64::MAX);
+        }
+        v.optional("rng.spare", &mut self.spare);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,7 +4,7 @@
 use crate::config::{Noise, Sensors};
 use crate::error::SimError;
 use crate::rng::Rng;
-use pmsm_control::{Dq, Encoder, EncoderConfig, VelocityEstimator};
+use pmsm_control::{Dq, Encoder, EncoderConfig, Stateful, VelocityEstimator};
 
 /// Runtime state of the sensors of one run.
 #[derive(Clone, Debug)]
@@ -75,5 +75,16 @@ impl SensorState {
     #[inline]
     pub(crate) fn currents(&mut self, id: f64, iq: f64) -> Dq<f64> {
         Dq { d: id + self.gauss(self.noise.current), q: iq + self.gauss(self.noise.current) }
+    }
+}
+
+impl Stateful for SensorState {
+    /// The noise generator, and the encoder's counter and speed estimator (if any).
+    fn visit_state(&mut self, v: &mut dyn pmsm_control::StateVisitor) {
+        self.rng.visit_state(v);
+        if let Some((enc, est, _)) = &mut self.encoder {
+            enc.visit_state(v);
+            est.visit_state(v);
+        }
     }
 }

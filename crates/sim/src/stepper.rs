@@ -34,7 +34,7 @@ use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
 use pmsm_control::{
     clamp_or, Command, CurrentLoop, Dq, Fault, Measurement, PositionController, Reference,
-    ReferenceGenerator, Supervisor, Telemetry,
+    ReferenceGenerator, StateVisitor, Stateful, Supervisor, Telemetry,
 };
 use std::borrow::Cow;
 
@@ -232,6 +232,26 @@ where
         }
     }
 
+    /// The measured θ (rad) and ω (rad/s) the controller gets at the next [`Stepper::step`]:
+    /// the sensors (noise, encoder, speed estimator) read the plant state at
+    /// [`Stepper::time`] on a copy of their state, so the next step is unchanged and reads
+    /// the same values (events act on the plant's parameters only, never on the sensors).
+    /// For hosts that run the controller outside (the FMU's `theta_meas`, `omega_meas`).
+    pub fn next_measurement(&self) -> (f64, f64) {
+        let x = self.state();
+        self.sensors.clone().position(x.theta, x.omega)
+    }
+
+    /// The reference θ_d, θ̇_d, θ̈_d the source gives at [`Stepper::time`], i.e. what the
+    /// controller gets at the next [`Stepper::step`] without [`StepInput::reference`]
+    /// (evaluated on a copy of the source).
+    pub fn next_reference(&self) -> Reference<f64>
+    where
+        R: Clone,
+    {
+        self.reference.clone().at(self.time())
+    }
+
     /// True plant parameters in force (after the events applied so far).
     pub fn params(&self) -> &PlantParams {
         &self.p
@@ -374,6 +394,85 @@ where
             }
         }
     }
+}
+
+/// The dynamic state of the loop (for hosts that roll back: FMU states). Visited: the sample
+/// index k, the plant state (θ, ω and, in dq mode, i_d, i_q, the current loop's integrators
+/// and the delayed voltage), the sensors (noise generator, encoder, speed estimator), the
+/// supervisor, the controller and the last row. Not visited, because they follow from the
+/// scenario and k: the events applied so far (those due before k, re-applied in order to the
+/// scenario's plant parameters, and the exact ZOH step recomputed from them), and everything
+/// else the scenario fixes. The reference generator is a function of time. A halted
+/// stepper's error is not part of the state (a restored stepper runs).
+impl<C> Stateful for Stepper<'_, C, ReferenceGenerator<f64>>
+where
+    C: PositionController<f64> + Stateful,
+{
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) {
+        v.word("k", &mut self.k, u64::MAX);
+        let cfg = self.sim.config();
+        let schedule = self.sim.schedule();
+        self.next_event = schedule.iter().take_while(|(ke, _)| *ke < self.k).count();
+        let mut p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        for (_, a) in schedule.iter().take(self.next_event) {
+            a.apply(&mut p);
+        }
+        match &mut self.mode {
+            ModeState::Ideal { x, zoh } => {
+                v.real("theta", &mut x[0]);
+                v.real("omega", &mut x[1]);
+                if let Some(z) = zoh {
+                    *z = p.zoh(self.ts);
+                }
+            }
+            ModeState::Dq { x, cl, pending, .. } => {
+                for (name, x) in ["theta", "omega", "i_d", "i_q"].into_iter().zip(x.iter_mut()) {
+                    v.real(name, x);
+                }
+                cl.visit_state(v);
+                v.real("pending.u_d", &mut pending.d);
+                v.real("pending.u_q", &mut pending.q);
+            }
+        }
+        self.p = p;
+        self.sensors.visit_state(v);
+        if let Some(s) = &mut self.supervisor {
+            s.visit_state(v);
+        }
+        self.controller.visit_state(v);
+        visit_row(v, &mut self.last);
+    }
+}
+
+/// Every field of a row (the outputs of the last sample: NaN where not applicable).
+fn visit_row(v: &mut dyn StateVisitor, r: &mut Row) {
+    v.word("row.k", &mut r.k, u64::MAX);
+    for (name, x) in [
+        ("row.t", &mut r.t),
+        ("row.theta_ref", &mut r.theta_ref),
+        ("row.omega_ref", &mut r.omega_ref),
+        ("row.theta", &mut r.theta),
+        ("row.omega", &mut r.omega),
+        ("row.theta_meas", &mut r.theta_meas),
+        ("row.omega_meas", &mut r.omega_meas),
+        ("row.iq_ref", &mut r.iq_ref),
+        ("row.iq", &mut r.iq),
+        ("row.id", &mut r.id),
+        ("row.ud", &mut r.ud),
+        ("row.uq", &mut r.uq),
+        ("row.s", &mut r.s),
+        ("row.e_hat", &mut r.e_hat),
+        ("row.u_eq", &mut r.u_eq),
+        ("row.u_sw", &mut r.u_sw),
+        ("row.u_ks", &mut r.u_ks),
+        ("row.load_torque", &mut r.load_torque),
+        ("row.p_copper", &mut r.p_copper),
+    ] {
+        v.signal(name, x);
+    }
+    v.flag("row.saturated", &mut r.saturated);
+    v.fault("row.fault", &mut r.fault);
+    v.flag("row.event", &mut r.event);
 }
 
 /// The controller's command with the host's override applied.

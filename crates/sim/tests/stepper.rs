@@ -70,7 +70,7 @@ fn step_rows(
 }
 
 #[test]
-fn a_stepper_run_equals_simulation_run_row_for_row_in_both_modes() {
+fn a_stepper_run_equals_simulation_run_row_for_row_in_both_modes_and_previews_its_inputs() {
     for (sim, i) in [(fig3(3.0), 3), (fig3(3.0), 0), (fig3_drive(3.0), 3), (fig3_drive(3.0), 0)] {
         let expected = run_rows(&sim, i);
         assert_eq!(expected.len(), 30_000);
@@ -78,8 +78,16 @@ fn a_stepper_run_equals_simulation_run_row_for_row_in_both_modes() {
         let mut st =
             Stepper::new(&sim, sim.controller(i).unwrap(), sim.reference().unwrap()).unwrap();
         let mut rows = Rows::default();
+        let g = sim.reference().unwrap();
         for _ in 0..sim.config().n_ticks() {
-            st.step(&StepInput::default(), &mut rows).unwrap();
+            // What the controller will see, read before the step without disturbing it
+            // (drive mode: encoder, PLL and seeded noise, whose state must not advance).
+            let (theta_m, omega_m) = st.next_measurement();
+            let r = st.next_reference();
+            let row = *st.step(&StepInput::default(), &mut rows).unwrap();
+            assert_eq!([theta_m, omega_m], [row.theta_meas, row.omega_meas], "k = {}", row.k);
+            assert_eq!([r.theta, r.omega], [row.theta_ref, row.omega_ref], "k = {}", row.k);
+            assert_eq!(r.alpha, g.at(row.t).alpha, "k = {}", row.k);
         }
         assert_rows_eq(&rows.0, &expected);
         // The state it exposes is the one the rows continue from.
