@@ -17,6 +17,7 @@ fail() {
   exit 1
 }
 t0=$(date +%s)
+tgt="${CARGO_TARGET_DIR:-target}"
 py="${PYTHON:-python3}"
 venv=.ci/fmu/.venv
 if [ ! -x "$venv/bin/python" ]; then
@@ -42,7 +43,7 @@ t3=$(date +%s)
 echo "cargo build (win64 DLL, mingw-w64): $((t3 - t2)) s"
 # Every function of the FMI 2.0 co-simulation interface (FMI 2.0.x spec, §2.1 and §4.2), in
 # the DLL's export table.
-dll="target/$win/release/pmsm_fmu.dll"
+dll="$tgt/$win/release/pmsm_fmu.dll"
 exports=$(x86_64-w64-mingw32-objdump -p "$dll" | sed -n '/\[Ordinal\/Name Pointer\] Table/,/^$/p')
 missing=""
 for f in GetTypesPlatform GetVersion SetDebugLogging Instantiate FreeInstance SetupExperiment \
@@ -60,9 +61,9 @@ rm -rf "$out"
 mkdir -p "$out"
 for s in fig3 fig3-drive; do
   for part in controller closed-loop; do
-    target/release/pmsm fmu "$s" --controller adaptive --part "$part" --out "$out/$s-$part.fmu"
+    "$tgt/release/pmsm" fmu "$s" --controller adaptive --part "$part" --out "$out/$s-$part.fmu"
   done
-  target/release/pmsm run "scenarios/$s.toml" --precision f64 --out "$out/run-$s" > /dev/null
+  "$tgt/release/pmsm" run "scenarios/$s.toml" --precision f64 --out "$out/run-$s" > /dev/null
   mkdir -p "$out/$s"
   cp "$out/run-$s/$s/adaptive.csv" "$out/$s/adaptive.csv"
 done
