@@ -353,7 +353,7 @@ impl Fmu {
                 v.push(out("omega_meas", Ty::Real, Cont, Some("rad/s"), Output::OmegaMeas,
                     "measured rotor speed the controller gets at the next sample (noise, or the encoder's speed estimator) at this communication point (NaN before fmi2ExitInitializationMode)"));
                 v.push(out("theta_d", Ty::Real, Cont, Some("rad"), Output::ThetaD,
-                    "reference position theta_d the controller gets at the next sample (the scenario's reference at this communication point, or the input theta_ref with reference_override)"));
+                    "reference position theta_d the controller gets at the next sample (the scenario's reference at this communication point, or the input theta_ref with reference_override; NaN before fmi2ExitInitializationMode)"));
                 v.push(out(
                     "omega_d",
                     Ty::Real,
