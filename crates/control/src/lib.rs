@@ -86,6 +86,7 @@ mod reference;
 mod scurve;
 mod signals;
 mod smc;
+mod state;
 mod super_twisting;
 mod supervisor;
 mod velocity;
@@ -111,6 +112,7 @@ pub use signals::{
     Telemetry,
 };
 pub use smc::{AdaptiveConfig, SlidingMode, SlidingModeConfig, Switching};
+pub use state::{StateVisitor, Stateful};
 pub use super_twisting::{SuperTwisting, SuperTwistingConfig};
 pub use supervisor::{Supervisor, SupervisorConfig};
 pub use velocity::{
