@@ -21,6 +21,7 @@
 // `!(x > 0.0)` is deliberate: it is also true for NaN, which `x <= 0.0` is not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod chattering;
 pub mod describing;
 pub mod margins;
 pub mod sinestream;
