@@ -35,6 +35,20 @@ pub enum Command {
     /// Writes `<out>/<name>/<controller>.csv`, `<out>/<name>/<name>.png|.svg`,
     /// `<out>/metrics.json` and `<out>/summary.md`, where `<name>` is the scenario's `name`.
     Run(RunArgs),
+    /// Analyse one controller of a scenario: chattering measured and predicted, frequency
+    /// response, gain and phase margins.
+    ///
+    /// `--what chattering`: the dominant frequency and amplitude of s, i_q* and θ in the
+    /// quiet part of the run (windowed periodogram), and the describing-function prediction
+    /// of the limit cycle on the sampled loop (chattering/chattering.json, nyquist.csv,
+    /// nyquist.png|.svg: the loop seen by the switching term against −1/N(a)).
+    /// `--what freqresp`: the frequency response by sinestream injection at --inject
+    /// (freqresp/freqresp.csv with omega, re, im, mag_db, phase_deg, thd; bode.png|.svg).
+    /// `--what margins` (pid, cascade): the loop broken at the plant input, gain and phase
+    /// margins and the disturbance rejection |θ/T_L| (margins/freqresp.csv is L,
+    /// margins.json, disturbance.csv, plots). Without --what, all three. Writes
+    /// summary.md and prints it; nothing is written unless everything succeeded.
+    Analyze(AnalyzeArgs),
     /// Check a scenario file (syntax, unknown keys, types, ranges) without running it.
     ///
     /// Prints "ok" and a one-line description on success; on error names the key path,
@@ -147,6 +161,64 @@ pub struct WorkArgs {
     /// integration steps) exceeds N; a release build does roughly 10 million a second per core.
     #[arg(long, value_name = "N", default_value_t = crate::scenario::DEFAULT_MAX_WORK)]
     pub max_work: u64,
+}
+
+/// What `pmsm analyze` computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AnalyzeWhat {
+    /// Chattering: measured (spectrum of the quiet window) and predicted (describing function).
+    Chattering,
+    /// Frequency response by sinestream injection (--inject).
+    Freqresp,
+    /// Gain and phase margins at the plant input, disturbance rejection (pid, cascade).
+    Margins,
+}
+
+/// Where `pmsm analyze --what freqresp` injects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum InjectAt {
+    /// The reference θ_d: the closed loop θ/θ_d.
+    Reference,
+    /// The plant input i_q*: the loop transfer L = −u_c/u.
+    PlantInput,
+    /// The load torque T_L: θ/T_L.
+    Load,
+}
+
+/// Arguments of `pmsm analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The scenario: a file (SCENARIO.toml) or a built-in name such as `fig3`.
+    #[arg(value_name = "SCENARIO.toml|NAME")]
+    pub scenario: String,
+    /// The controller to analyse (its `name` in the scenario).
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// What to compute (default: all three).
+    #[arg(long, value_enum)]
+    pub what: Option<AnalyzeWhat>,
+    /// Injection point of --what freqresp.
+    #[arg(long, value_enum, default_value = "reference")]
+    pub inject: InjectAt,
+    /// Injection amplitude (rad at the reference, A at the plant input, N·m at the load;
+    /// default 0.01 rad, 0.5 A, 0.1 N·m).
+    #[arg(long, value_name = "X")]
+    pub amplitude: Option<f64>,
+    /// Lowest frequency of the grid, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 1.0)]
+    pub f_min: f64,
+    /// Highest frequency of the grid, Hz (default: the Nyquist frequency 1/(2 T_s)).
+    #[arg(long, value_name = "HZ")]
+    pub f_max: Option<f64>,
+    /// Number of frequencies (log-spaced).
+    #[arg(long, value_name = "N", default_value_t = 40)]
+    pub points: usize,
+    /// Output directory (default: `out/analyze/<scenario>-<controller>`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Overrides applied to the scenario.
+    #[command(flatten)]
+    pub set: SetArgs,
 }
 
 /// Arguments of `pmsm pil`.

@@ -50,6 +50,9 @@ pub enum CliError {
     /// `pmsm sweep` failed.
     #[error(transparent)]
     Sweep(#[from] SweepError),
+    /// `pmsm analyze` failed: an option out of range, or the analysed loop's simulation.
+    #[error(transparent)]
+    Analyze(#[from] pmsm_analyze::AnalyzeError),
     /// `pmsm tune` failed.
     #[error(transparent)]
     Tune(#[from] TuneError),

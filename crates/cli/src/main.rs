@@ -3,6 +3,7 @@
 //! `main` → [`run`] → [`ExitCode`]: 0 success, 2 bad input or usage, 1 run failure,
 //! 128 + N a sweep stopped by signal N (130 SIGINT, 143 SIGTERM).
 
+mod analyze;
 mod cli;
 mod cluster;
 mod commands;
@@ -45,6 +46,7 @@ where
     let result = match &cli.command {
         Command::Paper(a) => paper::paper(a),
         Command::Run(a) => commands::run(a),
+        Command::Analyze(a) => analyze::analyze(a),
         Command::Validate(a) => commands::validate(a),
         Command::Sweep(a) => studies::sweep(a),
         Command::Tune(a) => studies::tune(a),
@@ -96,6 +98,13 @@ fn exit_code(e: &error::CliError) -> u8 {
             SweepError::Output(e) => output(e),
             // The shell's convention: 128 + the signal number (130 SIGINT, 143 SIGTERM).
             SweepError::Interrupted { signal } => 128u8.saturating_add(*signal as u8),
+        },
+        CliError::Analyze(e) => match e {
+            pmsm_analyze::AnalyzeError::Invalid { .. } => INPUT,
+            pmsm_analyze::AnalyzeError::Sim(s) => match s {
+                SimError::Invalid { .. } | SimError::Control { .. } => INPUT,
+                SimError::Diverged { .. } | SimError::ControllerFault { .. } => RUN,
+            },
         },
         CliError::Tune(e) => match e {
             TuneError::Spec(_) | TuneError::InvalidSpec(_) => INPUT,

@@ -194,6 +194,164 @@ pub fn render_png(fig: &Figure<'_>) -> Result<Vec<u8>> {
     Ok(pmsm_output::png_from_rgb(&rgb, w, h)?)
 }
 
+/// One curve of an [`XyPanel`]: `points` (x, y), drawn as a line, or as markers with
+/// `markers` (a predicted point, a crossing).
+#[derive(Clone, Debug)]
+pub struct XySeries {
+    /// Legend text.
+    pub label: String,
+    /// The points; non-finite ones are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Draw markers instead of a line.
+    pub markers: bool,
+}
+
+/// A panel of y against x (a Bode magnitude or phase, a Nyquist plane).
+#[derive(Clone, Debug)]
+pub struct XyPanel {
+    /// Caption above the panel.
+    pub caption: String,
+    /// X-axis label with unit.
+    pub x_label: String,
+    /// Y-axis label with unit.
+    pub y_label: String,
+    /// Logarithmic x axis (frequency).
+    pub log_x: bool,
+    /// The curves.
+    pub series: Vec<XySeries>,
+}
+
+/// A figure of [`XyPanel`]s in one column.
+#[derive(Clone, Debug)]
+pub struct XyFigure {
+    /// Title across the top.
+    pub title: String,
+    /// The panels, top to bottom.
+    pub panels: Vec<XyPanel>,
+    /// Size of one panel in pixels (width, height).
+    pub panel_size: (u32, u32),
+}
+
+impl XyFigure {
+    fn size(&self) -> (u32, u32) {
+        let (w, h) = self.panel_size;
+        (w, h * self.panels.len().max(1) as u32 + TITLE_BAND)
+    }
+}
+
+/// Finite (min, max) of one coordinate over all series, padded by 5 % (±1 when flat).
+fn xy_range(panel: &XyPanel, pick: fn(&(f64, f64)) -> f64, log: bool) -> (f64, f64) {
+    let vals = panel.series.iter().flat_map(|s| s.points.iter().map(pick));
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite() && (!log || *v > 0.0))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !(lo.is_finite() && hi.is_finite()) {
+        return if log { (1.0, 10.0) } else { (-1.0, 1.0) };
+    }
+    if log {
+        return if hi > lo { (lo, hi) } else { (lo / 2.0, hi * 2.0) };
+    }
+    if hi - lo < 1e-12 * (1.0 + hi.abs()) {
+        return (lo - 1.0, hi + 1.0);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+fn draw_xy_panel<'a, DB: DrawingBackend + 'a, X>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, plotters::coord::types::RangedCoordf64>>,
+    panel: &XyPanel,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .label_style((FAMILY, 12))
+        .axis_desc_style((FAMILY, 13))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(draw_err)?;
+    for s in &panel.series {
+        let color = s.color;
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!panel.log_x || *x > 0.0))
+            .collect();
+        let anno = if s.markers {
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 5, color.filled())))
+                .map_err(draw_err)?
+        } else {
+            chart.draw_series(LineSeries::new(pts, color.stroke_width(2))).map_err(draw_err)?
+        };
+        anno.label(s.label.as_str()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+        });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font((FAMILY, 12))
+        .draw()
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+fn draw_xy<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &XyFigure) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(draw_err)?;
+    let (title_area, grid) = root.split_vertically(TITLE_BAND);
+    title_area.titled(&fig.title, (FAMILY, 18).into_font().color(&BLACK)).map_err(draw_err)?;
+    let cells = grid.split_evenly((fig.panels.len().max(1), 1));
+    for (panel, area) in fig.panels.iter().zip(cells) {
+        let (x0, x1) = xy_range(panel, |p| p.0, panel.log_x);
+        let (y0, y1) = xy_range(panel, |p| p.1, false);
+        let mut b = ChartBuilder::on(&area);
+        b.caption(&panel.caption, (FAMILY, 15))
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(62);
+        if panel.log_x {
+            let mut chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(draw_err)?;
+            draw_xy_panel(&mut chart, panel)?;
+        } else {
+            let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(draw_err)?;
+            draw_xy_panel(&mut chart, panel)?;
+        }
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+/// Renders an [`XyFigure`] as (PNG, SVG).
+pub fn render_xy(fig: &XyFigure) -> Result<(Vec<u8>, String)> {
+    register_font()?;
+    let (w, h) = fig.size();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        draw_xy(root, fig)?;
+    }
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw_xy(root, fig)?;
+    }
+    Ok((pmsm_output::png_from_rgb(&rgb, w, h)?, svg))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -608,3 +608,22 @@ fn controller_fault_at_t_0_exits_2_and_writes_nothing() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn paper_compares_the_implicit_law_with_cvsc_and_the_adaptive_law() {
+    let root = paper_out().join("paper");
+    for c in ["cvsc", "adaptive", "implicit"] {
+        let p = root.join(format!("fig3-implicit/{c}.csv"));
+        assert!(std::fs::metadata(&p).map(|m| m.len() > 1000).unwrap_or(false), "{p:?}");
+    }
+    assert_png(&root.join("fig3-implicit/fig3-implicit.png"));
+    // The implicit law does not switch at rest: its steady chattering is a small fraction of
+    // CVSC's (which switches ±Q₁ at the sample rate), with the same surface and bound.
+    let (imp, cvsc) = (
+        m("fig3-implicit", "implicit", "tv_per_s_steady"),
+        m("fig3-implicit", "CVSC", "tv_per_s_steady"),
+    );
+    assert!(imp < 0.1 * cvsc, "implicit {imp} A/s vs CVSC {cvsc} A/s");
+    let md = std::fs::read_to_string(root.join("summary.md")).unwrap();
+    assert!(md.contains("## The implicit sliding mode beside CVSC and the adaptive law"), "{md}");
+}

@@ -507,3 +507,73 @@ fn a_cancelled_sweep_stops_and_writes_no_runs_csv() {
     let r = run(SHORT, "short.toml", None, &o, out.path()).unwrap();
     assert_eq!(r.rows, 28);
 }
+
+/// The implicit discrete sliding mode runs in a sweep like any controller, its q is a
+/// [[grid]] path, and under the sampled plants it does not chatter: its steady total
+/// variation of i_q* is a small fraction of CVSC's (the sign law switches ±Q every sample
+/// at rest) in every run and grid point.
+#[test]
+fn the_implicit_law_sweeps_and_does_not_chatter() {
+    let dir = tmp();
+    let scenario = r#"
+name = "implicit-vs-cvsc"
+[timing]
+duration = 0.8
+substeps = 2
+[friction]
+kind = "none"
+[reference]
+kind = "step"
+amplitude = 1.0
+time = 0.0
+[[controllers]]
+name = "CVSC"
+kind = "sliding_mode"
+c = 100.0
+k = 0.0
+switching = { kind = "sign", q = 40.0 }
+[[controllers]]
+name = "implicit"
+kind = "sliding_mode"
+c = 100.0
+k = 0.0
+switching = { kind = "implicit", q = 40.0 }
+"#;
+    std::fs::write(dir.path().join("implicit.toml"), scenario).unwrap();
+    let spec = r#"
+name = "implicit-sweep"
+base = "implicit.toml"
+runs = 3
+seed = 7
+[[vary]]
+path = "motor.j"
+mode = "relative"
+dist = "uniform"
+low = -0.3
+high = 0.3
+[[grid]]
+path = "controllers[1].switching.q"
+values = [20.0, 40.0]
+"#;
+    let spec_path = dir.path().join("spec.toml");
+    let out = dir.path().join("out");
+    let r = run(spec, "spec.toml", Some(&spec_path), &opts(2), &out).unwrap();
+    // 3 runs × 2 grid points × 2 controllers.
+    assert_eq!(r.rows, 12);
+    let csv = read(&out.join("runs.csv"));
+    let (name, tv, status, run_c, q) = (
+        col(&csv, "controller"),
+        col(&csv, "tv_per_s_steady"),
+        col(&csv, "status"),
+        col(&csv, "run"),
+        col(&csv, "controllers[1].switching.q"),
+    );
+    let rs = rows(&csv);
+    assert!(rs.iter().all(|r| r[status] == "ok"), "{csv}");
+    for r in rs.iter().filter(|r| r[name] == "implicit") {
+        let cvsc =
+            rs.iter().find(|c| c[name] == "CVSC" && c[run_c] == r[run_c] && c[q] == r[q]).unwrap();
+        let (a, b): (f64, f64) = (r[tv].parse().unwrap(), cvsc[tv].parse().unwrap());
+        assert!(a < 0.1 * b, "implicit {a} A/s vs CVSC {b} A/s: {r:?}");
+    }
+}

@@ -294,3 +294,57 @@ fn the_builtin_example_spec_loads_against_fig3_drive() {
     assert_eq!(p.start_gains(), vec![100.0, 5.0, 2000.0, 10.0]);
     assert_eq!(p.settings.max_evals, Some(240));
 }
+
+/// The implicit discrete sliding mode (`switching = { kind = "implicit", q }`) is tunable:
+/// its q is a gain path like any other, the tuned file keeps the law, and the tuner finds
+/// what a brute-force scan of q finds.
+#[test]
+fn the_implicit_law_q_is_tunable() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = SCENARIO.replace("name = \"small\"", "name = \"small-implicit\"").replace(
+        "switching = { kind = \"sign\", q = 0.5 }",
+        "switching = { kind = \"implicit\", q = 0.2 }",
+    );
+    std::fs::write(dir.path().join("small-implicit.toml"), &scenario).unwrap();
+    let text = r#"
+scenario = "small-implicit.toml"
+controller = "smc"
+seed = 5
+[[gains]]
+path = "controllers[1].switching.q"
+min = 0.05
+max = 20.0
+log = true
+[objective]
+tracking = "itae"
+w_chattering = 1e-6
+[optimizer]
+population = 6
+[budget]
+max_evals = 30
+"#;
+    let out = dir.path().join("out");
+    let r = tune(text, &dir.path().join("spec.toml"), &TuneOptions::default(), &out).unwrap();
+    assert_eq!(r.paths, ["controllers[1].switching.q"]);
+    assert_eq!(r.start, [0.2]);
+    let mut grid_best = f64::INFINITY;
+    for i in 0..30 {
+        let q = 0.05 * (20.0f64 / 0.05).powf(i as f64 / 29.0);
+        let mut cfg: pmsm_sim::SimConfig = toml::from_str(&scenario).unwrap();
+        if let pmsm_sim::ControllerLaw::SlidingMode(s) = &mut cfg.controllers[1].law {
+            s.switching = pmsm_control::Switching::Implicit { q };
+        }
+        let m = pmsm_sim::Simulation::new(cfg).unwrap().run_metrics(1).unwrap();
+        grid_best = grid_best.min(m.itae + 1e-6 * m.tv_per_s);
+    }
+    assert!(r.best_objective <= 1.02 * grid_best, "tuner {} vs grid {grid_best}", r.best_objective);
+    assert!(r.best_objective < r.start_objective);
+    let tuned: pmsm_sim::SimConfig =
+        toml::from_str(&std::fs::read_to_string(out.join("tuned.toml")).unwrap()).unwrap();
+    match &tuned.controllers[1].law {
+        pmsm_sim::ControllerLaw::SlidingMode(s) => {
+            assert_eq!(s.switching, pmsm_control::Switching::Implicit { q: r.best[0] })
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -59,6 +59,7 @@ pub(super) fn jobs(sets: &[String]) -> Result<Vec<Job>> {
         let with = load_builtin(b, sets)?;
         let without = load_builtin(b, &no_friction)?;
         if fig == "fig3" {
+            jobs.push(super::implicit::job(&with)?);
             jobs.push(k3_sweep(&with, "fig3-k3", "Fig. 3 adaptive, K3 sweep")?);
             jobs.push(k3_sweep(
                 &without,

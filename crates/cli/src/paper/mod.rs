@@ -20,13 +20,14 @@ use pmsm_sim::{ControllerLaw, Simulation};
 use rayon::prelude::*;
 
 use crate::cli::PaperArgs;
-use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, print};
+use crate::commands::{json_text, mean_present, metrics_json, metrics_table, num, opt, print};
 use crate::error::{CliError, Result};
 use crate::runs::{simulate, write_scenario, ScenarioRun, Written};
 use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
 use pmsm_output::Staging;
-use pmsm_output::{Block, Report, Section};
+use pmsm_output::{Block, Report, Section, Table};
 
+mod implicit;
 mod jobs;
 mod report;
 
@@ -40,10 +41,11 @@ pub use pmsm_paper::*;
 /// `pmsm paper`.
 pub fn paper(args: &PaperArgs) -> Result<()> {
     let jobs = jobs(&args.set.set)?;
-    let runs: Vec<(ScenarioRun, bool)> = jobs
+    let mut runs: Vec<(ScenarioRun, bool)> = jobs
         .par_iter()
         .map(|j| simulate(&j.loaded, &j.id, &j.title, None).map(|r| (r, j.files)))
         .collect::<Result<_>>()?;
+    implicit::compose(&mut runs);
     let results = Results::new(runs.iter().map(|(r, _)| r).collect());
     let verdicts = claims(&results);
     let notes = notes(&results);

@@ -186,6 +186,7 @@ pub(super) fn build_report(
                 blocks: vec![Block::Table(metrics_table(&ids(NOFRICTION)))],
             },
             Section { heading: "Metrics: K₃ sweep (claim 4)".into(), blocks: vec![Block::Table(metrics_table(&sweep))] },
+            super::implicit::section(r),
             Section {
                 heading: "The paper's controllers in a real drive".into(),
                 blocks: vec![
