@@ -3,6 +3,7 @@
 
 use pmsm_control::Switching;
 use pmsm_sim::{ControllerLaw, MetricsSink, SimConfig, Simulation, Trace};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::describing::{harmonic_balance, LimitCycle};
@@ -126,22 +127,45 @@ pub fn relay_height(cfg: &SimConfig, i: usize, e_hat: Option<f64>) -> Result<f64
 
 /// The loop seen by the switching term of controller `i`, `G = −s/u_sw`, by sinestream at
 /// `omegas` (switching gain set to 0, events removed), and the harmonic-balance solution for
-/// a relay of height `q`.
+/// a relay of height `q`. A frequency at which the loop without its switching term faults
+/// or diverges (e.g. the drive's supervisor trips on overspeed at a low frequency) is left
+/// out of G; the number left out is returned.
 pub fn predict(
     cfg: &SimConfig,
     i: usize,
     q: f64,
     omegas: &[f64],
     opts: &SineOptions,
-) -> Result<(Vec<FrPoint>, Option<LimitCycle>), AnalyzeError> {
+) -> Result<Prediction, AnalyzeError> {
     let mut lin = cfg.clone();
     if let Some(ControllerLaw::SlidingMode(s)) = lin.controllers.get_mut(i).map(|c| &mut c.law) {
         s.switching = Switching::Sign { q: 0.0 };
     }
     let sim = prepare(&lin)?;
-    let g = sinestream(&sim, i, Injection::Surface, omegas, opts)?;
+    let per: Vec<Result<Vec<FrPoint>, AnalyzeError>> =
+        omegas.par_iter().map(|&w| sinestream(&sim, i, Injection::Surface, &[w], opts)).collect();
+    let mut g = Vec::with_capacity(omegas.len());
+    let mut skipped = 0;
+    for r in per {
+        match r {
+            Ok(p) => g.extend(p),
+            Err(AnalyzeError::Sim(_)) => skipped += 1,
+            Err(e) => return Err(e),
+        }
+    }
     let cycle = harmonic_balance(&g, q, cfg.timing.ts);
-    Ok((g, cycle))
+    Ok(Prediction { g, cycle, skipped })
+}
+
+/// What [`predict`] returns.
+#[derive(Clone, Debug)]
+pub struct Prediction {
+    /// G = −s/u_sw at the frequencies that ran.
+    pub g: Vec<FrPoint>,
+    /// The predicted limit cycle, if G reaches −180°.
+    pub cycle: Option<LimitCycle>,
+    /// Frequencies left out (the loop faulted or diverged there).
+    pub skipped: usize,
 }
 
 #[cfg(test)]

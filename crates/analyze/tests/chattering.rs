@@ -41,8 +41,9 @@ fn cvsc_chatters_at_half_the_sample_rate_as_predicted() {
     let mut grid = log_grid(50.0, 4900.0, 12);
     grid.push(std::f64::consts::PI / ts);
     let o = SineOptions { amplitude: 1.0, settle_time: 0.05, ..SineOptions::default() };
-    let (_, cycle) = predict(&cfg, 0, q, &grid, &o).unwrap();
-    let cycle = cycle.unwrap();
+    let p = predict(&cfg, 0, q, &grid, &o).unwrap();
+    assert_eq!(p.skipped, 0);
+    let cycle = p.cycle.unwrap();
     assert!(cycle.nyquist, "{cycle:?}");
     assert!(
         (cycle.amplitude / s.amplitude - 1.0).abs() < 0.05,

@@ -254,12 +254,22 @@ fn chattering_part(
             // Injected at the relay's own output amplitude Q, so that the loop is driven as
             // the switching term drives it (a small signal would leave a rotor held by
             // stick-slip friction at rest).
+            // Within half the drive's current limit, if it has one.
+            let limit = match &cfg.current {
+                pmsm_sim::CurrentMode::Ideal(c) => c.limit,
+                pmsm_sim::CurrentMode::Dq(c) => c.limit,
+            };
+            let amp = if q > 0.0 { q } else { default_amplitude(Injection::Surface) };
             let opts = SineOptions {
-                amplitude: if q > 0.0 { q } else { default_amplitude(Injection::Surface) },
+                amplitude: limit.map_or(amp, |l| amp.min(0.5 * l)),
                 settle_time: 0.1,
                 ..SineOptions::default()
             };
-            let (g, cycle) = chattering::predict(cfg, index, q, grid, &opts)?;
+            let pr = chattering::predict(cfg, index, q, grid, &opts)?;
+            let (g, cycle) = (pr.g, pr.cycle);
+            if pr.skipped > 0 {
+                blocks.push(Block::Text(format!("{} of the {} frequencies are left out of G: without its switching term the loop faulted or diverged there.", pr.skipped, grid.len())));
+            }
             let measured_a = m.s.map(|p| p.amplitude);
             let text = match &cycle {
                 Some(c) => format!(

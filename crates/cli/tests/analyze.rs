@@ -113,7 +113,8 @@ fn bad_input_exits_2_naming_the_option_and_writes_nothing() {
     let out = dir.path().join("out");
     for (args, needle) in [
         (vec!["--controller", "nope"], "--controller"),
-        (vec!["--controller", "PID", "--f-min", "-1"], "--f-min"),
+        (vec!["--controller", "PID", "--f-min=-1"], "--f-min"),
+        (vec!["--controller", "PID", "--f-min", "0"], "--f-min"),
         (vec!["--controller", "PID", "--f-max", "6000"], "--f-max"),
         (vec!["--controller", "PID", "--amplitude", "0"], "--amplitude"),
         (vec!["--controller", "PID", "--points", "1"], "--points"),
