@@ -2,18 +2,18 @@
 //!
 //! Analysis of a scenario's closed loop, for `pmsm analyze` (and any other front end):
 //!
-//! * [`spectrum`]: the dominant frequency and amplitude of a signal over a window (Hann
+//! * [`mod@spectrum`]: the dominant frequency and amplitude of a signal over a window (Hann
 //!   window, periodogram by FFT, peak refined by Gaussian interpolation, amplitude by the
 //!   windowed correlation at the refined frequency) — chattering **measured**;
-//! * [`sinestream`]: the frequency response of the sampled loop estimated by sinestream
+//! * [`mod@sinestream`]: the frequency response of the sampled loop estimated by sinestream
 //!   injection (one cosine at a time at the reference, the plant input or the load; settling
 //!   periods discarded; the fundamental by correlation over an integer number of periods;
 //!   THD from the harmonics) — the stepper of [`pmsm_sim`] runs the real loop (ZOH, T_s,
 //!   current loop, delay, sensors);
-//! * [`describing`]: the describing-function (harmonic balance) prediction of a relay limit
+//! * [`mod@describing`]: the describing-function (harmonic balance) prediction of a relay limit
 //!   cycle, `G(e^{jωT_s})·N(a) = −1`, on a measured frequency response — chattering
 //!   **predicted**;
-//! * [`margins`]: gain and phase margins of a loop transfer given as frequency-response data.
+//! * [`mod@margins`]: gain and phase margins of a loop transfer given as frequency-response data.
 //!
 //! Everything works on frequency-response data (`&[FrPoint]`), so a result can be checked
 //! against a peer tool (python-control's `frd` + `stability_margins`, `.ci/analyze.sh`).
