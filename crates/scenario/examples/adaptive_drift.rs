@@ -1,7 +1,7 @@
 //! Drift of the adaptive gain Ê in Fig. 3 over long runs (issue 10), for the paper's law
 //! (eq. 35, no safeguard) and for each safeguard of the core (fig3-drive's values: dead zone
-//! 0.5 rad/s, leakage 0.1 /s, projection Ê ≤ 10 A). Exact integrator, frictionless plant
-//! (the exact integrator needs friction "none"), the built-in fig3's adaptive controller.
+//! 0.5 rad/s, leakage 0.1 /s, projection Ê ≤ 10 A). Exact integrator, frictionless plant,
+//! the built-in fig3's adaptive controller.
 //!
 //! `cargo run --release -p pmsm-scenario --example adaptive_drift [seconds ...]`
 //! (default 4 100 300 600). Not run in CI: a 600 s run is 6e6 samples.

@@ -5,7 +5,7 @@
 use pmsm_scenario::{builtin, load_builtin, Kind};
 use pmsm_sim::{Metrics, MetricsSink};
 
-/// Built-in fig3's adaptive controller, frictionless (the exact integrator needs it), for
+/// Built-in fig3's adaptive controller, frictionless, exact integrator, for
 /// `seconds`, with extra `--set` overrides of its switching law.
 fn fig3_adaptive(seconds: f64, law: &[&str]) -> Metrics {
     let mut sets = vec![

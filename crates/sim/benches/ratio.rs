@@ -2,7 +2,9 @@
 //! the Fig. 3 adaptive run (RK4, 10 substeps, 4 s) through `pmsm-sim` with a null sink, the
 //! streaming metrics and a full trace, each against the fused loop of
 //! `shared/perf/fused_fig3.rs` ([`common::floor`], with its per-sample record on, as
-//! published).
+//! published). Then the friction row: the Fig. 3 adaptive run with the paper's stick–slip
+//! friction by `exact` (event-located piecewise) and by RK4 × 10, against the frictionless
+//! `exact` run.
 //!
 //! The host is shared and loaded, so wall time is not used: each run is timed in *thread
 //! CPU time*, the variants are interleaved within every round (the best of `REPS` runs
@@ -15,7 +17,7 @@
 mod common;
 
 use cpu_time::ThreadTime;
-use pmsm_sim::{MetricsSink, NullSink, Simulation, Trace};
+use pmsm_sim::{Friction, Integrator, MetricsSink, NullSink, Simulation, StickSlip, Trace};
 use std::hint::black_box;
 
 const REPS: usize = 3;
@@ -34,6 +36,50 @@ fn best(mut f: impl FnMut()) -> f64 {
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+/// The friction row (issue 11): one Fig. 3 adaptive run with the paper's stick–slip friction
+/// (as a sweep runs it, streaming metrics), by the `exact` integrator (event-located
+/// piecewise) and by RK4 × 10, each against the frictionless run with `exact` in the same
+/// round.
+fn friction(rounds: usize) {
+    let make = |friction: Friction, integrator: Integrator| {
+        let mut cfg = common::fig3();
+        cfg.friction = friction;
+        cfg.timing.integrator = integrator;
+        Simulation::new(cfg).expect("fig3 config")
+    };
+    let base = make(Friction::None, Integrator::Exact);
+    let variants = [
+        (
+            "stick-slip, exact (piecewise)",
+            make(Friction::StickSlip(StickSlip::default()), Integrator::Exact),
+        ),
+        ("stick-slip, RK4 x 10", make(Friction::StickSlip(StickSlip::default()), Integrator::Rk4)),
+    ];
+    let run = |sim: &Simulation| {
+        black_box(sim.run_metrics(0).unwrap());
+    };
+    let mut ratios = vec![Vec::new(); variants.len()];
+    let mut bases = Vec::new();
+    for _ in 0..rounds {
+        let b = best(|| run(&base));
+        bases.push(b);
+        for (r, (_, sim)) in ratios.iter_mut().zip(&variants) {
+            r.push(best(|| run(sim)) / b);
+        }
+    }
+    println!(
+        "friction: Fig. 3 adaptive with metrics, 4 s; {rounds} rounds, best of {REPS} each, thread CPU time"
+    );
+    println!("  frictionless, exact: median {:.3} ms CPU", median(&mut bases) * 1e3);
+    for ((name, _), r) in variants.iter().zip(ratios.iter_mut()) {
+        let (lo, hi) = (
+            r.iter().copied().fold(f64::INFINITY, f64::min),
+            r.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        println!("  {name:<32} {:.3}x frictionless exact (range {lo:.3}-{hi:.3})", median(r));
+    }
 }
 
 fn main() {
@@ -124,6 +170,7 @@ fn main() {
             r.push(ti / f);
         }
     }
+    friction(rounds);
     println!(
         "paper-mode Fig. 3 adaptive, RK4 x 10, 4 s; {rounds} rounds, best of {REPS} each, thread CPU time"
     );

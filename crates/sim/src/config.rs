@@ -113,11 +113,17 @@ pub enum Integrator {
     /// Fixed-step classical RK4, `substeps` steps per sample (any mode, any friction).
     #[default]
     Rk4,
-    /// The exact solution of the linear mechanics over one held sample
-    /// (`J ω̇ = K_t i_q − B ω − T_L` with i_q, T_L, J, B constant between samples), see
-    /// [`crate::plant::PlantParams::step_ideal_exact`]. Only for the ideal current mode
-    /// without friction, where it is exact up to rounding and one step per sample: the fast
-    /// choice for sweeps and tuning. `substeps` is ignored.
+    /// The exact solution of the mechanics over one held sample, for the ideal current
+    /// mode without friction or with stick–slip friction; `substeps` is ignored. Without
+    /// friction (`J ω̇ = K_t i_q − B ω − T_L`, linear with i_q, T_L, J, B constant between
+    /// samples) it is one closed-form step per sample, exact up to rounding, see
+    /// [`crate::plant::PlantParams::step_ideal_exact`]. With [`crate::StickSlip`] the sample
+    /// is split at the located stick/slip transitions into pieces solved in closed form
+    /// (stuck; Coulomb sliding, |ω| ≥ 6 ω_s) and RK4 steps sized to the Stribeck curve
+    /// where |ω| < 6 ω_s (`friction.window` is not used: transitions are located, not
+    /// caught by a window), see [`crate::plant::PlantParams::step_ideal_zoh`]. The fast
+    /// choice for sweeps and tuning, and more accurate than `rk4` at 10 µs against an
+    /// event-located reference (`tests/stick_slip.rs`).
     Exact,
 }
 
@@ -298,12 +304,12 @@ impl SimConfig {
         self.motor.validate("motor")?;
         if t.integrator == Integrator::Exact
             && !(matches!(self.current, CurrentMode::Ideal(_))
-                && matches!(self.friction, Friction::None))
+                && matches!(self.friction, Friction::None | Friction::StickSlip(_)))
         {
             return Err(SimError::invalid(
                 "timing.integrator",
                 "\"exact\" needs current.kind = \"ideal\" and friction.kind = \"none\" \
-                 (the mechanics must be linear); use \"rk4\"",
+                 or \"stick_slip\"; use \"rk4\"",
             ));
         }
         let h = t.ts / t.substeps as f64;

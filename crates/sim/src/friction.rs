@@ -85,7 +85,8 @@ pub struct StickSlip {
     pub fe: f64,
     /// Stribeck velocity ω_s, rad/s (> 0). Default 0.1 rad/s (paper §5).
     pub omega_s: f64,
-    /// Half-width of the stick velocity window, rad/s (> 0). Default 1e-3 rad/s.
+    /// Half-width of the stick velocity window, rad/s (> 0). Default 1e-3 rad/s. Used by
+    /// the `rk4` integrator only: `exact` locates the transitions at ω = 0 instead.
     pub window: f64,
 }
 

@@ -68,6 +68,7 @@ pub mod events;
 pub mod friction;
 pub mod metrics;
 pub mod motor;
+pub mod piecewise;
 pub mod plant;
 pub mod rng;
 pub mod run;

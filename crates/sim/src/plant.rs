@@ -198,6 +198,19 @@ impl PlantParams {
         self.zoh(h).step(self, x, iq);
     }
 
+    /// One sample of `ts` seconds of the ideal-mode plant with i_q held by the `exact`
+    /// integrator: `zoh` (= `self.zoh(ts)`) without friction; with stick–slip friction the
+    /// event-located piecewise solution of [`crate::piecewise`] (exact on the stuck and
+    /// Coulomb pieces, RK4 in the Stribeck band). The validated config allows no other
+    /// friction model here; one would be integrated as frictionless.
+    #[inline(always)]
+    pub fn step_ideal_zoh(&self, zoh: &Zoh, x: &mut [f64; 2], iq: f64, ts: f64) {
+        match &self.friction {
+            Friction::StickSlip(f) => crate::piecewise::step(self, f, zoh, x, iq, ts),
+            _ => zoh.step(self, x, iq),
+        }
+    }
+
     /// The exact zero-order-hold coefficients of the frictionless mechanics over a step `h`
     /// for the current J and B.
     pub fn zoh(&self, h: f64) -> Zoh {
@@ -263,8 +276,8 @@ struct Coeffs {
 ///
 /// `1 − e^{−x}` is computed with `exp_m1` and `(h − φ)/β` with a series for small `βh`, so
 /// B = 0 is exact too. Built by [`PlantParams::zoh`]; depends on J, B and h only, so a run
-/// rebuilds it only after an event. Friction is ignored: the validated config ensures there
-/// is none.
+/// rebuilds it only after an event. Friction is not part of it: with stick–slip friction
+/// [`PlantParams::step_ideal_zoh`] uses it only for whole samples of Coulomb sliding.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Zoh {
     /// e^{−βh}.
@@ -281,7 +294,13 @@ impl Zoh {
     /// Advances `x = [θ, ω]` by one step with i_q held, T_L and K_t from `p`.
     #[inline(always)]
     pub fn step(&self, p: &PlantParams, x: &mut [f64; 2], iq: f64) {
-        let a = (p.kt() * iq - p.load_torque) * self.inv_j;
+        self.step_torque(x, p.kt() * iq - p.load_torque);
+    }
+
+    /// Advances `x = [θ, ω]` by one step of `J ω̇ = torque − B ω` (`torque` constant, N·m).
+    #[inline(always)]
+    pub(crate) fn step_torque(&self, x: &mut [f64; 2], torque: f64) {
+        let a = torque * self.inv_j;
         let [theta0, omega0] = *x;
         x[1] = omega0 * self.decay + a * self.phi;
         x[0] = theta0 + omega0 * self.phi + a * self.psi;

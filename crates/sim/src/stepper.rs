@@ -334,7 +334,7 @@ where
                         if event {
                             *z = p.zoh(ts); // J or B may have changed
                         }
-                        z.step(p, x, iq);
+                        p.step_ideal_zoh(z, x, iq, ts);
                     }
                     None => p.step_ideal(x, iq, self.h, self.nsub),
                 }
