@@ -70,6 +70,7 @@ pub mod events;
 pub mod friction;
 pub mod metrics;
 pub mod motor;
+pub mod piecewise;
 pub mod plant;
 mod results;
 pub mod rng;
