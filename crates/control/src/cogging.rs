@@ -328,6 +328,14 @@ mod tests {
             "n_c"
         );
         assert_eq!(AnticoggingTable::<f32, 1>::from_values(1, [0.0]).unwrap_err().field, "values");
+        // Two points (the smallest table) over one revolution: 0 A at 0, 1 A at π, linear
+        // in between and back to 0 A at 2π (periodic).
+        let two = AnticoggingTable::<f64, 2>::from_values(1, [0.0, 1.0]).unwrap();
+        assert!((two.current(PI / 2.0) - 0.5).abs() < 1e-15);
+        assert!((two.current(1.5 * PI) - 0.5).abs() < 1e-15);
+        assert!((two.current(-PI / 2.0) - 0.5).abs() < 1e-15);
+        let e = AnticoggingTable::<f64, 2>::from_values(1, [0.0, f64::NAN]).unwrap_err();
+        assert_eq!(e.field, "values");
     }
 
     #[test]
