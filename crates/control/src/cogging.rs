@@ -356,11 +356,20 @@ mod tests {
         }
         id.add(f64::NAN, 1.0);
         let got = id.finish().unwrap();
+        // The same run backwards over θ ∈ [−2 periods, 0) (angles below zero are wrapped
+        // into the period too) gives the same table.
+        let mut back = AnticoggingIdentifier::<f64, 64>::new(12).unwrap();
+        for k in 1..=m {
+            let th = -2.0 * (TAU / 12.0) * k as f64 / m as f64;
+            back.add(th, 1.5 - cogging_torque(12.0, &h, th) / kt);
+        }
+        let back = back.finish().unwrap();
         // Each bin averages θ over ±half a point: the mean of sin over a window of width
         // δ = 2πk/64 is sinc(δ/2) times the centre value, an error ≤ A k²δ²/24 per harmonic.
         let bound = (0.05 * (TAU / 64.0).powi(2) + 0.02 * (3.0 * TAU / 64.0).powi(2)) / 24.0 / kt;
-        for (a, b) in got.values().iter().zip(model.values()) {
+        for ((a, b), c) in got.values().iter().zip(model.values()).zip(back.values()) {
             assert!((a - b).abs() <= bound * 1.1 + 1e-12, "{a} {b} {bound}");
+            assert!((c - b).abs() <= bound * 1.1 + 1e-12, "{c} {b} {bound}");
         }
     }
 }
