@@ -147,24 +147,125 @@ try {
   await page.screenshot({ path: path.join(PAGE, "screenshot.png") });
   console.log(`screenshot: ${path.join(PAGE, "screenshot.png")}`);
 
-  // Benchmark: input → redrawn plot, 40 gain changes on fig3 (paper mode, 4 s, RK4 with
-  // friction: the exact integrator does not apply) and on fig3 without friction with the
-  // exact integrator.
-  const bench = async (label) => {
-    await page.evaluate(() => (window.__pmsm.timings = []));
-    for (let i = 0; i < 40; i++) await setField("controllers[3].switching.gamma", String(1000 + 50 * i));
-    const t = await page.evaluate(() => window.__pmsm.timings);
-    const q = (a, p) => a.slice().sort((x, y) => x - y)[Math.min(a.length - 1, Math.floor(p * a.length))];
-    const tot = t.map((x) => x.total), sim = t.map((x) => x.sim);
-    console.log(`BENCH ${label}: input → redrawn plot median ${q(tot, 0.5).toFixed(1)} ms, p90 ${q(tot, 0.9).toFixed(1)} ms, max ${Math.max(...tot).toFixed(1)} ms (simulate median ${q(sim, 0.5).toFixed(1)} ms), n = ${t.length}`);
+  // Claim verdicts: the page's for Fig. 3 (with and without friction) and Fig. 6, on the
+  // built-ins unedited, equal pmsm paper's (summary.md's verdicts table: word and key number).
+  const paperOut = path.join(tmp, "paper");
+  pmsm(["paper", "--out", paperOut], { stdio: ["ignore", "ignore", "inherit"] });
+  const paperRows = {};
+  for (const line of fs.readFileSync(path.join(paperOut, "summary.md"), "utf8").split("\n")) {
+    const m = line.match(/^\|\s*(\d)\s*\|(.*)\|\s*$/);
+    if (!m) continue;
+    const cells = m[2].split(" | ").map((c) => c.trim());
+    if (cells.length === 5 && /^(holds|does not hold|not evaluated)$/.test(cells[1])) paperRows[m[1]] = cells.slice(1);
+  }
+  check(Object.keys(paperRows).length === 5, "pmsm paper's summary.md has the five verdicts", JSON.stringify(Object.keys(paperRows)));
+  const selectBuiltin = (file) => page.evaluate((f) => {
+    const sel = document.getElementById("scenario");
+    sel.value = String(window.__pmsm.builtins.findIndex((b) => b.file === f));
+    sel.dispatchEvent(new Event("change"));
+  }, file);
+  const verdictsVs = async (figure, numbers, col) => {
+    const v = await page.evaluate(() => window.__pmsm.last.verdicts);
+    const shown = await page.evaluate(() => document.querySelectorAll("#verdicts tr[data-claim]").length);
+    const bad = [];
+    if (!v || v.figure !== figure) bad.push(`figure ${v && v.figure}`);
+    const near = [];
+    for (const n of numbers) {
+      const c = v && v.claims.find((x) => x.number === n), want = paperRows[n] || [];
+      const same = c && c.verdict === want[col] && c.key === want[col + 1];
+      // The key's numbers may differ in the last digits where a chattering run (CVSC's sign
+      // switching with stick-slip friction) amplifies the last-bit differences between the
+      // wasm and the native libm (exp, tanh): the verdict must be equal, the numbers within 1 %.
+      const nums = (k) => (k || "").match(/-?\d+(\.\d+)?(e-?\d+)?/g) || [];
+      const [a, b] = [nums(c && c.key), nums(want[col + 1])];
+      const close = c && c.verdict === want[col] && a.length === b.length && a.length > 0
+        && a.every((x, i) => Math.abs(x - b[i]) <= 0.01 * Math.max(Math.abs(x), Math.abs(b[i])))
+        && c.key.replace(/-?\d+(\.\d+)?(e-?\d+)?/g, "#") === want[col + 1].replace(/-?\d+(\.\d+)?(e-?\d+)?/g, "#");
+      if (!same && close) near.push(`claim ${n} key "${c.key}" vs pmsm paper "${want[col + 1]}"`);
+      if (!same && !close) bad.push(`claim ${n}: page "${c && c.verdict}" / "${c && c.key}" vs pmsm paper "${want[col]}" / "${want[col + 1]}"`);
+    }
+    check(bad.length === 0 && shown === v.claims.length, `${figure}: the page's verdicts of claims ${numbers.join(", ")} = pmsm paper's`,
+      bad.length ? bad.join("; ") : numbers.map((n) => `${n}: ${v.claims.find((x) => x.number === n).verdict}`).join(", ")
+        + (near.length ? `; key numbers identical except (within 1 %): ${near.join("; ")}` : "; key numbers identical"));
+    return v;
   };
-  await bench("fig3 (4 s, RK4 x10 substeps, stick-slip friction)");
-  await page.evaluate(() => {
-    const s = window.__pmsm;
-    s.sets.set("friction", '{ kind = "none" }');
-    s.sets.set("timing.integrator", '"exact"');
+  await selectBuiltin("scenarios/fig3.toml");
+  const v3 = await verdictsVs("fig3", [1, 2, 3], 0);
+  const c4 = v3 && v3.claims.find((c) => c.number === 4);
+  check(c4 && /pmsm paper/.test(c4.verdict), "fig3: claim 4 is stated as evaluated by pmsm paper only", c4 && c4.verdict);
+  await page.click("#friction");
+  await verdictsVs("fig3-nofriction", [1, 2, 3], 2);
+  await page.click("#friction");
+  check(compare(await metrics(), m0).bad.length === 0, "friction back on: the first run again (cached runs are exact)");
+  await selectBuiltin("scenarios/fig6.toml");
+  await verdictsVs("fig6", [5], 0);
+  await page.click("#friction");
+  await verdictsVs("fig6-nofriction", [5], 2);
+  await selectBuiltin("scenarios/fig4.toml");
+  check((await page.evaluate(() => [window.__pmsm.last.verdicts, document.querySelectorAll("#verdicts tr").length])).every((x) => !x),
+    "fig4 tests no claim: no verdicts shown");
+
+  // Hostile input: each is an error message, never a trap; the page keeps working.
+  await selectBuiltin("scenarios/fig3.toml");
+  const hostile = await page.evaluate(() => {
+    const fig3 = window.__pmsm.text, f = "scenarios/fig3.toml";
+    const reqs = [
+      { fn: "simulate" }, { fn: 42 }, { fn: "simulate", name: f, text: fig3, controller: -1 },
+      { fn: "simulate", name: f, text: fig3, controller: 1e12 }, { fn: "simulate", name: f, text: fig3, controller: 4 },
+      { fn: "simulate", name: f, text: fig3, controller: 3, buckets: 0 },
+      { fn: "simulate", name: f, text: fig3, sets: ["timing.substeps=4294967295"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["timing.ts=1e-300"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["timing.duration=1e300"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["controllers[3].k=1e308"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["controllers[3].k=-inf"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["controllers[9].k=1"], controller: 3 },
+      { fn: "simulate", name: f, text: fig3, sets: ["motor.j=1e-300"], controller: 3 },
+      { fn: "simulate", name: f, text: "\u0000\uffff[[[", controller: 0 },
+      { fn: "describe", name: f, text: fig3, sets: ["=", "controllers[3]=1"] },
+      { fn: "export_toml", name: f, text: fig3, sets: ["reference={ kind = 1 }"] },
+    ];
+    return reqs.map((r) => { const a = window.__pmsmCall(r); return { req: JSON.stringify(r).slice(0, 90), ok: a.ok, panic: !!a.panic, msg: a.ok ? "" : a.error.display.split("\n")[0] }; });
   });
-  await bench("fig3 without friction, timing.integrator = \"exact\"");
+  for (const h of hostile) console.log(`     hostile ${h.req.replace(/"text":"(?:[^"\\]|\\.){40,}?"/, '"text":…')} → ${h.ok ? "ran" : h.msg.slice(0, 110)}`);
+  check(hostile.every((h) => !h.panic) && (await page.evaluate(() => window.__pmsm.panics)) === 0, `${hostile.length} hostile requests: none traps`);
+  check(hostile.filter((h) => !h.ok).length >= 12, "hostile requests are refused with a message", `${hostile.filter((h) => !h.ok).length} refused`);
+  // The panic path: the message reaches the page, a fresh instance computes as before.
+  const pan = await page.evaluate(() => window.__pmsmCall({ fn: "panic" }));
+  check(pan.panic && /the page asked for a panic/.test(pan.error.display), "a panic in the module becomes a message in the page", pan.error.display);
+  await page.evaluate(() => window.__pmsmEngine.restarting);
+  await setField("controllers[3].k", "5");
+  check(compare(await metrics(), m0).bad.length === 0, "after the panic a fresh instance computes as before");
+
+  // Benchmark: input → redrawn plot, 40 edits each (after one warm-up edit): the adaptive
+  // γ on fig3 (paper mode, 4 s, RK4 ×10 substeps, stick-slip friction; CVSC, run for the
+  // verdicts, is cached), the plant's B (both re-run), and γ on fig3 without friction with
+  // the exact integrator. The native baseline runs the same engine calls in the same script.
+  const q = (a, p) => a.slice().sort((x, y) => x - y)[Math.min(a.length - 1, Math.floor(p * a.length))];
+  const benchRows = [];
+  const bench = async (label, key, value, fixed = {}) => {
+    await page.evaluate((fixed) => { const s = window.__pmsm; s.sets.clear(); for (const [k, v] of Object.entries(fixed)) s.sets.set(k, v); }, fixed);
+    await setField(key, value(-1));
+    await page.evaluate(() => (window.__pmsm.timings = []));
+    for (let i = 0; i < 40; i++) await setField(key, value(i));
+    const t = await page.evaluate(() => window.__pmsm.timings);
+    const col = (k) => t.map((x) => x[k]);
+    const tot = col("total");
+    const row = { label, median: q(tot, 0.5), p90: q(tot, 0.9), max: Math.max(...tot), wasm: q(col("wasm"), 0.5), decode: q(col("decode"), 0.5), draw: q(col("draw"), 0.5), n: t.length };
+    benchRows.push(row);
+    console.log(`BENCH ${label}: input → redrawn plot median ${row.median.toFixed(1)} ms, p90 ${row.p90.toFixed(1)} ms, max ${row.max.toFixed(1)} ms; medians wasm ${row.wasm.toFixed(1)}, decode ${row.decode.toFixed(2)}, draw ${row.draw.toFixed(1)} ms; n = ${row.n}`);
+  };
+  const buckets = await page.evaluate(() => Math.max(200, Math.floor(document.getElementById("plot").clientWidth)));
+  const exact = { friction: '{ kind = "none" }', "timing.integrator": '"exact"' };
+  await bench("gamma", "controllers[3].switching.gamma", (i) => String(1000 + 50 * i));
+  await bench("plant_b", "motor.b", (i) => `${(1 + 0.05 * i).toPrecision(3)}e-4`);
+  await bench("exact_gamma", "controllers[3].switching.gamma", (i) => String(1000 + 50 * i), exact);
+  const native = execFileSync(process.env.NATIVE, [String(buckets)], { encoding: "utf8" });
+  for (const line of native.trim().split("\n")) {
+    const m = line.match(/^NATIVE (\S+) median (\S+) p90 (\S+)/);
+    const row = m && benchRows.find((r) => r.label === m[1]);
+    if (row) console.log(`BENCH ${m[1]}: native engine median ${m[2]} ms, p90 ${m[3]} ms; page wasm / native = ${(row.wasm / Number(m[2])).toFixed(2)}, page input → plot / native = ${(row.median / Number(m[2])).toFixed(2)}`);
+  }
+  console.log(`BENCH labels: gamma = fig3 (4 s, RK4 ×10, stick-slip), only adaptive re-simulated; plant_b = fig3, adaptive and CVSC re-simulated; exact_gamma = fig3 without friction, exact integrator, adaptive only; ${buckets} buckets`);
 
   // Over HTTP (python3 -m http.server) it loads and computes the same.
   const server = spawn("python3", ["-m", "http.server", "--bind", "127.0.0.1", "18765", "--directory", PAGE], { stdio: "ignore" });

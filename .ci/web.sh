@@ -1,29 +1,23 @@
 #!/usr/bin/env bash
-# The browser page (crates/web, issue 15): installs the wasm32 target, wasm-bindgen-cli at the
-# version in Cargo.lock, Chromium (Debian) and playwright-core (npm, driver only: it uses the
-# system Chromium), builds the page with crates/web/build.sh and drives it headlessly
-# (.ci/web-test.mjs): it loads from file:// and over HTTP, a gain change changes the plot and
-# the metrics and they equal `pmsm run`'s, the exported TOML validates and reproduces the CLI
-# run, bad input shows the CLI's located message and keeps the plot, the canvas is drawn.
-# Prints the input → redrawn-plot timing (a benchmark, not an assertion).
+# The browser page (crates/web, issue 15): installs the wasm32 target, Chromium (Debian) and
+# playwright-core (npm, the driver only: it uses the system Chromium), builds the page with
+# crates/web/build.sh (no wasm-bindgen CLI: the module has its own few lines of glue) and
+# drives it headlessly (.ci/web-test.mjs): it loads from file:// and over HTTP, a gain change
+# changes the plot and the metrics and they equal `pmsm run`'s, the claim verdicts of Figs. 3
+# and 6 equal `pmsm paper`'s, the exported TOML validates and reproduces the CLI run, bad
+# input shows the CLI's located message and keeps the plot, hostile requests and a panic
+# become messages, the canvas is drawn. Prints the input → redrawn-plot timing beside the
+# native time of the same engine calls (a benchmark, not an assertion).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 TARGET_DIR=${CARGO_TARGET_DIR:-$ROOT/target}
 fail() { echo "==================== web.sh FAILED: $* ====================" >&2; exit 1; }
 t0=$(date +%s)
+uptime
 
-rustup target add wasm32-unknown-unknown || fail "cannot install the rustup target wasm32-unknown-unknown"
-WBG=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/"/, "", $3); print $3 }' Cargo.lock)
-[ -n "$WBG" ] || fail "no wasm-bindgen in Cargo.lock"
-if [ "$(wasm-bindgen --version 2>/dev/null | awk '{print $2}')" != "$WBG" ]; then
-  ti=$(date +%s)
-  if ! cargo install wasm-bindgen-cli --version "$WBG" --locked; then
-    echo "NOTICE: 'cargo install wasm-bindgen-cli --version $WBG --locked' failed (its lock file" \
-         "names a crate version this registry does not have); installing it unlocked" >&2
-    cargo install wasm-bindgen-cli --version "$WBG" || fail "cannot install wasm-bindgen-cli $WBG"
-  fi
-  echo "wasm-bindgen-cli $WBG installed in $(( $(date +%s) - ti )) s"
+if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+  rustup target add wasm32-unknown-unknown || fail "cannot install the rustup target wasm32-unknown-unknown"
 fi
 if ! command -v chromium > /dev/null; then
   (apt-get install -y chromium || (apt-get update && apt-get install -y chromium)) \
@@ -32,13 +26,20 @@ fi
 NODE_DIR="$TARGET_DIR/web-ci"
 mkdir -p "$NODE_DIR"
 if [ ! -d "$NODE_DIR/node_modules/playwright-core" ]; then
+  command -v npm > /dev/null || (apt-get install -y npm || (apt-get update && apt-get install -y npm)) \
+    || fail "cannot install npm from Debian"
   (cd "$NODE_DIR" && npm install --no-save --no-audit --no-fund playwright-core@1) \
     || fail "cannot install playwright-core from npm"
 fi
+echo "web.sh: tools ready after $(( $(date +%s) - t0 )) s"
 
-cargo build --release -p pmsm || fail "cannot build pmsm"
+cargo build --release --locked -p pmsm || fail "cannot build pmsm"
+cargo build --release --locked -p pmsm-web --example native_timing || fail "cannot build the native timing baseline"
 PAGE="$TARGET_DIR/web-ci/page"
 crates/web/build.sh "$PAGE" || fail "crates/web/build.sh"
+echo "web.sh: built after $(( $(date +%s) - t0 )) s"
 NODE_DIR="$NODE_DIR" PMSM="$TARGET_DIR/release/pmsm" PAGE="$PAGE" \
+  NATIVE="$TARGET_DIR/release/examples/native_timing" \
   node .ci/web-test.mjs || fail "the page's headless test"
+uptime
 echo "web.sh: passed in $(( $(date +%s) - t0 )) s"

@@ -20,7 +20,6 @@ pub use report::{escape, html_page, mean_present, num, Block, Report, Section, T
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 /// An output could not be produced: which file or step, and the cause as
 /// [`std::error::Error::source`] (also part of the message).
@@ -253,6 +252,7 @@ fn parent_of(path: &Path) -> &Path {
     }
 }
 
+#[cfg(feature = "plot")]
 /// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), in the order the plots use
 /// it: blue, vermillion, bluish green, reddish purple, orange, sky blue, black.
 pub const PALETTE: [plotters::style::RGBColor; 7] = {
@@ -308,11 +308,13 @@ pub fn decimate_min_max(
 }
 
 /// The embedded font file.
+#[cfg(feature = "plot")]
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 /// The family name the embedded font is registered under; use it in every text style.
 pub const FONT_FAMILY: &str = "sans-serif";
 
+#[cfg(feature = "plot")]
 /// Registers the embedded font with plotters (once per process; later calls return the
 /// first result).
 ///
@@ -320,7 +322,7 @@ pub const FONT_FAMILY: &str = "sans-serif";
 /// returns [`OutputError::Font`] there; everything else in this crate builds for wasm32
 /// (the browser page, `crates/web`, uses [`decimate_min_max`]).
 pub fn register_font() -> Result<(), OutputError> {
-    static DONE: OnceLock<bool> = OnceLock::new();
+    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     #[cfg(not(target_arch = "wasm32"))]
     let register = || {
         plotters::style::register_font(FONT_FAMILY, plotters::style::FontStyle::Normal, FONT)
@@ -488,6 +490,7 @@ mod tests {
         assert_eq!(short.len(), 14, "short traces pass through, minus the NaN");
     }
 
+    #[cfg(feature = "plot")]
     #[test]
     fn font_registers() {
         register_font().unwrap();
