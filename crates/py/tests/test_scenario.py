@@ -59,7 +59,7 @@ def test_trace_and_metrics_equal_the_cli_outputs(pmsm, repo, tmp_path, name, sec
 
 
 def test_builtin_names_and_one_controller(repo):
-    assert ps.builtins() == ["fig3", "fig4", "fig5", "fig6", "fig3-drive"]
+    assert ps.builtins() == ["fig3", "fig4", "fig5", "fig6", "fig3-drive", "fig3-drive-stale"]
     assert "fig3-robust" in ps.builtins("sweep")
     s = ps.scenario("fig3", set={"timing.duration": 0.2})
     # A built-in is named as the user knows it (the CLI's messages say the same).

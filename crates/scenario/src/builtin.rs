@@ -77,12 +77,13 @@ macro_rules! builtin {
 }
 
 /// Every built-in, scenarios first, then sweeps, then tuning specs.
-pub const BUILTINS: [Builtin; 7] = [
+pub const BUILTINS: [Builtin; 8] = [
     builtin!(Scenario, "fig3", "scenarios/fig3.toml"),
     builtin!(Scenario, "fig4", "scenarios/fig4.toml"),
     builtin!(Scenario, "fig5", "scenarios/fig5.toml"),
     builtin!(Scenario, "fig6", "scenarios/fig6.toml"),
     builtin!(Scenario, "fig3-drive", "scenarios/fig3-drive.toml"),
+    builtin!(Scenario, "fig3-drive-stale", "scenarios/fig3-drive-stale.toml"),
     builtin!(Sweep, "fig3-robust", "scenarios/sweeps/fig3-robust.toml"),
     builtin!(Tune, "fig3-drive-adaptive", "scenarios/tune/fig3-drive-adaptive.toml"),
 ];
@@ -163,7 +164,7 @@ mod tests {
             assert!(!a.description().is_empty(), "{} has no description", a.name);
         }
         let names: Vec<&str> = builtins(Kind::Scenario).map(|b| b.name).collect();
-        assert_eq!(names, ["fig3", "fig4", "fig5", "fig6", "fig3-drive"]);
+        assert_eq!(names, ["fig3", "fig4", "fig5", "fig6", "fig3-drive", "fig3-drive-stale"]);
         assert_eq!(
             builtin(Kind::Sweep, "fig3-robust").unwrap().file,
             "scenarios/sweeps/fig3-robust.toml"

@@ -8,6 +8,7 @@
 use crate::controller::ControllerConfig;
 use crate::error::{check, SimError};
 use crate::events::Event;
+use crate::faults::SensorFault;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
@@ -52,10 +53,13 @@ pub struct SimConfig {
     pub limits: RunawayLimits,
     /// The drive's supervisor beside the controller ([`pmsm_control::Supervisor`]: following
     /// error, overspeed, stale-input watchdog), fed the same measurement as the controller
-    /// every sample. A trip forces the safe command and stops the run with
+    /// every sample, marked stale when a [`SensorFault`] repeated an old one. A trip forces the safe command and stops the run with
     /// [`SimError::ControllerFault`] naming the fault. TOML table `[supervisor]`; absent =
     /// no supervisor (paper mode).
     pub supervisor: Option<SupervisorConfig<f64>>,
+    /// Sensor faults on the delivered position/speed measurement (dropped, frozen, stuck or
+    /// late samples; [`crate::faults`]). TOML array `[[sensor_faults]]`; default none.
+    pub sensor_faults: Vec<SensorFault>,
     /// Trace output options.
     pub output: Output,
 }
@@ -79,6 +83,7 @@ impl Default for SimConfig {
             metrics: MetricsConfig::default(),
             limits: RunawayLimits::default(),
             supervisor: None,
+            sensor_faults: Vec::new(),
             output: Output::default(),
         }
     }
@@ -316,6 +321,9 @@ impl SimConfig {
         check::non_negative("noise.theta", self.noise.theta)?;
         check::non_negative("noise.omega", self.noise.omega)?;
         check::non_negative("noise.current", self.noise.current)?;
+        for (i, f) in self.sensor_faults.iter().enumerate() {
+            f.validate(&format!("sensor_faults[{i}]"))?;
+        }
         pmsm_control::ReferenceGenerator::new(self.reference)
             .map_err(|e| SimError::from_control("reference", e))?;
         if let Some(sc) = self.supervisor {

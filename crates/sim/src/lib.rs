@@ -65,6 +65,7 @@ pub mod config;
 pub mod controller;
 pub mod error;
 pub mod events;
+pub mod faults;
 pub mod friction;
 pub mod metrics;
 pub mod motor;
@@ -84,6 +85,7 @@ pub use config::{
 pub use controller::{file_stem, AnyController, ControllerConfig, ControllerLaw};
 pub use error::SimError;
 pub use events::{Action, Event, Param};
+pub use faults::{DelayFault, DropFault, SensorFault, Window};
 pub use friction::{Friction, StickSlip, Stribeck};
 pub use metrics::{EventMetrics, Metrics, MetricsConfig, MetricsSink, StepMetrics};
 pub use motor::MotorParams;

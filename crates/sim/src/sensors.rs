@@ -3,6 +3,7 @@
 
 use crate::config::{Noise, Sensors};
 use crate::error::SimError;
+use crate::faults::{FaultState, SensorFault};
 use crate::rng::Rng;
 use pmsm_control::{Dq, Encoder, EncoderConfig, VelocityEstimator};
 
@@ -12,10 +13,19 @@ pub(crate) struct SensorState {
     rng: Rng,
     noise: Noise,
     encoder: Option<(Encoder, VelocityEstimator<f64>, f64)>,
+    /// Sensor faults on the delivered measurement, if any.
+    faults: Option<FaultState>,
+    /// No noise, no encoder, no fault: the measurement is the true state.
+    exact: bool,
 }
 
 impl SensorState {
-    pub(crate) fn new(sensors: &Sensors, noise: &Noise, ts: f64) -> Result<Self, SimError> {
+    pub(crate) fn new(
+        sensors: &Sensors,
+        noise: &Noise,
+        faults: &[SensorFault],
+        ts: f64,
+    ) -> Result<Self, SimError> {
         let encoder = match sensors {
             Sensors::Ideal => None,
             Sensors::Encoder(e) => {
@@ -29,7 +39,10 @@ impl SensorState {
                 Some((enc, est, e.counts_per_rev as f64 / std::f64::consts::TAU))
             }
         };
-        Ok(Self { rng: Rng::new(noise.seed), noise: noise.clone(), encoder })
+        let faults = FaultState::new(faults, ts);
+        let exact =
+            encoder.is_none() && faults.is_none() && !(noise.theta > 0.0) && !(noise.omega > 0.0);
+        Ok(Self { rng: Rng::new(noise.seed), noise: noise.clone(), encoder, faults, exact })
     }
 
     #[inline(always)]
@@ -41,21 +54,35 @@ impl SensorState {
         }
     }
 
-    /// Position and speed as the controller sees them at a position sample, from the true
-    /// θ (rad) and ω (rad/s). Encoder: the counter reads `⌊(θ + n_θ)·cpr/2π⌋` (wrapping in
-    /// the counter width), the core's `Encoder` unwraps it and its estimator gives ω.
+    /// Position and speed as the controller sees them at position sample `k`, from the
+    /// true θ (rad) and ω (rad/s), and whether the sample is fresh (false when a sensor
+    /// fault repeats an old one, [`crate::faults`]). Encoder: the counter reads
+    /// `⌊(θ + n_θ)·cpr/2π⌋` (wrapping in the counter width), the core's `Encoder` unwraps it
+    /// and its estimator gives ω.
     #[inline(always)]
-    pub(crate) fn position(&mut self, theta: f64, omega: f64) -> (f64, f64) {
-        // The noiseless ideal sensor (the paper's case) inline; noise and the encoder out
-        // of line, so the run loop carries only this test for them.
-        if self.encoder.is_none() && !(self.noise.theta > 0.0) && !(self.noise.omega > 0.0) {
-            return (theta, omega);
+    pub(crate) fn position(&mut self, k: u64, theta: f64, omega: f64) -> (f64, f64, bool) {
+        // The noiseless ideal sensor (the paper's case) inline; noise, the encoder and
+        // faults out of line, so the run loop carries only this test for them.
+        if self.exact {
+            return (theta, omega, true);
         }
-        self.position_sensed(theta, omega)
+        self.position_faulty(k, theta, omega)
     }
 
-    /// [`Self::position`] with noise or an encoder.
+    /// [`Self::position`] with noise, an encoder or faults.
     #[inline(never)]
+    fn position_faulty(&mut self, k: u64, theta: f64, omega: f64) -> (f64, f64, bool) {
+        let sensed = self.position_sensed(theta, omega);
+        match &mut self.faults {
+            None => (sensed.0, sensed.1, true),
+            Some(f) => {
+                let ((th, w), fresh) = f.deliver(k, sensed);
+                (th, w, fresh)
+            }
+        }
+    }
+
+    /// The sensed position and speed (noise, encoder), before any fault.
     fn position_sensed(&mut self, theta: f64, omega: f64) -> (f64, f64) {
         let th = theta + self.gauss(self.noise.theta);
         match &mut self.encoder {

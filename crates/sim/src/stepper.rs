@@ -7,7 +7,8 @@
 //! Per position sample k (t = k·T_s, an integer tick count, so time never drifts):
 //!
 //! 1. apply the events due at k ([`crate::events`]);
-//! 2. sample the plant through the sensors → measurement (θ, ω, and in dq mode i_d, i_q);
+//! 2. sample the plant through the sensors → measurement (θ, ω, and in dq mode i_d, i_q),
+//!    with the sensor faults applied ([`crate::faults`]: a repeated sample is not fresh);
 //! 3. evaluate the reference θ_d(t), θ̇_d(t), θ̈_d(t) (or take [`StepInput::reference`]);
 //! 4. the controller computes i_q* ([`StepInput::command`] may replace it or add to it);
 //!    the supervisor, if any, gates it; the drive's current limit clips it;
@@ -153,7 +154,7 @@ where
         let cfg = sim.config();
         let ts = cfg.timing.ts;
         let p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
-        let sensors = SensorState::new(&cfg.sensors, &cfg.noise, ts)?;
+        let sensors = SensorState::new(&cfg.sensors, &cfg.noise, &cfg.sensor_faults, ts)?;
         let nsub = cfg.timing.substeps;
         let supervisor = match cfg.supervisor {
             Some(sc) => {
@@ -312,14 +313,14 @@ where
         let lim = &self.sim.config().limits;
         match &mut self.mode {
             ModeState::Ideal { x, zoh } => {
-                let (theta_m, omega_m) = self.sensors.position(x[0], x[1]);
+                let (theta_m, omega_m, fresh) = self.sensors.position(k, x[0], x[1]);
                 let r = match input.reference {
                     Some(r) => r,
                     None => self.reference.at(t),
                 };
                 let meas = Measurement { theta: theta_m, omega: omega_m, currents: None };
                 let cmd = overridden(self.controller.update(&r, &meas), input.command);
-                let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
+                let cmd = supervise(&mut self.supervisor, &r, &meas, fresh, cmd);
                 let sent = Sent::new(&cmd, self.imax);
                 let iq = sent.iq_ref;
                 let at = At { k, t, event, r: &r, m: &meas };
@@ -341,7 +342,7 @@ where
                 diverged(lim, (k + 1) as f64 * ts, x[0], x[1], 0.0, 0.0)
             }
             ModeState::Dq { x, cl, pending, m, sub, vmax, delay } => {
-                let (theta_m, omega_m) = self.sensors.position(x[0], x[1]);
+                let (theta_m, omega_m, fresh) = self.sensors.position(k, x[0], x[1]);
                 let mut i_m = self.sensors.currents(x[2], x[3]);
                 let r = match input.reference {
                     Some(r) => r,
@@ -349,7 +350,7 @@ where
                 };
                 let meas = Measurement { theta: theta_m, omega: omega_m, currents: Some(i_m) };
                 let cmd = overridden(self.controller.update(&r, &meas), input.command);
-                let cmd = supervise(&mut self.supervisor, &r, &meas, cmd);
+                let cmd = supervise(&mut self.supervisor, &r, &meas, fresh, cmd);
                 let sent = Sent::new(&cmd, self.imax);
                 let i_ref = Dq { d: 0.0, q: sent.iq_ref };
                 for j in 0..*m {
@@ -464,20 +465,22 @@ fn row(
     }
 }
 
-/// Passes the controller's command through the drive's supervisor, if there is one: a trip
+/// Passes the controller's command through the drive's supervisor, if there is one (its
+/// watchdog counts the samples that are not `fresh`, [`crate::faults`]): a trip
 /// (latched) forces the safe command and sets its fault bits, which stop the run.
 #[inline(always)]
 fn supervise(
     supervisor: &mut Option<pmsm_control::Supervisor<f64>>,
     r: &pmsm_control::Reference<f64>,
     m: &Measurement<f64>,
+    fresh: bool,
     cmd: pmsm_control::Command<f64>,
 ) -> pmsm_control::Command<f64> {
     match supervisor {
         None => cmd,
         Some(s) => {
-            // The simulated drive delivers a fresh measurement every sample.
-            s.check(r, m, true);
+            // `fresh` is false only when a sensor fault repeated an old sample.
+            s.check(r, m, fresh);
             s.gate(cmd)
         }
     }
