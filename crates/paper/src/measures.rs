@@ -169,6 +169,7 @@ mod tests {
             e_hat_end: None,
             e_hat_max: None,
             e_hat_drift: None,
+            e_hat_settled: None,
             saturated_fraction: 0.0,
             fault_rows: 0,
         };

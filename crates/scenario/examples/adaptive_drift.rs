@@ -54,7 +54,7 @@ fn main() {
                 m.e_hat_end.unwrap_or(f64::NAN),
                 m.e_hat_max.unwrap_or(f64::NAN),
                 m.e_hat_drift.unwrap_or(f64::NAN),
-                m.e_hat_settled().map_or("–".into(), |s| s.to_string()),
+                m.e_hat_settled.map_or("–".into(), |s| s.to_string()),
                 m.peak_command,
             );
         }

@@ -32,20 +32,20 @@ fn safeguards_bound_the_adaptive_gain_the_paper_law_does_not() {
     let (paper_end, paper_rate) = (paper.e_hat_end.unwrap(), paper.e_hat_drift.unwrap());
     // Monotone law: the running max is the end value, and it grows over the second half.
     assert_eq!(paper.e_hat_max, paper.e_hat_end);
-    assert!(paper_rate > 0.0 && paper.e_hat_settled() == Some(false), "{paper_rate}");
+    assert!(paper_rate > 0.0 && paper.e_hat_settled == Some(false), "{paper_rate}");
 
     // Leakage σ = 0.1 /s: Ê rises at each step and leaks between them, a bounded cycle.
     let leak = fig3_adaptive(t_leak, &["leakage=0.1"]);
-    assert_eq!(leak.e_hat_settled(), Some(true), "{:?}", leak.e_hat_drift);
+    assert_eq!(leak.e_hat_settled, Some(true), "{:?}", leak.e_hat_drift);
     assert!(leak.e_hat_max.unwrap() < 0.5 * paper_end, "{:?} vs {paper_end}", leak.e_hat_max);
 
     // Projection onto Ê ≤ 1 A: reached within the run, then held exactly.
     let proj = fig3_adaptive(t, &["e_hat_max=1.0"]);
     assert_eq!((proj.e_hat_max, proj.e_hat_end), (Some(1.0), Some(1.0)));
-    assert_eq!((proj.e_hat_drift, proj.e_hat_settled()), (Some(0.0), Some(true)));
+    assert_eq!((proj.e_hat_drift, proj.e_hat_settled), (Some(0.0), Some(true)));
 
     // All three (fig3-drive's values): settled, and below the leakage-only cycle.
     let all = fig3_adaptive(t_leak, &["dead_zone=0.5", "leakage=0.1", "e_hat_max=10.0"]);
-    assert_eq!(all.e_hat_settled(), Some(true), "{:?}", all.e_hat_drift);
+    assert_eq!(all.e_hat_settled, Some(true), "{:?}", all.e_hat_drift);
     assert!(all.e_hat_max.unwrap() <= leak.e_hat_max.unwrap());
 }

@@ -214,6 +214,20 @@ pub struct Metrics {
     /// reference) gives ≤ 0. `None` without adaptation or with fewer than 2 rows. See
     /// [`Metrics::e_hat_settled`] for the flag.
     pub e_hat_drift: Option<f64>,
+    /// Whether the adaptive gain has stopped growing (`None` without adaptation): its
+    /// maximum over the second half of the run exceeds its maximum over the first half by at
+    /// most 1 % ([`E_HAT_SETTLED_GROWTH`]) of max Ê (floor [`E_HAT_SETTLED_FLOOR`]), i.e.
+    ///
+    /// `settled ⇔ e_hat_drift · T/2 ≤ 0.01 · max(max Ê, 0.1 A)`
+    ///
+    /// (`T/2` the second half of the run; exact for an even number of rows). The running
+    /// maximum, not the end value, so a gain that rises at each reference step and leaks
+    /// between them (a bounded periodic Ê) is settled, while the paper's law (eq. 35, no
+    /// safeguard), which grows without bound while `s` chatters — about doubling every
+    /// 100 s in Fig. 3 (issue 10) — is not, at any run length. `false` flags unbounded (or
+    /// not yet bounded) adaptation; a run too short to reach the bound is honestly `false`.
+    /// In `metrics.json` as `e_hat_settled`, in a sweep's `runs.csv` as 1/0.
+    pub e_hat_settled: Option<bool>,
     /// Fraction of rows whose command was clipped, by the controller's output limit or the
     /// drive's current limit ([`Row::saturated`]).
     pub saturated_fraction: f64,
@@ -230,24 +244,11 @@ pub const E_HAT_SETTLED_GROWTH: f64 = 0.01;
 /// `0.01 · 0.1 A = 1 mA` over the second half and still count as settled.
 pub const E_HAT_SETTLED_FLOOR: f64 = 0.1;
 
-impl Metrics {
-    /// Whether the adaptive gain has stopped growing (`None` without adaptation): its
-    /// maximum over the second half of the run exceeds its maximum over the first half by at
-    /// most 1 % ([`E_HAT_SETTLED_GROWTH`]) of max Ê (floor [`E_HAT_SETTLED_FLOOR`]), i.e.
-    ///
-    /// `settled ⇔ e_hat_drift · T/2 ≤ 0.01 · max(max Ê, 0.1 A)`
-    ///
-    /// (`T/2` the second half of the run; exact for an even number of rows). The running
-    /// maximum, not the end value, so a gain that rises at each reference step and leaks
-    /// between them (a bounded periodic Ê) is settled, while the paper's law (eq. 35, no
-    /// safeguard), which grows without bound while `s` chatters — about doubling every
-    /// 100 s in Fig. 3 (issue 10) — is not, at any run length. `false` flags unbounded (or
-    /// not yet bounded) adaptation; a run too short to reach the bound is honestly `false`.
-    pub fn e_hat_settled(&self) -> Option<bool> {
-        let (rate, max) = (self.e_hat_drift?, self.e_hat_max?);
-        let growth = rate * 0.5 * self.duration;
-        Some(growth <= E_HAT_SETTLED_GROWTH * max.abs().max(E_HAT_SETTLED_FLOOR))
-    }
+/// [`Metrics::e_hat_settled`] from the drift rate (A/s), max Ê (A) and the run length (s).
+fn e_hat_settled(drift: Option<f64>, max: Option<f64>, duration: f64) -> Option<bool> {
+    let (rate, max) = (drift?, max?);
+    let growth = rate * 0.5 * duration;
+    Some(growth <= E_HAT_SETTLED_GROWTH * max.abs().max(E_HAT_SETTLED_FLOOR))
 }
 
 #[derive(Clone, Debug)]
@@ -513,6 +514,7 @@ impl MetricsSink {
             e_hat_end: self.e_hat_end,
             e_hat_max: self.e_hat_max,
             e_hat_drift,
+            e_hat_settled: e_hat_settled(e_hat_drift, self.e_hat_max, duration),
             saturated_fraction: self.saturated as f64 / n,
             fault_rows: self.fault_rows,
         }
@@ -917,7 +919,7 @@ mod tests {
         assert_eq!(m.e_hat_max, m.e_hat_end);
         let m = run(MetricsConfig::default(), ts, 10, |_, _| row());
         assert_eq!(m.e_hat_end, None);
-        assert_eq!(m.e_hat_settled(), None);
+        assert_eq!(m.e_hat_settled, None);
     }
 
     #[test]
@@ -925,7 +927,7 @@ mod tests {
         // 5000 rows at 1 ms: T = 5 s, the second half is rows 2500.. (t ≥ 2.5 s).
         let settled = |f: &dyn Fn(f64) -> f64| {
             let m = run(MetricsConfig::default(), 1e-3, 5000, |_, t| Row { e_hat: f(t), ..row() });
-            (m.e_hat_drift.unwrap(), m.e_hat_settled().unwrap())
+            (m.e_hat_drift.unwrap(), m.e_hat_settled.unwrap())
         };
         // A ramp of 2 A/s: the maximum grows by 2·2.5 = 5 A over the second half.
         let (rate, ok) = settled(&|t| 2.0 * t);

@@ -26,7 +26,10 @@ use pmsm_sim::Metrics;
 /// | `hf_rms`, `hf_rms_steady` | RMS of the high-passed i_q* (whole run / quiet rows) | A |
 /// | `e_hat_end`, `e_hat_max`, `e_hat_drift` | adaptive gain Ê at the end, its maximum, drift rate | A, A, A/s |
 /// | `saturated_fraction` | fraction of samples with the output clipped | – |
-pub const METRICS: [&str; 23] = [
+/// | `e_hat_settled` | 1 if the adaptive gain stopped growing, 0 if it still grows ([`Metrics::e_hat_settled`]: its running maximum grew by at most 1 % over the second half); empty without adaptation | – |
+///
+/// New columns are appended, so a column keeps its position across versions.
+pub const METRICS: [&str; 24] = [
     "iae",
     "ise",
     "itae",
@@ -50,6 +53,7 @@ pub const METRICS: [&str; 23] = [
     "e_hat_max",
     "e_hat_drift",
     "saturated_fraction",
+    "e_hat_settled",
 ];
 
 /// Number of metric columns.
@@ -99,6 +103,7 @@ pub fn metric_values(m: &Metrics) -> [Option<f64>; NM] {
         m.e_hat_max,
         m.e_hat_drift,
         Some(m.saturated_fraction),
+        m.e_hat_settled.map(|b| if b { 1.0 } else { 0.0 }),
     ]
     .map(|v| v.filter(|x| x.is_finite()))
 }

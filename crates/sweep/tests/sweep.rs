@@ -128,6 +128,25 @@ fn results_do_not_depend_on_the_number_of_threads() {
         assert_eq!(r[ps] == "true", ok, "{r:?}");
     }
 
+    // e_hat_settled (appended after saturated_fraction, before message) is 1/0 exactly as
+    // its definition on the row's own columns: drift·T/2 ≤ 1 % of max(max Ê, 0.1 A), T =
+    // 0.7 s; empty for the non-adaptive controllers.
+    assert!(csv.lines().next().unwrap().ends_with(",saturated_fraction,e_hat_settled,message"));
+    let (settled, drift, emax) =
+        (col(&csv, "e_hat_settled"), col(&csv, "e_hat_drift"), col(&csv, "e_hat_max"));
+    let mut flags = 0;
+    for r in &rs {
+        match (r[drift].parse::<f64>(), r[emax].parse::<f64>()) {
+            (Ok(d), Ok(m)) => {
+                let expected = if d * 0.35 <= 0.01 * m.abs().max(0.1) { 1.0 } else { 0.0 };
+                assert_eq!(r[settled].parse::<f64>(), Ok(expected), "{r:?}");
+                flags += 1;
+            }
+            _ => assert_eq!(r[settled], "", "{r:?}"),
+        }
+    }
+    assert_eq!(flags, 7, "one adaptive controller in each of the 7 runs");
+
     // Outputs: plots are PNG/SVG, the HTML section is there.
     for f in ["box_iae", "box_chattering", "scatter"] {
         let png = std::fs::read(a.path().join(format!("{f}.png"))).unwrap();

@@ -1,0 +1,93 @@
+//! Stale inputs and the drift flag through the CLI (issue 10): the built-in
+//! `fig3-drive-stale` stops at the supervisor's watchdog trip and writes nothing; shortened
+//! below the watchdog it completes; `metrics.json` carries `e_hat_settled`.
+
+use std::path::Path;
+use std::time::Duration;
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn pmsm() -> Command {
+    let mut c = Command::cargo_bin("pmsm").unwrap();
+    c.timeout(Duration::from_secs(120));
+    c
+}
+
+fn shown(dir: &Path, name: &str) {
+    let out = pmsm().args(["scenario", "show", name]).output().unwrap();
+    assert!(out.status.success());
+    std::fs::write(dir.join(format!("{name}.toml")), out.stdout).unwrap();
+}
+
+#[test]
+fn the_stale_builtin_trips_the_watchdog_and_completes_when_the_freeze_is_short() {
+    let d = tempfile::tempdir().unwrap();
+    shown(d.path(), "fig3-drive-stale");
+    // The freeze starts at sample 15000 (1.5 s); 10 stale samples are allowed (1 ms at
+    // 100 µs), the 11th, t = 1.5010 s, trips. The run is a failure (exit 1), nothing written.
+    pmsm()
+        .current_dir(d.path())
+        .args(["run", "fig3-drive-stale.toml", "--set", "timing.duration=1.6", "--out", "o"])
+        .assert()
+        .code(1)
+        .stderr(
+            predicate::str::contains("controller fault at t = 1.501000 s")
+                .and(predicate::str::contains("stale measurement")),
+        );
+    assert!(!d.path().join("o").exists());
+    // validate passes: nothing is wrong at t = 0.
+    pmsm().current_dir(d.path()).args(["validate", "fig3-drive-stale.toml"]).assert().success();
+    // A 0.5 ms freeze (5 samples) is within the watchdog: the run completes.
+    pmsm()
+        .current_dir(d.path())
+        .args(["run", "fig3-drive-stale.toml", "--set", "timing.duration=1.6"])
+        .args(["--set", "sensor_faults[2].duration=5e-4", "--out", "o"])
+        .assert()
+        .success();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("o/metrics.json")).unwrap())
+            .unwrap();
+    let a = &m["fig3-drive-stale"]["adaptive"];
+    assert_eq!(a["fault_rows"], 0, "{a}");
+    // The safeguarded law (projection to [0, 10] A) stays within its bound.
+    assert!(a["e_hat_max"].as_f64().unwrap() <= 10.0, "{a}");
+    // A bad fault field is located by validate.
+    pmsm()
+        .current_dir(d.path())
+        .args(["validate", "fig3-drive-stale.toml", "--set", "sensor_faults[0].probability=2"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("sensor_faults[0].probability"));
+}
+
+#[test]
+fn metrics_json_flags_unsettled_adaptation() {
+    let d = tempfile::tempdir().unwrap();
+    shown(d.path(), "fig3");
+    pmsm()
+        .current_dir(d.path())
+        .args(["run", "fig3.toml", "--set", "timing.duration=0.6", "--out", "o"])
+        .assert()
+        .success();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("o/metrics.json")).unwrap())
+            .unwrap();
+    let fig3 = m["fig3"].as_object().unwrap();
+    let mut adaptive = 0;
+    for (name, r) in fig3 {
+        match (r["e_hat_drift"].as_f64(), r["e_hat_max"].as_f64()) {
+            (Some(drift), Some(max)) => {
+                // The documented threshold, on the file's own numbers: drift·T/2 ≤ 1 % of
+                // max(max Ê, 0.1 A), T = 0.6 s.
+                let expected = drift * 0.3 <= 0.01 * max.abs().max(0.1);
+                assert_eq!(r["e_hat_settled"].as_bool(), Some(expected), "{name}: {r}");
+                adaptive += 1;
+            }
+            _ => assert!(r["e_hat_settled"].is_null(), "{name}: {r}"),
+        }
+    }
+    assert_eq!(adaptive, 1, "fig3 has one adaptive controller");
+    // The paper's law (no safeguard) is still growing after the 0.5 s load step.
+    assert_eq!(fig3["adaptive"]["e_hat_settled"], false);
+}
