@@ -62,6 +62,32 @@ pub enum Param {
     LambdaAf,
 }
 
+impl Param {
+    /// Its value in `p` (L: L_d, which an event keeps equal to L_q's scale).
+    fn get(self, p: &PlantParams) -> f64 {
+        match self {
+            Param::LoadTorque => p.load_torque,
+            Param::J => p.j,
+            Param::B => p.b,
+            Param::R => p.r,
+            Param::L => p.ld.max(p.lq),
+            Param::LambdaAf => p.lambda_af,
+        }
+    }
+
+    /// Its symbol in messages.
+    fn symbol(self) -> &'static str {
+        match self {
+            Param::LoadTorque => "T_L",
+            Param::J => "J",
+            Param::B => "B",
+            Param::R => "R",
+            Param::L => "L",
+            Param::LambdaAf => "lambda_af",
+        }
+    }
+}
+
 impl Action {
     /// Applies the action to the plant parameters.
     pub fn apply(&self, p: &mut PlantParams) {
@@ -115,14 +141,43 @@ pub fn schedule(
         events.iter().enumerate().map(|(i, e)| (event_tick(e.time, ts), i)).collect();
     order.sort_by_key(|&(k, i)| (k, i));
     let mut p = base.clone();
+    // Where each quantity's current value came from: the scenario key of its base value
+    // until an event sets it. A scale that overflows is blamed there: `motor.b = 1e308`
+    // scaled by 5 is an infinite B that the motor's value caused, not the factor.
+    // Indexed by `Param as usize` (declaration order).
+    let mut origin: [String; 6] =
+        ["load.torque", "motor.j", "motor.b", "motor.r", "motor.ld", "motor.lambda_af"]
+            .map(String::from);
     for &(_, i) in &order {
         let e = &events[i];
-        e.action.apply(&mut p);
-        let key = match e.action {
-            Action::Set { .. } => "value",
-            Action::Scale { .. } => "factor",
+        let (param, key) = match e.action {
+            Action::Set { param, .. } => (param, "value"),
+            Action::Scale { param, .. } => (param, "factor"),
         };
         let path = format!("events[{i}].action.{key}");
+        let before = param.get(&p);
+        e.action.apply(&mut p);
+        let after = param.get(&p);
+        let from = &mut origin[param as usize];
+        if let (false, Action::Scale { factor, .. }) = (after.is_finite(), e.action) {
+            // `before` and the factor are finite (checked above), so the product overflowed.
+            let at = match (param, from.as_str()) {
+                (Param::L, "motor.ld") if p.ld.is_finite() => "motor.lq".to_string(),
+                _ => from.clone(),
+            };
+            return Err(SimError::invalid(
+                at,
+                format!(
+                    "{} = {} overflows to {after} when events[{i}] scales it by {}",
+                    param.symbol(),
+                    pmsm_control::Short(before),
+                    pmsm_control::Short(factor),
+                ),
+            ));
+        }
+        if let Action::Set { .. } = e.action {
+            *from = path.clone();
+        }
         let bad =
             |what: &str, v: f64| Err(SimError::invalid(&path, format!("would make {what} = {v}")));
         if !(p.j > 0.0) {
@@ -139,9 +194,6 @@ pub fn schedule(
         }
         if !(p.lambda_af >= 0.0) {
             return bad("lambda_af (must stay >= 0)", p.lambda_af);
-        }
-        if !p.load_torque.is_finite() || !p.j.is_finite() || !p.b.is_finite() || !p.r.is_finite() {
-            return bad("a parameter non-finite", f64::NAN);
         }
     }
     Ok(order)
@@ -180,5 +232,44 @@ mod tests {
             action: Action::Set { param: Param::LoadTorque, value: 2.0 },
         }];
         assert_eq!(schedule(&evs, 1e-4, &base).unwrap_err().path(), Some("events[0].time"));
+    }
+
+    #[test]
+    fn an_overflowing_scale_is_blamed_on_where_the_value_came_from() {
+        // motor.b = 1e308 scaled by 5: B = inf, caused by the motor's value (issue 10: it was
+        // reported as `events[1].action.factor` = NaN).
+        let motor = MotorParams { b: 1e308, ..MotorParams::table1() };
+        let base = PlantParams::new(&motor, Friction::None, 0.0);
+        let scale = |param, factor| Action::Scale { param, factor };
+        let set = |param, value| Action::Set { param, value };
+        let evs = vec![
+            Event { time: 0.5, action: set(Param::LoadTorque, 2.0) },
+            Event { time: 2.5, action: scale(Param::B, 5.0) },
+        ];
+        let e = schedule(&evs, 1e-4, &base).unwrap_err();
+        assert_eq!(e.path(), Some("motor.b"), "{e}");
+        let text = e.to_string();
+        assert!(text.contains("B = 1e308 overflows to inf when events[1] scales it by 5"), "{e}");
+        assert!(!text.contains("NaN"), "{e}");
+        // A value set by an earlier event is blamed on that event; L on the inductance that
+        // overflowed; every quantity is checked (L and lambda_af were not).
+        let base = PlantParams::new(&MotorParams::table1(), Friction::None, 0.0);
+        let evs = vec![
+            Event { time: 0.1, action: set(Param::J, 1e300) },
+            Event { time: 0.2, action: scale(Param::J, 1e10) },
+        ];
+        assert_eq!(schedule(&evs, 1e-4, &base).unwrap_err().path(), Some("events[0].action.value"));
+        let motor = MotorParams { lq: 1e308, ..MotorParams::table1() };
+        let base = PlantParams::new(&motor, Friction::None, 0.0);
+        let evs = vec![Event { time: 0.1, action: scale(Param::L, 10.0) }];
+        assert_eq!(schedule(&evs, 1e-4, &base).unwrap_err().path(), Some("motor.lq"));
+        let motor = MotorParams { lambda_af: 1e308, ..MotorParams::table1() };
+        let base = PlantParams::new(&motor, Friction::None, 1e308);
+        for (param, at) in
+            [(Param::LambdaAf, "motor.lambda_af"), (Param::LoadTorque, "load.torque")]
+        {
+            let evs = vec![Event { time: 0.1, action: scale(param, -3.0) }];
+            assert_eq!(schedule(&evs, 1e-4, &base).unwrap_err().path(), Some(at));
+        }
     }
 }
