@@ -62,10 +62,11 @@ pub fn merge(
     no_plots: bool,
     wait: Option<u64>,
 ) -> Result<SweepReport> {
+    let stop = crate::studies::stop_on_signals()?;
     if let [parent] = dirs {
         if pmsm_sweep::merge_dir::is_parent(parent) {
             let wait = wait.map(Duration::from_secs);
-            return Ok(pmsm_sweep::merge_parent(parent, out, no_plots, wait)?);
+            return Ok(pmsm_sweep::merge_parent(parent, out, no_plots, wait, Some(&stop))?);
         }
     }
     if wait.is_some() {
@@ -77,7 +78,7 @@ pub fn merge(
              directory, the parent of shard-K-of-M, is merged into itself)",
         )
     })?;
-    Ok(pmsm_sweep::merge(dirs, out, no_plots)?)
+    Ok(pmsm_sweep::merge(dirs, out, no_plots, Some(&stop))?)
 }
 
 /// `pmsm sweep plan`.

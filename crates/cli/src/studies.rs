@@ -107,9 +107,9 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     finish_sweep(&report, &spec.source.name)
 }
 
-/// A flag that SIGINT or SIGTERM sets to its signal number (the sweep then stops and removes
-/// its temporaries; `main` exits 128 + the number: 130, 143).
-fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+/// A flag that SIGINT or SIGTERM sets to its signal number (the sweep or merge then stops
+/// and removes its temporaries; `main` exits 128 + the number: 130, 143).
+pub(crate) fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     for signal in [SIGINT, SIGTERM] {

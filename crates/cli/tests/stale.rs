@@ -1,4 +1,4 @@
-//! Stale inputs and the drift flag through the CLI (issue 10): the built-in
+//! Issue 10 through the CLI: stale inputs, the drift flag, signals in `sweep merge`. The built-in
 //! `fig3-drive-stale` stops at the supervisor's watchdog trip and writes nothing; shortened
 //! below the watchdog it completes; `metrics.json` carries `e_hat_settled`.
 
@@ -90,4 +90,64 @@ fn metrics_json_flags_unsettled_adaptation() {
     assert_eq!(adaptive, 1, "fig3 has one adaptive controller");
     // The paper's law (no safeguard) is still growing after the 0.5 s load step.
     assert_eq!(fig3["adaptive"]["e_hat_settled"], false);
+}
+
+/// `pmsm sweep merge` sent SIGINT or SIGTERM (here while it waits for a missing shard) stops
+/// at once, writes nothing and exits 130 or 143 (it had no handler: the default action
+/// killed it).
+#[test]
+fn an_interrupted_merge_writes_nothing_and_exits_128_plus_the_signal() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = "name = \"tiny\"\nbase = \"fig3\"\nruns = 2\nseed = 1\ncontrollers = [\"CVSC\"]\n\
+                [set]\nfriction = { kind = \"none\" }\n\"timing.integrator\" = \"exact\"\n\
+                \"timing.duration\" = 0.2\n";
+    std::fs::write(d.path().join("tiny.toml"), spec).unwrap();
+    let sw = d.path().join("sw");
+    pmsm()
+        .env("JOB_COMPLETION_INDEX", "0")
+        .current_dir(d.path())
+        .args(["sweep", "tiny.toml", "--shard", "auto", "--shards", "2", "--out", "sw"])
+        .assert()
+        .success();
+    let listing = |dir: &Path| {
+        let mut v: Vec<String> = walk(dir);
+        v.sort();
+        v
+    };
+    let before = listing(&sw);
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("pmsm"))
+            .args(["sweep", "merge", "--no-plots", "--wait", "120"])
+            .arg(&sw)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(700));
+        assert!(child.try_wait().unwrap().is_none(), "the merge did not wait");
+        let pid = child.id().to_string();
+        let kill = std::process::Command::new("kill").args([&format!("-{signal}"), &pid]).status();
+        assert!(kill.unwrap().success());
+        let t = std::time::Instant::now();
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "SIG{signal}: {status:?}");
+        assert!(t.elapsed() < Duration::from_secs(2), "it kept waiting after the signal");
+        assert_eq!(listing(&sw), before, "SIG{signal} changed the sweep directory");
+    }
+}
+
+/// Every path under `dir`, relative.
+fn walk(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            out.push(p.strip_prefix(dir).unwrap().display().to_string());
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    out
 }

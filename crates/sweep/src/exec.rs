@@ -3,7 +3,7 @@
 
 use std::io::{BufRead, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use pmsm_sim::{SimConfig, SimError, Simulation};
@@ -545,6 +545,7 @@ pub fn merge(
     shard_dirs: &[PathBuf],
     out_dir: &Path,
     no_plots: bool,
+    stop: Option<&AtomicUsize>,
 ) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
     let first_dir = shard_dirs
@@ -616,6 +617,7 @@ pub fn merge(
     // (grid, controller) order: taking run i from shard i mod M + 1 restores the single-run
     // order exactly, streaming (one row in memory at a time).
     for i in 0..first.runs {
+        stopped(stop)?;
         let Some(Some((p, rows))) = readers.get_mut((i % count) as usize) else { continue };
         for _ in 0..per_run {
             let (n, line) = rows.next().ok_or_else(|| {
@@ -665,7 +667,16 @@ pub fn merge(
         elapsed: 0.0,
     };
     finish(&m, &acc, out_dir, !no_plots, &mut report, &mut staging)?;
+    stopped(stop)?;
     report.files = commit(staging, &m, out_dir)?;
     report.elapsed = start.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// [`SweepError::Interrupted`] once `stop` holds a signal number (set by a handler).
+pub(crate) fn stopped(stop: Option<&AtomicUsize>) -> Result<(), SweepError> {
+    match stop.map_or(0, |s| s.load(Ordering::Relaxed)) {
+        0 => Ok(()),
+        signal => Err(SweepError::Interrupted { signal: signal as i32 }),
+    }
 }

@@ -158,12 +158,15 @@ pub fn run(
 /// of the whole sweep. Shards from different sweeps (spec, base, runs, seed or pmsm
 /// version), missing, unfinished or repeated shards (all named at once, before anything is
 /// written; [`merge_dir`]), and rows outside their shard are [`SweepError::Usage`] errors.
+/// A non-zero `stop` (a signal number, set by a handler) ends the merge with
+/// [`SweepError::Interrupted`], its temporaries removed and nothing written.
 pub fn merge(
     shard_dirs: &[PathBuf],
     out_dir: &Path,
     no_plots: bool,
+    stop: Option<&std::sync::atomic::AtomicUsize>,
 ) -> Result<SweepReport, SweepError> {
-    merge_dir::merge(shard_dirs, None, out_dir, no_plots)
+    merge_dir::merge(shard_dirs, None, out_dir, no_plots, stop)
 }
 
 /// Reads and validates a spec without running anything: the [`Plan`] a run would follow.

@@ -5,6 +5,7 @@
 //! shard 1/M … M/M is there exactly once. Every problem is named, all at once.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicUsize;
 use std::time::{Duration, Instant};
 
 use crate::cluster::parse_shard_dir_name;
@@ -177,35 +178,44 @@ pub(crate) fn merge(
     parent: Option<&Path>,
     out_dir: &Path,
     no_plots: bool,
+    stop: Option<&AtomicUsize>,
 ) -> Result<SweepReport, SweepError> {
     let p = check(dirs, parent);
     if !p.is_empty() {
         return Err(p.into_error());
     }
-    exec::merge(dirs, out_dir, no_plots)
+    exec::merge(dirs, out_dir, no_plots, stop)
 }
 
 /// Merges the shards in `parent` into `out_dir` (default: `parent` itself). With `wait`,
 /// waits up to that long for shards that have not finished (polling every few seconds);
-/// any other problem fails at once.
+/// any other problem fails at once. A non-zero `stop` (a signal number, set by a handler)
+/// ends the wait or the merge with [`SweepError::Interrupted`], writing nothing.
 pub fn merge_parent(
     parent: &Path,
     out_dir: Option<&Path>,
     no_plots: bool,
     wait: Option<Duration>,
+    stop: Option<&AtomicUsize>,
 ) -> Result<SweepReport, SweepError> {
     let start = Instant::now();
     loop {
+        exec::stopped(stop)?;
         let dirs = shard_dirs(parent);
         let p = check(&dirs, Some(parent));
         if p.is_empty() {
-            return exec::merge(&dirs, out_dir.unwrap_or(parent), no_plots);
+            return exec::merge(&dirs, out_dir.unwrap_or(parent), no_plots, stop);
         }
         let left = wait.map_or(Duration::ZERO, |w| w.saturating_sub(start.elapsed()));
         if !p.other.is_empty() || left.is_zero() {
             return Err(p.into_error());
         }
-        std::thread::sleep(left.min(Duration::from_secs(3)));
+        // Poll every few seconds, but answer a stop request within 50 ms.
+        let until = Instant::now() + left.min(Duration::from_secs(3));
+        while Instant::now() < until {
+            exec::stopped(stop)?;
+            std::thread::sleep(Duration::from_millis(50));
+        }
     }
 }
 

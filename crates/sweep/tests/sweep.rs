@@ -176,7 +176,7 @@ fn shards_merge_into_exactly_the_single_run() {
     // Merge in a scrambled order.
     let paths: Vec<PathBuf> = [2, 0, 1].iter().map(|&i| dirs[i].path().to_path_buf()).collect();
     let out = tmp();
-    let rep = merge(&paths, out.path(), false).unwrap();
+    let rep = merge(&paths, out.path(), false, None).unwrap();
     assert_eq!(rep.rows, 28);
     for f in ["runs.csv", "summary.json", "summary.md", "sweep.html", "box_iae.svg", "scatter.svg"]
     {
@@ -188,12 +188,13 @@ fn shards_merge_into_exactly_the_single_run() {
     }
 
     // A missing shard, a repeated one, and a shard of another sweep are refused.
-    let e = merge(&paths[..2], &tmp().path().join("x"), true).unwrap_err();
+    let e = merge(&paths[..2], &tmp().path().join("x"), true, None).unwrap_err();
     assert!(matches!(&e, SweepError::Usage(m) if m.contains("shard 2/3 is missing")), "{e}");
     let e = merge(
         &[paths[0].clone(), paths[0].clone(), paths[1].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().contains("given twice"), "{e}");
@@ -209,6 +210,7 @@ fn shards_merge_into_exactly_the_single_run() {
         &[paths[0].clone(), cut.path().to_path_buf(), paths[2].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().contains("ends before the rows of run"), "{e}");
@@ -219,6 +221,7 @@ fn shards_merge_into_exactly_the_single_run() {
         &[other.path().to_path_buf(), paths[0].clone(), paths[2].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     // merge names what differs (every problem at once, see merge_dir.rs), measured against
