@@ -151,3 +151,35 @@ fn walk(dir: &Path) -> Vec<String> {
     }
     out
 }
+
+/// Messages of issue 10: `motor.b = 1e308` (B → 5B at 2.5 s overflows) is blamed on the
+/// motor and called inf; a reference at the Nyquist frequency is refused by validate naming
+/// the field.
+#[test]
+fn overflow_and_nyquist_messages_name_the_field() {
+    let d = tempfile::tempdir().unwrap();
+    shown(d.path(), "fig3");
+    shown(d.path(), "fig4");
+    pmsm()
+        .current_dir(d.path())
+        .args(["validate", "fig3.toml", "--set", "motor.b=1e308"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("motor.b")
+                .and(predicate::str::contains("overflows to inf"))
+                .and(predicate::str::contains("events[1]"))
+                .and(predicate::str::contains("NaN").not())
+                .and(predicate::str::contains("action.factor").not()),
+        );
+    pmsm()
+        .current_dir(d.path())
+        .args(["validate", "fig4.toml", "--set", "reference.frequency=5000"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("reference.frequency")
+                .and(predicate::str::contains("Nyquist"))
+                .and(predicate::str::contains("fails at t = 0").not()),
+        );
+}

@@ -12,7 +12,9 @@ use crate::faults::SensorFault;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
-use pmsm_control::{CurrentLoopConfig, ReferenceConfig, SupervisorConfig, VelocityEstimatorConfig};
+use pmsm_control::{
+    CurrentLoopConfig, ReferenceConfig, Short, SupervisorConfig, VelocityEstimatorConfig,
+};
 use serde::{Deserialize, Serialize};
 
 /// A complete scenario: plant, drive, sensors, reference, controllers, events, metrics.
@@ -326,6 +328,7 @@ impl SimConfig {
         }
         pmsm_control::ReferenceGenerator::new(self.reference)
             .map_err(|e| SimError::from_control("reference", e))?;
+        self.validate_nyquist()?;
         if let Some(sc) = self.supervisor {
             pmsm_control::Supervisor::new(sc, t.ts)
                 .map_err(|e| SimError::from_control("supervisor", e))?;
@@ -366,6 +369,40 @@ impl SimConfig {
         }
         if self.n_ticks() > 1_000_000_000 {
             return Err(SimError::invalid("timing.duration", "more than 1e9 samples"));
+        }
+        Ok(())
+    }
+
+    /// `[reference]`: its (fundamental) frequency must lie below the Nyquist frequency
+    /// 1/(2 T_s) of the position loop, or the samples alias it (a sine at exactly 1/(2 T_s)
+    /// is sampled at its zeros or peaks only).
+    fn validate_nyquist(&self) -> Result<(), SimError> {
+        use pmsm_control::ReferenceConfig as R;
+        let ts = self.timing.ts;
+        let nyquist = 0.5 / ts;
+        let (path, f) = match self.reference {
+            R::Sine { frequency, .. } => ("reference.frequency", frequency),
+            R::Square { period, .. } | R::PlannedSquare { period, .. } => {
+                ("reference.period", 1.0 / period)
+            }
+            _ => return Ok(()),
+        };
+        if f >= nyquist {
+            let what = if path.ends_with("period") {
+                format!(
+                    "must be more than 2·timing.ts = {} s (its frequency {} Hz is at or above                      the Nyquist frequency 1/(2·ts) = {} Hz)",
+                    Short(2.0 * ts),
+                    Short(f),
+                    Short(nyquist)
+                )
+            } else {
+                format!(
+                    "must be below the Nyquist frequency 1/(2·timing.ts) = {} Hz, got {} Hz",
+                    Short(nyquist),
+                    Short(f)
+                )
+            };
+            return Err(SimError::invalid(path, what));
         }
         Ok(())
     }

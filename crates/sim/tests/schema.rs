@@ -68,6 +68,17 @@ fn validation_errors_name_the_key_path() {
     assert_eq!(path_of("[motor]\nj = 0.0\n"), "motor.j");
     assert_eq!(path_of("[motor]\nr = -1.0\n"), "motor.r");
     assert_eq!(path_of("[timing]\nts = 0.0\n"), "timing.ts");
+    // The Nyquist rule: a sine at or above 1/(2 T_s) = 5 kHz, a square of period ≤ 2 T_s.
+    let sine = |f: f64| {
+        format!("[reference]\nkind = \"sine\"\namplitude = 1.0\nfrequency = {f}\nphase = 0.0\noffset = 0.0\n")
+    };
+    assert_eq!(path_of(&sine(5000.0)), "reference.frequency");
+    assert_eq!(path_of(&sine(1e6)), "reference.frequency");
+    parse(&sine(4990.0)).validate().unwrap();
+    let square =
+        |p: f64| format!("[reference]\nkind = \"square\"\nlow = 0.0\nhigh = 1.0\nperiod = {p}\n");
+    assert_eq!(path_of(&square(2e-4)), "reference.period");
+    parse(&square(2.1e-4)).validate().unwrap();
     assert_eq!(path_of("[timing]\nsubsteps = 0\n"), "timing.substeps");
     assert_eq!(path_of("[current]\nkind = \"dq\"\nrate_multiple = 3\n"), "timing.substeps");
     assert_eq!(path_of("[current]\nkind = \"dq\"\nv_dc = 0.0\n"), "current.v_dc");
