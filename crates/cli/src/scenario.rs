@@ -76,24 +76,15 @@ pub fn check_work(loaded: &Loaded, max_work: u64) -> Result<()> {
 /// 1e308 step or a sine near the Nyquist frequency) is bad input, found by `validate`
 /// before any run, naming the controller.
 pub fn check_first_sample(loaded: &Loaded) -> Result<()> {
-    let mut cfg = loaded.config().clone();
-    cfg.timing.duration = cfg.timing.ts;
-    let sim = pmsm_sim::Simulation::new(cfg).map_err(|e| sim_error(&loaded.doc, e))?;
     for (i, c) in loaded.config().controllers.iter().enumerate() {
-        match sim.run_metrics(i) {
-            // Only what fails at t = 0 itself, before the plant has moved: a divergence
-            // during the first sample's integration is the run's failure (exit 1).
-            Err(e @ (SimError::ControllerFault { time, .. } | SimError::Diverged { time, .. }))
-                if time == 0.0 =>
-            {
+        match loaded.sim.first_sample(i) {
+            Ok(()) => {}
+            Err(e @ SimError::ControllerFault { .. }) => {
                 let message = format!("controller `{}` fails at t = 0: {e}", c.name);
                 let at = format!("controllers[{i}]");
                 return Err(loaded.doc.error_at_dotted(&at, &message).into());
             }
-            Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
-                return Err(sim_error(&loaded.doc, e));
-            }
-            _ => {}
+            Err(e) => return Err(sim_error(&loaded.doc, e)),
         }
     }
     Ok(())

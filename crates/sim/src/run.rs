@@ -83,6 +83,19 @@ impl Simulation {
             .map_err(|e| SimError::from_control("reference", e))
     }
 
+    /// Runs only the first sample (t = 0) of controller `i`: `Err` with the
+    /// [`SimError::ControllerFault`] at t = 0 if the controller faults there, before the
+    /// plant has moved (an initial state or a reference beyond its input bounds, e.g. a
+    /// 1e308 step): bad input a front end can refuse before any run. A divergence during
+    /// the first sample's integration is not reported here (it is the run's failure).
+    pub fn first_sample(&self, i: usize) -> Result<(), SimError> {
+        let mut st = Stepper::new(self, self.controller(i)?, self.reference()?)?;
+        match st.step(&StepInput::default(), &mut crate::sink::NullSink) {
+            Ok(_) | Err(SimError::Diverged { .. }) => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
     /// Runs `controller` against the scenario (its own `reference`), handing every row to
     /// `sink`.
     pub fn run<C, S>(&self, controller: &mut C, sink: &mut S) -> Result<RunEnd, SimError>

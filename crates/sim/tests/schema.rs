@@ -118,3 +118,27 @@ fn validation_errors_name_the_key_path() {
     assert_eq!(path_of("[output]\ndecimation = 0\n"), "output.decimation");
     assert_eq!(path_of("[limits]\nomega = nan\n"), "limits.omega");
 }
+
+#[test]
+fn first_sample_reports_only_what_fails_at_t_0() {
+    let with = |extra: &str| {
+        let src = format!(
+            "[[controllers]]\nkind = \"sliding_mode\"\nc = 100.0\nk = 5.0\n\
+             switching = {{ kind = \"sign\", q = 10.0 }}\n{extra}"
+        );
+        Simulation::new(parse(&src)).unwrap()
+    };
+    with("").first_sample(0).unwrap();
+    // A 1e308 set-point is beyond the controller's input bounds: a fault at t = 0.
+    let e = with("[reference]\nkind = \"hold\"\ntheta = 1e308\n").first_sample(0).unwrap_err();
+    assert!(matches!(e, SimError::ControllerFault { time, .. } if time == 0.0), "{e:?}");
+    // A runaway bound crossed during the first sample's integration is the run's failure,
+    // not bad input (the full run reports it at t = T_s).
+    let sim = with("[limits]\nomega = 1e-9\n");
+    sim.first_sample(0).unwrap();
+    match sim.run_metrics(0) {
+        Err(SimError::Diverged { time, .. }) => assert!((time - 1e-4).abs() < 1e-15),
+        other => panic!("{other:?}"),
+    }
+    assert!(with("").first_sample(1).is_err(), "no controller 1");
+}
