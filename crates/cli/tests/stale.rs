@@ -183,3 +183,36 @@ fn overflow_and_nyquist_messages_name_the_field() {
                 .and(predicate::str::contains("fails at t = 0").not()),
         );
 }
+
+/// `pmsm paper` runs the adaptive drift study (150 × fig3's duration: 30 s here) and
+/// reports it: the plot, the four variants in metrics.json, the numbers in the summary.
+#[test]
+fn paper_reports_the_adaptive_drift() {
+    let d = tempfile::tempdir().unwrap();
+    let out = pmsm()
+        .current_dir(d.path())
+        .args(["paper", "--set", "timing.duration=0.2", "--out", "p"])
+        .timeout(Duration::from_secs(300))
+        .assert()
+        .success();
+    let stdout = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    assert!(stdout.contains("Adaptive drift over 30.00 s"), "{stdout}");
+    assert!(stdout.contains("fig3-drive adaptive: Ê = "), "{stdout}");
+    let p = d.path().join("p");
+    for f in ["fig3-drift/e_hat.png", "fig3-drift/e_hat.svg"] {
+        assert!(std::fs::metadata(p.join(f)).unwrap().len() > 1000, "{f}");
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("metrics.json")).unwrap()).unwrap();
+    let drift = m["fig3-drift"].as_object().unwrap();
+    let names: Vec<&str> = drift.keys().map(String::as_str).collect();
+    for n in ["paper (no safeguard)", "dead zone 0.5 rad/s", "leakage 0.1 /s", "projection <= 10 A"]
+    {
+        assert!(names.contains(&n), "{names:?}");
+    }
+    let paper = &drift["paper (no safeguard)"];
+    assert!((paper["duration"].as_f64().unwrap() - 30.0).abs() < 1e-9, "{paper}");
+    // The paper's law is still growing after 30 s; the projection holds Ê ≤ 10 A.
+    assert_eq!(paper["e_hat_settled"], false, "{paper}");
+    assert!(drift["projection <= 10 A"]["e_hat_max"].as_f64().unwrap() <= 10.0);
+}

@@ -79,5 +79,6 @@ pub(super) fn jobs(sets: &[String]) -> Result<Vec<Job>> {
     let drive = load_builtin(builtin(DRIVE)?, sets)?;
     let t = title_of(&drive, "");
     jobs.push(Job { loaded: drive, id: DRIVE.into(), title: t, files: true });
+    jobs.push(super::drift::job(sets)?);
     Ok(jobs)
 }

@@ -10,6 +10,7 @@
 //! * `fig3-k3` and `fig3-k3-nofriction`: the adaptive controller of Fig. 3 with
 //!   K₃ ∈ {2.5, 5, 10, 20} A·s/rad, for claim 4 (metrics only).
 //! * `fig3-drive`: SPEC §4's realistic drive with the Fig. 3 controllers.
+//! * `fig3-drift`: the adaptive law's drift over 600 s ([`drift`]).
 //!
 //! The claims are qualitative in the paper; each is tested here by a stated metric and a
 //! stated threshold ([`pmsm_paper::claims()`]), computed from the runs, never asserted.
@@ -27,6 +28,7 @@ use crate::scenario::{builtin, load_builtin, sim_error, Loaded};
 use pmsm_output::Staging;
 use pmsm_output::{Block, Report, Section};
 
+mod drift;
 mod jobs;
 mod report;
 
@@ -57,7 +59,7 @@ pub fn paper(args: &PaperArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     let mut staging = Staging::new();
     let mut written = Vec::with_capacity(staged.len());
-    for (w, s) in staged {
+    for (w, s) in staged.into_iter().chain([drift::write(out, &results)?]) {
         written.push(w);
         staging.append(s);
     }

@@ -82,6 +82,7 @@ pub(super) fn notes(r: &Results<'_>) -> Vec<String> {
             parts.join("; ")
         ));
     }
+    out.extend(super::drift::notes(r));
     out
 }
 
@@ -134,6 +135,8 @@ pub(super) fn build_report(
         let title = r.scenario(id).map_or_else(String::new, |s| s.title.clone());
         let caption = if id == DRIVE {
             format!("The paper's controllers in a real drive — {title}")
+        } else if id == super::drift::DRIFT {
+            title
         } else {
             format!("{title} (with friction)")
         };
