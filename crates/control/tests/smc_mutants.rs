@@ -1,6 +1,7 @@
 //! Tests that close what mutation testing of `smc.rs` found unchecked (issue 10, cargo
 //! mutants): the implicit law's consistency check on C (each of its three clauses) and the
-//! `1 − b̂hK` share of the `K s` term in its prediction (eq. I4), with K ≠ 0. Expectations
+//! `1 − b̂hK` share of the `K s` term in its prediction (eq. I4), with K ≠ 0, and the
+//! accessors (`ts`). Expectations
 //! are computed here from the documented equations (SlidingMode docs, I3–I6), not from
 //! the code's output.
 
@@ -53,4 +54,12 @@ fn the_implicit_prediction_keeps_one_minus_b_h_k_of_s() {
     assert!((cmd.iq_ref - (u_sw + k * s)).abs() < 1e-9 * cmd.iq_ref, "{}", cmd.iq_ref);
     // u_sw = 14.51 A here (with 1 + b̂hK it would be 24.51 A; the total u = s/(b̂h) = 19.51 A).
     assert!((u_sw - 14.51).abs() < 0.01, "{u_sw}");
+}
+
+#[test]
+fn the_sample_period_is_reported_as_given() {
+    for ts in [1e-4, 2.5e-4, 5e-4] {
+        let smc = SlidingMode::new(SlidingModeConfig::<f64>::paper_adaptive(), ts).unwrap();
+        assert_eq!(smc.ts(), ts);
+    }
 }
