@@ -29,8 +29,8 @@
 //! drive's supervisor, after the encoder and its speed estimator (a lost or late frame on
 //! the sensor link; the sensor itself keeps sampling). Per position sample k:
 //!
-//! 1. the sensed value y[k] is kept in a history; with an active `delay` of n samples the
-//!    candidate is y[k − n] (y[0] while k < n);
+//! 1. the sensed value `y[k]` is kept in a history; with an active `delay` of n samples the
+//!    candidate is `y[k − n]` (`y[0]` while k < n);
 //! 2. an active `freeze`, or a `drop` whose seeded draw (`uniform < probability`) falls in
 //!    this sample, delivers the last delivered value again and tells the supervisor the
 //!    sample is **not fresh** (its watchdog counts it);
