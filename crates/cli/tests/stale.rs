@@ -184,7 +184,7 @@ fn overflow_and_nyquist_messages_name_the_field() {
         );
 }
 
-/// `pmsm paper` runs the adaptive drift study (150 × fig3's duration: 30 s here) and
+/// `pmsm paper` runs the adaptive drift study (50 × fig3's duration: 10 s here) and
 /// reports it: the plot, the four variants in metrics.json, the numbers in the summary.
 #[test]
 fn paper_reports_the_adaptive_drift() {
@@ -196,7 +196,7 @@ fn paper_reports_the_adaptive_drift() {
         .assert()
         .success();
     let stdout = String::from_utf8(out.get_output().stdout.clone()).unwrap();
-    assert!(stdout.contains("Adaptive drift over 30.00 s"), "{stdout}");
+    assert!(stdout.contains("Adaptive drift over 10.00 s"), "{stdout}");
     assert!(stdout.contains("fig3-drive adaptive: Ê = "), "{stdout}");
     let p = d.path().join("p");
     for f in ["fig3-drift/e_hat.png", "fig3-drift/e_hat.svg"] {
@@ -211,8 +211,8 @@ fn paper_reports_the_adaptive_drift() {
         assert!(names.contains(&n), "{names:?}");
     }
     let paper = &drift["paper (no safeguard)"];
-    assert!((paper["duration"].as_f64().unwrap() - 30.0).abs() < 1e-9, "{paper}");
-    // The paper's law is still growing after 30 s; the projection holds Ê ≤ 10 A.
+    assert!((paper["duration"].as_f64().unwrap() - 10.0).abs() < 1e-9, "{paper}");
+    // The paper's law is still growing after 10 s; the projection holds Ê ≤ 10 A.
     assert_eq!(paper["e_hat_settled"], false, "{paper}");
     assert!(drift["projection <= 10 A"]["e_hat_max"].as_f64().unwrap() <= 10.0);
 }

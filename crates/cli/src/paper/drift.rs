@@ -1,5 +1,5 @@
 //! The adaptive law's drift (issue 10): the Fig. 3 adaptive controller over a long run
-//! (150 × fig3's duration, 600 s by default) without friction and with the exact
+//! (50 × fig3's duration, 200 s by default) without friction and with the exact
 //! integrator, its trace decimated to one row per 0.5 s, for the paper's law (eq. 35, no
 //! safeguard) and for each safeguard of the controller core alone (dead zone, leakage,
 //! projection). Reported: Ê(t) plotted, Ê at ⅙, ½ and all of the run, the drift rate and
@@ -16,8 +16,10 @@ use crate::plot::{render_png, render_svg, Figure, Panel, Series};
 /// The id of the drift run in metrics.json and the output directory.
 pub(super) const DRIFT: &str = "fig3-drift";
 
-/// Length of the drift run in multiples of fig3's duration (4 s → 600 s).
-const LENGTH: f64 = 150.0;
+/// Length of the drift run in multiples of fig3's duration (4 s → 200 s). Not 600 s: that
+/// run costs 2.2 s of CPU (measured, 4 variants, 2026-12-17), which would take `pmsm paper`
+/// past its 2 s; the 600 s numbers are in the README (`adaptive_drift` example).
+const LENGTH: f64 = 50.0;
 
 /// Trace rows per second of the drift run.
 const ROWS_PER_S: f64 = 2.0;
@@ -34,7 +36,7 @@ fn variants(paper: AdaptiveConfig<f64>) -> [(&'static str, AdaptiveConfig<f64>);
 }
 
 /// The drift job: fig3 with the user's `sets`, then no friction, the exact integrator,
-/// 150 × its duration, decimated, and the adaptive controller once per variant.
+/// 50 × its duration, decimated, and the adaptive controller once per variant.
 pub(super) fn job(sets: &[String]) -> Result<Job> {
     let b = builtin("fig3")?;
     let base = load_builtin(b, sets)?;

@@ -10,7 +10,7 @@
 //! * `fig3-k3` and `fig3-k3-nofriction`: the adaptive controller of Fig. 3 with
 //!   K₃ ∈ {2.5, 5, 10, 20} A·s/rad, for claim 4 (metrics only).
 //! * `fig3-drive`: SPEC §4's realistic drive with the Fig. 3 controllers.
-//! * `fig3-drift`: the adaptive law's drift over 600 s ([`drift`]).
+//! * `fig3-drift`: the adaptive law's drift over 200 s ([`drift`]).
 //!
 //! The claims are qualitative in the paper; each is tested here by a stated metric and a
 //! stated threshold ([`pmsm_paper::claims()`]), computed from the runs, never asserted.
