@@ -8,11 +8,13 @@
 use crate::controller::ControllerConfig;
 use crate::error::{check, SimError};
 use crate::events::Event;
+use crate::faults::SensorFault;
 use crate::friction::Friction;
 use crate::metrics::MetricsConfig;
 use crate::motor::MotorParams;
 use pmsm_control::{
-    CoggingHarmonic, CurrentLoopConfig, ReferenceConfig, SupervisorConfig, VelocityEstimatorConfig,
+    CoggingHarmonic, CurrentLoopConfig, ReferenceConfig, Short, SupervisorConfig,
+    VelocityEstimatorConfig,
 };
 use serde::{Deserialize, Serialize};
 
@@ -59,10 +61,13 @@ pub struct SimConfig {
     pub limits: RunawayLimits,
     /// The drive's supervisor beside the controller ([`pmsm_control::Supervisor`]: following
     /// error, overspeed, stale-input watchdog), fed the same measurement as the controller
-    /// every sample. A trip forces the safe command and stops the run with
+    /// every sample, marked stale when a [`SensorFault`] repeated an old one. A trip forces the safe command and stops the run with
     /// [`SimError::ControllerFault`] naming the fault. TOML table `[supervisor]`; absent =
     /// no supervisor (paper mode).
     pub supervisor: Option<SupervisorConfig<f64>>,
+    /// Sensor faults on the delivered position/speed measurement (dropped, frozen, stuck or
+    /// late samples; [`crate::faults`]). TOML array `[[sensor_faults]]`; default none.
+    pub sensor_faults: Vec<SensorFault>,
     /// Trace output options.
     pub output: Output,
 }
@@ -88,6 +93,7 @@ impl Default for SimConfig {
             metrics: MetricsConfig::default(),
             limits: RunawayLimits::default(),
             supervisor: None,
+            sensor_faults: Vec::new(),
             output: Output::default(),
         }
     }
@@ -434,8 +440,12 @@ impl SimConfig {
         check::non_negative("noise.theta", self.noise.theta)?;
         check::non_negative("noise.omega", self.noise.omega)?;
         check::non_negative("noise.current", self.noise.current)?;
+        for (i, f) in self.sensor_faults.iter().enumerate() {
+            f.validate(&format!("sensor_faults[{i}]"))?;
+        }
         pmsm_control::ReferenceGenerator::new(self.reference)
             .map_err(|e| SimError::from_control("reference", e))?;
+        self.validate_nyquist()?;
         if let Some(sc) = self.supervisor {
             pmsm_control::Supervisor::new(sc, t.ts)
                 .map_err(|e| SimError::from_control("supervisor", e))?;
@@ -496,6 +506,40 @@ impl SimConfig {
         }
         if self.n_ticks() > 1_000_000_000 {
             return Err(SimError::invalid("timing.duration", "more than 1e9 samples"));
+        }
+        Ok(())
+    }
+
+    /// `[reference]`: its (fundamental) frequency must lie below the Nyquist frequency
+    /// 1/(2 T_s) of the position loop, or the samples alias it (a sine at exactly 1/(2 T_s)
+    /// is sampled at its zeros or peaks only).
+    fn validate_nyquist(&self) -> Result<(), SimError> {
+        use pmsm_control::ReferenceConfig as R;
+        let ts = self.timing.ts;
+        let nyquist = 0.5 / ts;
+        let (path, f) = match self.reference {
+            R::Sine { frequency, .. } => ("reference.frequency", frequency),
+            R::Square { period, .. } | R::PlannedSquare { period, .. } => {
+                ("reference.period", 1.0 / period)
+            }
+            _ => return Ok(()),
+        };
+        if f >= nyquist {
+            let what = if path.ends_with("period") {
+                format!(
+                    "must be more than 2·timing.ts = {} s (its frequency {} Hz is at or above                      the Nyquist frequency 1/(2·ts) = {} Hz)",
+                    Short(2.0 * ts),
+                    Short(f),
+                    Short(nyquist)
+                )
+            } else {
+                format!(
+                    "must be below the Nyquist frequency 1/(2·timing.ts) = {} Hz, got {} Hz",
+                    Short(nyquist),
+                    Short(f)
+                )
+            };
+            return Err(SimError::invalid(path, what));
         }
         Ok(())
     }

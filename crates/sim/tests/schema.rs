@@ -75,6 +75,17 @@ fn validation_errors_name_the_key_path() {
     assert_eq!(path_of("[motor]\nj = 0.0\n"), "motor.j");
     assert_eq!(path_of("[motor]\nr = -1.0\n"), "motor.r");
     assert_eq!(path_of("[timing]\nts = 0.0\n"), "timing.ts");
+    // The Nyquist rule: a sine at or above 1/(2 T_s) = 5 kHz, a square of period ≤ 2 T_s.
+    let sine = |f: f64| {
+        format!("[reference]\nkind = \"sine\"\namplitude = 1.0\nfrequency = {f}\nphase = 0.0\noffset = 0.0\n")
+    };
+    assert_eq!(path_of(&sine(5000.0)), "reference.frequency");
+    assert_eq!(path_of(&sine(1e6)), "reference.frequency");
+    parse(&sine(4990.0)).validate().unwrap();
+    let square =
+        |p: f64| format!("[reference]\nkind = \"square\"\nlow = 0.0\nhigh = 1.0\nperiod = {p}\n");
+    assert_eq!(path_of(&square(2e-4)), "reference.period");
+    parse(&square(2.1e-4)).validate().unwrap();
     assert_eq!(path_of("[timing]\nsubsteps = 0\n"), "timing.substeps");
     assert_eq!(path_of("[current]\nkind = \"dq\"\nrate_multiple = 3\n"), "timing.substeps");
     assert_eq!(path_of("[current]\nkind = \"dq\"\nv_dc = 0.0\n"), "current.v_dc");
@@ -142,4 +153,28 @@ fn validation_errors_name_the_key_path() {
     );
     let r = "[reference]\nkind = \"s_curve_square\"\nlow = 0.0\nhigh = 4.0\nperiod = 2.0\nv_max = 40.0\na_max = 2000.0\nj_max = 0.0\n";
     assert_eq!(path_of(r), "reference.j_max");
+}
+
+#[test]
+fn first_sample_reports_only_what_fails_at_t_0() {
+    let with = |extra: &str| {
+        let src = format!(
+            "[[controllers]]\nkind = \"sliding_mode\"\nc = 100.0\nk = 5.0\n\
+             switching = {{ kind = \"sign\", q = 10.0 }}\n{extra}"
+        );
+        Simulation::new(parse(&src)).unwrap()
+    };
+    with("").first_sample(0).unwrap();
+    // A 1e308 set-point is beyond the controller's input bounds: a fault at t = 0.
+    let e = with("[reference]\nkind = \"hold\"\ntheta = 1e308\n").first_sample(0).unwrap_err();
+    assert!(matches!(e, SimError::ControllerFault { time, .. } if time == 0.0), "{e:?}");
+    // A runaway bound crossed during the first sample's integration is the run's failure,
+    // not bad input (the full run reports it at t = T_s).
+    let sim = with("[limits]\nomega = 1e-9\n");
+    sim.first_sample(0).unwrap();
+    match sim.run_metrics(0) {
+        Err(SimError::Diverged { time, .. }) => assert!((time - 1e-4).abs() < 1e-15),
+        other => panic!("{other:?}"),
+    }
+    assert!(with("").first_sample(1).is_err(), "no controller 1");
 }

@@ -128,6 +128,25 @@ fn results_do_not_depend_on_the_number_of_threads() {
         assert_eq!(r[ps] == "true", ok, "{r:?}");
     }
 
+    // e_hat_settled (appended after saturated_fraction, before message) is 1/0 exactly as
+    // its definition on the row's own columns: drift·T/2 ≤ 1 % of max(max Ê, 0.1 A), T =
+    // 0.7 s; empty for the non-adaptive controllers.
+    assert!(csv.lines().next().unwrap().ends_with(",saturated_fraction,e_hat_settled,message"));
+    let (settled, drift, emax) =
+        (col(&csv, "e_hat_settled"), col(&csv, "e_hat_drift"), col(&csv, "e_hat_max"));
+    let mut flags = 0;
+    for r in &rs {
+        match (r[drift].parse::<f64>(), r[emax].parse::<f64>()) {
+            (Ok(d), Ok(m)) => {
+                let expected = if d * 0.35 <= 0.01 * m.abs().max(0.1) { 1.0 } else { 0.0 };
+                assert_eq!(r[settled].parse::<f64>(), Ok(expected), "{r:?}");
+                flags += 1;
+            }
+            _ => assert_eq!(r[settled], "", "{r:?}"),
+        }
+    }
+    assert_eq!(flags, 7, "one adaptive controller in each of the 7 runs");
+
     // Outputs: plots are PNG/SVG, the HTML section is there.
     for f in ["box_iae", "box_chattering", "scatter"] {
         let png = std::fs::read(a.path().join(format!("{f}.png"))).unwrap();
@@ -157,7 +176,7 @@ fn shards_merge_into_exactly_the_single_run() {
     // Merge in a scrambled order.
     let paths: Vec<PathBuf> = [2, 0, 1].iter().map(|&i| dirs[i].path().to_path_buf()).collect();
     let out = tmp();
-    let rep = merge(&paths, out.path(), false).unwrap();
+    let rep = merge(&paths, out.path(), false, None).unwrap();
     assert_eq!(rep.rows, 28);
     for f in ["runs.csv", "summary.json", "summary.md", "sweep.html", "box_iae.svg", "scatter.svg"]
     {
@@ -169,12 +188,13 @@ fn shards_merge_into_exactly_the_single_run() {
     }
 
     // A missing shard, a repeated one, and a shard of another sweep are refused.
-    let e = merge(&paths[..2], &tmp().path().join("x"), true).unwrap_err();
+    let e = merge(&paths[..2], &tmp().path().join("x"), true, None).unwrap_err();
     assert!(matches!(&e, SweepError::Usage(m) if m.contains("shard 2/3 is missing")), "{e}");
     let e = merge(
         &[paths[0].clone(), paths[0].clone(), paths[1].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().contains("given twice"), "{e}");
@@ -190,6 +210,7 @@ fn shards_merge_into_exactly_the_single_run() {
         &[paths[0].clone(), cut.path().to_path_buf(), paths[2].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().contains("ends before the rows of run"), "{e}");
@@ -200,6 +221,7 @@ fn shards_merge_into_exactly_the_single_run() {
         &[other.path().to_path_buf(), paths[0].clone(), paths[2].clone()],
         &tmp().path().join("x"),
         true,
+        None,
     )
     .unwrap_err();
     // merge names what differs (every problem at once, see merge_dir.rs), measured against
