@@ -379,7 +379,7 @@ mod tests {
             SensorFault::Delay(DelayFault { samples: 3, start: 0.0, duration: None }),
         ];
         let mut s = FaultState::new(&faults, 1e-3).unwrap();
-        let mut feed = |s: &mut FaultState, ks: std::ops::Range<u64>| -> Vec<((f64, f64), bool)> {
+        let feed = |s: &mut FaultState, ks: std::ops::Range<u64>| -> Vec<((f64, f64), bool)> {
             ks.map(|k| s.deliver(k, (k as f64, 2.0 * k as f64))).collect()
         };
         feed(&mut s, 0..5);
