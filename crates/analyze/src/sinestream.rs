@@ -38,8 +38,14 @@ pub enum Injection {
 /// Options of [`sinestream`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SineOptions {
-    /// Amplitude A of the injected cosine (rad, A or N·m by injection point).
+    /// Amplitude A of the injected cosine at 1 Hz (rad, A or N·m by injection point); at
+    /// other frequencies it follows [`SineOptions::amplitude_slope`].
     pub amplitude: f64,
+    /// Amplitudes per frequency: A(f) = A·(f / 1 Hz)^slope ([`SineOptions::amplitude_at`]).
+    /// 0 (the default) injects the same amplitude at every frequency; −2 at the reference
+    /// keeps the injected acceleration A(2πf)² constant, so high frequencies do not saturate
+    /// the current while low ones still stand out of the noise.
+    pub amplitude_slope: f64,
     /// Periods discarded before measuring (at least).
     pub settle_periods: u32,
     /// Seconds discarded before measuring (at least), for the loop's own transient.
@@ -56,6 +62,7 @@ impl Default for SineOptions {
     fn default() -> Self {
         Self {
             amplitude: 0.01,
+            amplitude_slope: 0.0,
             settle_periods: 3,
             settle_time: 0.3,
             measure_periods: 4,
@@ -66,11 +73,19 @@ impl Default for SineOptions {
 }
 
 impl SineOptions {
+    /// The injected amplitude at angular frequency `omega` (rad/s): A·(ω/2π)^slope.
+    pub fn amplitude_at(&self, omega: f64) -> f64 {
+        self.amplitude * (omega / std::f64::consts::TAU).powf(self.amplitude_slope)
+    }
+
     fn validate(&self) -> Result<(), AnalyzeError> {
         let bad =
             |field, message: &str| Err(AnalyzeError::Invalid { field, message: message.into() });
         if !(self.amplitude.is_finite() && self.amplitude > 0.0) {
             return bad("amplitude", "must be finite and > 0");
+        }
+        if !(self.amplitude_slope.is_finite() && self.amplitude_slope.abs() <= 4.0) {
+            return bad("amplitude_slope", "must be finite and within [-4, 4]");
         }
         if !(self.settle_time.is_finite() && self.settle_time >= 0.0) {
             return bad("settle_time", "must be finite and >= 0");
@@ -137,7 +152,13 @@ fn one(
         .collect();
     let mut u_acc = Complex64::new(0.0, 0.0);
     let mut y_acc = vec![Complex64::new(0.0, 0.0); harmonics.len()];
-    let a = o.amplitude;
+    let a = o.amplitude_at(w);
+    if !(a.is_finite() && a > 0.0) {
+        return Err(AnalyzeError::Invalid {
+            field: "amplitude",
+            message: format!("the amplitude schedule gives {a} at ω = {w} rad/s"),
+        });
+    }
     for k in 0..settle + n {
         let phase = w * (k as f64) * ts;
         let (c, s) = (phase.cos(), phase.sin());

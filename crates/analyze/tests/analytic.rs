@@ -138,3 +138,33 @@ fn cascade_closed_loop_and_loop_gain_match_the_analytic_sampled_data_response() 
         "cascade L",
     );
 }
+
+/// Amplitudes per frequency: A(f) = A·(f/1 Hz)^slope. The PID loop is linear, so a schedule
+/// that injects 3000× less at 3 kHz than at 1 Hz (slope −1) still gives the analytic
+/// response; and the schedule itself is the stated formula, with bad slopes refused.
+#[test]
+fn an_amplitude_schedule_per_frequency_leaves_a_linear_loop_s_response_unchanged() {
+    let o = SineOptions { amplitude: 2e-3, amplitude_slope: -1.0, ..SineOptions::default() };
+    let tau = std::f64::consts::TAU;
+    assert!((o.amplitude_at(tau) - 2e-3).abs() < 1e-18);
+    assert!((o.amplitude_at(tau * 100.0) - 2e-5).abs() < 1e-18);
+    let (kp, ki, kd) = (200.0, 10.0, 10.0);
+    let s = sim(&format!("kind = \"pid\"\nkp = {kp}\nki = {ki}\nkd = {kd}"));
+    let c_e = |z: Complex64| kp + ki * TS * z / (z - 1.0);
+    let c_d = |z: Complex64| kd / TS * (1.0 - 1.0 / z);
+    let t = sinestream(&s, 0, Injection::Reference, &grid(), &o).unwrap();
+    close(
+        &t,
+        |w| {
+            let z = z_of(w);
+            let (p, _) = plant(z);
+            p * c_e(z) / (1.0 + p * (c_e(z) + c_d(z)))
+        },
+        "PID T with amplitude slope -1",
+    );
+    for slope in [f64::NAN, 5.0, -1e9] {
+        let bad = SineOptions { amplitude_slope: slope, ..SineOptions::default() };
+        let e = sinestream(&s, 0, Injection::Reference, &grid(), &bad).unwrap_err();
+        assert!(e.to_string().contains("amplitude_slope"), "{e}");
+    }
+}

@@ -76,11 +76,12 @@ pub fn analyze(a: &AnalyzeArgs) -> Result<()> {
                     InjectAt::PlantInput => Injection::PlantInput,
                     InjectAt::Load => Injection::Load,
                 };
-                let amp = a.amplitude.unwrap_or(default_amplitude(inj));
+                let amp = (a.amplitude.unwrap_or(default_amplitude(inj)), a.amplitude_slope);
                 freqresp_part(cfg, index, inj, amp, &grid, &out, &mut staging, &mut files)?
             }
             AnalyzeWhat::Margins => {
-                margins_part(cfg, index, a.amplitude, &grid, &out, &mut staging, &mut files)?
+                let amp = (a.amplitude, a.amplitude_slope);
+                margins_part(cfg, index, amp, &grid, &out, &mut staging, &mut files)?
             }
         };
         sections.push(section);
@@ -364,14 +365,14 @@ fn freqresp_part(
     cfg: &SimConfig,
     index: usize,
     inj: Injection,
-    amplitude: f64,
+    (amplitude, slope): (f64, f64),
     grid: &[f64],
     out: &Path,
     staging: &mut Staging,
     files: &mut Vec<String>,
 ) -> Result<Section> {
     let sim = prepare(cfg)?;
-    let opts = SineOptions { amplitude, ..SineOptions::default() };
+    let opts = SineOptions { amplitude, amplitude_slope: slope, ..SineOptions::default() };
     let pts = sinestream(&sim, index, inj, grid, &opts)?;
     let (at, what, unit) = what_of(inj);
     let dir = out.join("freqresp");
@@ -379,7 +380,7 @@ fn freqresp_part(
     files.push("freqresp/freqresp.csv".into());
     let max_thd = pts.iter().map(|p| p.thd).filter(|t| t.is_finite()).fold(0.0, f64::max);
     let mut blocks = vec![Block::Text(format!(
-        "Sinestream at the {at} (amplitude {amplitude} per frequency, at least {} periods and {} s discarded, at least {} periods and {} samples measured): {what}. Largest THD (harmonics 2–{} below Nyquist): {} %.",
+        "Sinestream at the {at} (amplitude {amplitude}·(f / 1 Hz)^{slope} at frequency f, at least {} periods and {} s discarded, at least {} periods and {} samples measured): {what}. Largest THD (harmonics 2–{} below Nyquist): {} %.",
         opts.settle_periods, opts.settle_time, opts.measure_periods, opts.min_samples, opts.harmonics, num(100.0 * max_thd)
     ))];
     let fig = bode(format!("Bode: {what}, sinestream at the {at}"), &pts, unit);
@@ -390,7 +391,7 @@ fn freqresp_part(
 fn margins_part(
     cfg: &SimConfig,
     index: usize,
-    amplitude: Option<f64>,
+    (amplitude, slope): (Option<f64>, f64),
     grid: &[f64],
     out: &Path,
     staging: &mut Staging,
@@ -405,7 +406,7 @@ fn margins_part(
     }
     let sim = prepare(cfg)?;
     let run = |inj, amp| {
-        let opts = SineOptions { amplitude: amp, ..SineOptions::default() };
+        let opts = SineOptions { amplitude: amp, amplitude_slope: slope, ..SineOptions::default() };
         sinestream(&sim, index, inj, grid, &opts)
     };
     let l =

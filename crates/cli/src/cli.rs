@@ -208,6 +208,11 @@ pub struct AnalyzeArgs {
     /// default 0.01 rad, 0.5 A, 0.1 N·m).
     #[arg(long, value_name = "X")]
     pub amplitude: Option<f64>,
+    /// Amplitudes per frequency of --what freqresp/margins: the amplitude at f is
+    /// X·(f / 1 Hz)^K (0: the same at every frequency; e.g. −2 at the reference keeps the
+    /// injected acceleration constant). K in [−4, 4].
+    #[arg(long, value_name = "K", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub amplitude_slope: f64,
     /// Lowest frequency of the grid, Hz.
     #[arg(long, value_name = "HZ", default_value_t = 1.0)]
     pub f_min: f64,
