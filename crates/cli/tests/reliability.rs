@@ -207,8 +207,18 @@ fn unbounded_work_is_refused_by_validate_and_run_and_a_flag_raises_the_limit() {
 fn a_long_run_shows_progress_with_the_flag() {
     let d = tempfile::tempdir().unwrap();
     write(d.path(), "fig3.toml", &shown("fig3"));
-    // Four controllers × 3 s with 50 RK4 substeps: several seconds in a debug build.
-    let long = ["run", "fig3.toml", "--set", "timing.duration=3", "--set", "timing.substeps=80"];
+    // Four controllers × 3 s with 80 RK4 substeps: several seconds in a debug build (the
+    // figures' default `exact` integrator ignores substeps, so RK4 is asked for).
+    let long = [
+        "run",
+        "fig3.toml",
+        "--set",
+        "timing.duration=3",
+        "--set",
+        "timing.integrator=\"rk4\"",
+        "--set",
+        "timing.substeps=80",
+    ];
     pmsm().current_dir(d.path()).args(long).arg("--progress").assert().success().stderr(
         predicate::str::contains("run fig3:  10 %").and(predicate::str::contains("done in")),
     );
