@@ -73,17 +73,19 @@ fn pid_closed_loop_and_loop_gain_match_the_analytic_sampled_data_response() {
     // u_k = K_P e_k + I_k − (K_D/T)(θ_k − θ_{k−1}), I_k = I_{k−1} + K_I T e_k.
     let c_e = |z: Complex64| kp + ki * TS * z / (z - 1.0);
     let c_d = |z: Complex64| kd / TS * (1.0 - 1.0 / z);
+    let analytic_t = |w: f64| {
+        let z = z_of(w);
+        let (p, _) = plant(z);
+        p * c_e(z) / (1.0 + p * (c_e(z) + c_d(z)))
+    };
     let o = SineOptions { amplitude: 1e-3, ..SineOptions::default() };
     let t = sinestream(&s, 0, Injection::Reference, &grid(), &o).unwrap();
-    close(
-        &t,
-        |w| {
-            let z = z_of(w);
-            let (p, _) = plant(z);
-            p * c_e(z) / (1.0 + p * (c_e(z) + c_d(z)))
-        },
-        "PID T = θ/θ_d",
-    );
+    close(&t, analytic_t, "PID T = θ/θ_d");
+    // Amplitudes per frequency (A(f) = A·(f/1 Hz)^slope): the loop is linear, so a schedule
+    // injecting 3000× less at 3 kHz than at 1 Hz still gives the analytic response.
+    let o = SineOptions { amplitude: 2e-3, amplitude_slope: -1.0, ..SineOptions::default() };
+    let t = sinestream(&s, 0, Injection::Reference, &grid(), &o).unwrap();
+    close(&t, analytic_t, "PID T with amplitude slope -1");
     let o = SineOptions { amplitude: 0.1, ..SineOptions::default() };
     let l = sinestream(&s, 0, Injection::PlantInput, &grid(), &o).unwrap();
     let analytic_l = |w: f64| {
@@ -139,29 +141,15 @@ fn cascade_closed_loop_and_loop_gain_match_the_analytic_sampled_data_response() 
     );
 }
 
-/// Amplitudes per frequency: A(f) = A·(f/1 Hz)^slope. The PID loop is linear, so a schedule
-/// that injects 3000× less at 3 kHz than at 1 Hz (slope −1) still gives the analytic
-/// response; and the schedule itself is the stated formula, with bad slopes refused.
+/// The amplitude schedule is the stated formula A(f) = A·(f/1 Hz)^slope, and bad slopes are
+/// refused naming the field.
 #[test]
-fn an_amplitude_schedule_per_frequency_leaves_a_linear_loop_s_response_unchanged() {
+fn the_amplitude_schedule_is_the_stated_power_law_and_bad_slopes_are_refused() {
     let o = SineOptions { amplitude: 2e-3, amplitude_slope: -1.0, ..SineOptions::default() };
     let tau = std::f64::consts::TAU;
     assert!((o.amplitude_at(tau) - 2e-3).abs() < 1e-18);
     assert!((o.amplitude_at(tau * 100.0) - 2e-5).abs() < 1e-18);
-    let (kp, ki, kd) = (200.0, 10.0, 10.0);
-    let s = sim(&format!("kind = \"pid\"\nkp = {kp}\nki = {ki}\nkd = {kd}"));
-    let c_e = |z: Complex64| kp + ki * TS * z / (z - 1.0);
-    let c_d = |z: Complex64| kd / TS * (1.0 - 1.0 / z);
-    let t = sinestream(&s, 0, Injection::Reference, &grid(), &o).unwrap();
-    close(
-        &t,
-        |w| {
-            let z = z_of(w);
-            let (p, _) = plant(z);
-            p * c_e(z) / (1.0 + p * (c_e(z) + c_d(z)))
-        },
-        "PID T with amplitude slope -1",
-    );
+    let s = sim("kind = \"pid\"\nkp = 200.0");
     for slope in [f64::NAN, 5.0, -1e9] {
         let bad = SineOptions { amplitude_slope: slope, ..SineOptions::default() };
         let e = sinestream(&s, 0, Injection::Reference, &grid(), &bad).unwrap_err();
