@@ -34,5 +34,5 @@ fuzz_target!(|data: &[u8]| {
     std::fs::write(dir.join("runs.csv"), data).unwrap();
     let out = dir.parent().unwrap().join("out");
     let _ = std::fs::remove_dir_all(&out);
-    let _ = pmsm_sweep::merge(&[dir.clone()], &out, true);
+    let _ = pmsm_sweep::merge(&[dir.clone()], &out, true, None);
 });
