@@ -58,6 +58,9 @@ try {
   await page.goto(url);
   await page.waitForFunction(() => document.body.dataset.ready, null, { timeout: 60000 });
   check(await page.evaluate(() => document.body.dataset.ready) === "1", "loads from file://", consoleErrors.join("; "));
+  const mode = () => page.evaluate(() => [window.__pmsmPool.workers.length, document.getElementById("mode").textContent]);
+  const [nWorkers, modeText] = await mode();
+  check(nWorkers > 0, "from file:// the page simulates in Web Workers (a Blob URL worker)", modeText);
 
   const canvasHash = () => page.evaluate(() => {
     const c = document.getElementById("plot"), d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
@@ -74,7 +77,9 @@ try {
     if (!el) throw new Error(`no field ${p}`);
     el.value = v;
     el.dispatchEvent(new Event("input"));
+    return window.__pmsmIdle(); // the page simulates asynchronously (in its workers)
   }, [p, v]);
+  const settled = () => page.evaluate(() => window.__pmsmIdle());
 
   // The first scenario (fig3), adaptive controller (index 3).
   const ctrl = await page.evaluate(() => [window.__pmsm.controller, window.__pmsm.desc.controllers[window.__pmsm.controller].name]);
@@ -129,12 +134,14 @@ try {
   let badCli = "";
   try { pmsm(["validate", "bad.toml"], { stdio: ["ignore", "ignore", "pipe"] }); } catch (e) { badCli = String(e.stderr); }
   const opened = await page.evaluate((t) => window.__pmsmImport("bad.toml", t), badText);
+  await settled();
   const shown = await page.evaluate(() => document.getElementById("scenario-error").textContent);
   check(!opened && badCli !== "" && shown === badCli.replace(/^error: /, "").trim(), "bad TOML: the CLI's located error", JSON.stringify(shown));
   check(/bad\.toml:\d+:\d+/.test(shown), "the error names line and column");
   check((await page.evaluate(() => window.__pmsm.name)) === "scenarios/fig3.toml", "the previous scenario is kept");
   // Importing a good file works (the exported one), on the same controller by default.
   check(await page.evaluate((t) => window.__pmsmImport("exported.toml", t), exported), "importing the exported TOML");
+  await settled();
   check(compare(await metrics(), cli1).bad.length === 0, "the imported scenario runs as pmsm run does");
 
   // Pin: a ghost trace and a second metrics column.
@@ -163,6 +170,7 @@ try {
     const sel = document.getElementById("scenario");
     sel.value = String(window.__pmsm.builtins.findIndex((b) => b.file === f));
     sel.dispatchEvent(new Event("change"));
+    return window.__pmsmIdle();
   }, file);
   const verdictsVs = async (figure, numbers, col) => {
     const v = await page.evaluate(() => window.__pmsm.last.verdicts);
@@ -194,12 +202,15 @@ try {
   const c4 = v3 && v3.claims.find((c) => c.number === 4);
   check(c4 && /pmsm paper/.test(c4.verdict), "fig3: claim 4 is stated as evaluated by pmsm paper only", c4 && c4.verdict);
   await page.click("#friction");
+  await settled();
   await verdictsVs("fig3-nofriction", [1, 2, 3], 2);
   await page.click("#friction");
+  await settled();
   check(compare(await metrics(), m0).bad.length === 0, "friction back on: the first run again (cached runs are exact)");
   await selectBuiltin("scenarios/fig6.toml");
   await verdictsVs("fig6", [5], 0);
   await page.click("#friction");
+  await settled();
   await verdictsVs("fig6-nofriction", [5], 2);
   await selectBuiltin("scenarios/fig4.toml");
   check((await page.evaluate(() => [window.__pmsm.last.verdicts, document.querySelectorAll("#verdicts tr").length])).every((x) => !x),
@@ -236,36 +247,56 @@ try {
   await setField("controllers[3].k", "5");
   check(compare(await metrics(), m0).bad.length === 0, "after the panic a fresh instance computes as before");
 
-  // Benchmark: input → redrawn plot, 40 edits each (after one warm-up edit): the adaptive
-  // γ on fig3 (paper mode, 4 s, RK4 ×10 substeps, stick-slip friction; CVSC, run for the
-  // verdicts, is cached), the plant's B (both re-run), and γ on fig3 without friction with
-  // the exact integrator. The native baseline runs the same engine calls in the same script.
+  // A panic in a worker: its message reaches the caller and the worker starts a fresh
+  // instance, which computes as before.
+  const wpan = await page.evaluate(() => window.__pmsmAsk(0, { fn: "panic" }));
+  check(wpan.panic && /the page asked for a panic/.test(wpan.error.display), "a panic in a worker's module becomes a message", wpan.error.display);
+  await setField("controllers[3].k", "6");
+  await setField("controllers[3].k", "5");
+  check(compare(await metrics(), m0).bad.length === 0, "after a worker's panic the workers compute as before");
+
+  // Benchmark: input → redrawn plot, 40 edits per mode (after one warm-up edit each), the
+  // two modes interleaved edit by edit (A/B in the same minute): the runs of an edit in
+  // the page's Web Workers at once ("workers") and all on the main thread one after another
+  // ("main"). The adaptive γ on fig3 (paper mode, 4 s, stick-slip friction; CVSC, run for
+  // the verdicts, is cached), the plant's B (both re-run), and γ on fig3 without friction.
+  // The native baseline runs the same engine calls (one thread) in the same script.
   const q = (a, p) => a.slice().sort((x, y) => x - y)[Math.min(a.length - 1, Math.floor(p * a.length))];
   const benchRows = [];
+  const setMode = (on) => page.evaluate((on) => { window.__pmsm.useWorkers = on; }, on);
   const bench = async (label, key, value, fixed = {}) => {
     await page.evaluate((fixed) => { const s = window.__pmsm; s.sets.clear(); for (const [k, v] of Object.entries(fixed)) s.sets.set(k, v); }, fixed);
-    await setField(key, value(-1));
+    const edit = (v) => page.evaluate(([k, v]) => window.__pmsmEdit(k, v), [key, v]);
+    for (const on of [true, false]) { await setMode(on); await edit(value(-1)); await edit(value(-2)); }
     await page.evaluate(() => (window.__pmsm.timings = []));
-    for (let i = 0; i < 40; i++) await setField(key, value(i));
-    const t = await page.evaluate(() => window.__pmsm.timings);
-    const col = (k) => t.map((x) => x[k]);
-    const tot = col("total");
-    const row = { label, median: q(tot, 0.5), p90: q(tot, 0.9), max: Math.max(...tot), wasm: q(col("wasm"), 0.5), decode: q(col("decode"), 0.5), draw: q(col("draw"), 0.5), n: t.length };
-    benchRows.push(row);
-    console.log(`BENCH ${label}: input → redrawn plot median ${row.median.toFixed(1)} ms, p90 ${row.p90.toFixed(1)} ms, max ${row.max.toFixed(1)} ms; medians wasm ${row.wasm.toFixed(1)}, decode ${row.decode.toFixed(2)}, draw ${row.draw.toFixed(1)} ms; n = ${row.n}`);
+    for (let i = 0; i < 40; i++) for (const on of [true, false]) { await setMode(on); await edit(value(i)); }
+    await setMode(true);
+    const all = await page.evaluate(() => window.__pmsm.timings);
+    for (const on of [true, false]) {
+      const t = all.filter((x) => x.workers === on), col = (k) => t.map((x) => x[k]);
+      const tot = col("total");
+      const row = { label: `${label} ${on ? "workers" : "main"}`, median: q(tot, 0.5), p90: q(tot, 0.9), max: Math.max(...tot), sim: q(col("sim"), 0.5), draw: q(col("draw"), 0.5), n: t.length };
+      const parts = on ? `runs in parallel ${q(col("runs"), 0.5).toFixed(1)} (slowest worker's call ${q(col("slowest"), 0.5).toFixed(1)}), answer ${q(col("answer"), 0.5).toFixed(1)} (in its worker ${q(col("answerWorker"), 0.5).toFixed(1)})` : `main-thread wasm ${row.sim.toFixed(1)}`;
+      benchRows.push(row);
+      console.log(`BENCH ${row.label}: input → redrawn plot median ${row.median.toFixed(1)} ms, p90 ${row.p90.toFixed(1)} ms, max ${row.max.toFixed(1)} ms; medians ${parts}, draw ${row.draw.toFixed(1)} ms; n = ${row.n}`);
+    }
+    const [w, m] = benchRows.slice(-2);
+    console.log(`BENCH ${label}: main / workers = ${(m.median / w.median).toFixed(2)} (medians)`);
   };
   const buckets = await page.evaluate(() => Math.max(200, Math.floor(document.getElementById("plot").clientWidth)));
   const exact = { friction: '{ kind = "none" }', "timing.integrator": '"exact"' };
+  await bench("fixed", "controllers[0].kp_pos", (i) => String(10 + 0.1 * i));
   await bench("gamma", "controllers[3].switching.gamma", (i) => String(1000 + 50 * i));
   await bench("plant_b", "motor.b", (i) => `${(1 + 0.05 * i).toPrecision(3)}e-4`);
   await bench("exact_gamma", "controllers[3].switching.gamma", (i) => String(1000 + 50 * i), exact);
   const native = execFileSync(process.env.NATIVE, [String(buckets)], { encoding: "utf8" });
   for (const line of native.trim().split("\n")) {
     const m = line.match(/^NATIVE (\S+) median (\S+) p90 (\S+)/);
-    const row = m && benchRows.find((r) => r.label === m[1]);
-    if (row) console.log(`BENCH ${m[1]}: native engine median ${m[2]} ms, p90 ${m[3]} ms; page wasm / native = ${(row.wasm / Number(m[2])).toFixed(2)}, page input → plot / native = ${(row.median / Number(m[2])).toFixed(2)}`);
+    const row = m && benchRows.find((r) => r.label === `${m[1]} main`);
+    if (row) console.log(`BENCH ${m[1]}: native engine (one thread) median ${m[2]} ms, p90 ${m[3]} ms; page main-thread wasm / native = ${(row.sim / Number(m[2])).toFixed(2)}`);
+    else if (line.startsWith("NATIVE")) console.log(`BENCH ${line}`);
   }
-  console.log(`BENCH labels: gamma = fig3 (4 s, RK4 ×10, stick-slip), only adaptive re-simulated; plant_b = fig3, adaptive and CVSC re-simulated; exact_gamma = fig3 without friction, exact integrator, adaptive only; ${buckets} buckets`);
+  console.log(`BENCH labels: fixed = an edit of a controller not shown (P-PI's kp_pos): every shown run cached, the fixed cost of a request; gamma = fig3 (4 s, stick-slip, its default integrator), only adaptive re-simulated; plant_b = fig3, adaptive and CVSC re-simulated; exact_gamma = fig3 without friction, exact integrator, adaptive only; ${buckets} buckets; ${nWorkers} workers`);
 
   // Over HTTP (python3 -m http.server) it loads and computes the same.
   const server = spawn("python3", ["-m", "http.server", "--bind", "127.0.0.1", "18765", "--directory", PAGE], { stdio: "ignore" });
@@ -276,6 +307,8 @@ try {
     await p2.waitForFunction(() => document.body.dataset.ready, null, { timeout: 60000 });
     const mh = await p2.evaluate(() => window.__pmsm.last.metrics);
     check(compare(mh, m0).bad.length === 0, "loads over http:// (python3 -m http.server) and computes the same");
+    const wh = await p2.evaluate(() => [window.__pmsmPool.workers.length, document.getElementById("mode").textContent]);
+    check(wh[0] > 0, "over http:// the page simulates in Web Workers", wh[1]);
   } finally {
     server.kill();
   }

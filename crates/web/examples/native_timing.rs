@@ -17,7 +17,10 @@ fn main() {
     let fig3 = pmsm_scenario::builtin(Kind::Scenario, "fig3").expect("fig3 is built in").text;
     let no_friction = ["friction={ kind = \"none\" }", "timing.integrator=\"exact\""];
     let gamma = |i: usize| (1000 + 50 * i).to_string();
-    let benches: [Bench; 3] = [
+    let benches: [Bench; 4] = [
+        // An edit of a controller the page does not show (P-PI): every shown run is cached,
+        // so this is the fixed cost of a request (loading, validation, verdicts, answer).
+        ("fixed", &[], "controllers[0].kp_pos", &|i| (10.0 + 0.1 * i as f64).to_string()),
         ("gamma", &[], "controllers[3].switching.gamma", &gamma),
         ("plant_b", &[], "motor.b", &|i| format!("{}e-4", 1.0 + 0.05 * i as f64)),
         ("exact_gamma", &no_friction, "controllers[3].switching.gamma", &gamma),
@@ -25,13 +28,13 @@ fn main() {
     for (label, fixed, key, value) in benches {
         let mut engine = Engine::new();
         let base: Vec<String> = fixed.iter().map(|s| s.to_string()).collect();
-        let _ = engine.simulate("scenarios/fig3.toml", fig3, &base, 3, buckets);
+        let _ = engine.simulate("scenarios/fig3.toml", fig3, &base, 3, buckets, &[], &[]);
         let mut ms: Vec<f64> = (0..40)
             .map(|i| {
                 let mut sets = base.clone();
                 sets.push(format!("{key}={}", value(i)));
                 let t = Instant::now();
-                let a = engine.simulate("scenarios/fig3.toml", fig3, &sets, 3, buckets);
+                let a = engine.simulate("scenarios/fig3.toml", fig3, &sets, 3, buckets, &[], &[]);
                 let dt = t.elapsed().as_secs_f64() * 1e3;
                 let j: serde_json::Value = serde_json::from_str(&a.json).expect("JSON");
                 assert_eq!(j["ok"], true, "{j}");

@@ -18,7 +18,7 @@ use std::sync::{Mutex, Once};
 
 use serde::Deserialize;
 
-use crate::{describe, error, export_toml, scenarios, Answer, Engine};
+use crate::{describe, error, export_toml, scenarios, Answer, Engine, Import};
 use pmsm_scenario::LocatedError;
 
 /// One request from the page.
@@ -39,10 +39,17 @@ struct Request {
     controller: usize,
     #[serde(default)]
     buckets: usize,
+    /// `run`: the ids of the runs the answering engine holds (they are not packed again).
+    #[serde(default)]
+    held: Vec<String>,
+    /// `simulate`: runs made by other instances, packed in the request's numbers.
+    #[serde(default)]
+    imports: Vec<Import>,
 }
 
-/// Answers one request (JSON text): never panics on any input.
-pub fn handle(engine: &mut Engine, request: &[u8]) -> Answer {
+/// Answers one request (JSON text; `numbers`: the packed runs its `imports` point into):
+/// never panics on any input.
+pub fn handle(engine: &mut Engine, request: &[u8], numbers: &[f64]) -> Answer {
     let r: Request = match serde_json::from_slice(request) {
         Ok(r) => r,
         Err(e) => {
@@ -54,7 +61,10 @@ pub fn handle(engine: &mut Engine, request: &[u8]) -> Answer {
     match r.function.as_str() {
         "scenarios" => text(scenarios()),
         "describe" => text(describe(&r.name, &r.text, &r.sets)),
-        "simulate" => engine.simulate(&r.name, &r.text, &r.sets, r.controller, r.buckets),
+        "simulate" => {
+            engine.simulate(&r.name, &r.text, &r.sets, r.controller, r.buckets, &r.imports, numbers)
+        }
+        "run" => engine.run_one(&r.name, &r.text, &r.sets, r.controller, &r.held),
         "export_toml" => text(export_toml(&r.name, &r.text, &r.sets)),
         "panic" => panic!("the page asked for a panic (the check of the panic path)"),
         other => text(error(&LocatedError::argument(format!("no function `{other}`")))),
@@ -69,6 +79,7 @@ static HOOK: Once = Once::new();
 thread_local! {
     static ENGINE: RefCell<Engine> = RefCell::new(Engine::new());
     static REQUEST: RefCell<Vec<u8>> = const { RefCell::new(Vec::new()) };
+    static NUMBERS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
     static ANSWER: RefCell<Answer> = RefCell::new(Answer::default());
 }
 
@@ -91,6 +102,16 @@ mod exports {
         })
     }
 
+    /// Makes room for `len` f64 of the next request and returns where to write them.
+    #[unsafe(no_mangle)]
+    pub extern "C" fn pmsm_web_numbers(len: usize) -> *mut f64 {
+        NUMBERS.with_borrow_mut(|r| {
+            r.clear();
+            r.resize(len, 0.0);
+            r.as_mut_ptr()
+        })
+    }
+
     /// Answers the request written last; returns the answer's length in bytes.
     #[unsafe(no_mangle)]
     pub extern "C" fn pmsm_web_call() -> usize {
@@ -101,7 +122,8 @@ mod exports {
             }))
         });
         let request = REQUEST.with_borrow_mut(std::mem::take);
-        let answer = ENGINE.with_borrow_mut(|e| handle(e, &request));
+        let numbers = NUMBERS.with_borrow_mut(std::mem::take);
+        let answer = ENGINE.with_borrow_mut(|e| handle(e, &request, &numbers));
         let n = answer.json.len();
         ANSWER.set(answer);
         n

@@ -27,9 +27,10 @@
 
 pub mod boundary;
 
+use pmsm_control::Fault;
 use pmsm_paper::{claims, verdict_word, Results, NOFRICTION};
 use pmsm_scenario::{builtins, format_path, load, Document, Kind, Loaded, LocatedError, Seg};
-use pmsm_sim::{ControllerRun, CurrentMode, Friction, Metrics, ScenarioRun, SimConfig};
+use pmsm_sim::{ControllerRun, CurrentMode, Friction, Metrics, ScenarioRun, SimConfig, Trace};
 use serde::Serialize;
 use serde_json::{json, Value};
 
@@ -93,7 +94,8 @@ fn fields_of<T: Serialize>(path: &str, value: &T, skip: &[&str]) -> Vec<Field> {
 }
 
 /// What the page can edit in `text` with `sets`: the controllers (name, kind, numeric
-/// fields with their key paths and values, defaults included), the plant and reference
+/// fields with their key paths and values, defaults included), the controllers the figure's
+/// claims compare (`companions`, indices: simulated beside the selected one), the plant and reference
 /// fields, whether friction is on, the drive mode and the current limit.
 pub fn describe(name: &str, text: &str, sets: &[String]) -> String {
     let loaded = match load(name, text, sets) {
@@ -129,6 +131,7 @@ pub fn describe(name: &str, text: &str, sets: &[String]) -> String {
         "name": cfg.name,
         "duration": cfg.timing.duration,
         "controllers": controllers,
+        "companions": companions(cfg),
         "plant": plant,
         "reference": fields_of("reference", &cfg.reference, &[]),
         "friction": !matches!(cfg.friction, pmsm_sim::Friction::None),
@@ -259,16 +262,31 @@ fn figure_of(cfg: &SimConfig) -> Option<Figure> {
 
 /// A finished run and what it was run from.
 struct Cached {
+    /// The controller's index in the scenario.
+    index: usize,
     key: String,
     run: ControllerRun,
 }
 
-/// The page's state between calls: the runs of the last simulation, each keyed by the
-/// configuration it depends on (the whole scenario with only that controller in it, and
-/// its index), so that an edit re-simulates only the controllers it changes.
+/// The page's state between calls: the last run of each controller, keyed by the
+/// configuration it depends on (the whole scenario with only that controller in it, and its
+/// index), so that an edit re-simulates only the controllers it changes; and the last loaded
+/// scenario, so that calls on the same text and overrides (a run and then the answer that
+/// uses it, see [`Engine::run_one`]) load and validate it once.
 #[derive(Default)]
 pub struct Engine {
     cache: Vec<Cached>,
+    loaded: Option<LoadedFor>,
+    /// How many runs this engine has simulated (the tests count them).
+    simulated: usize,
+}
+
+/// A loaded scenario and the request it was loaded from.
+struct LoadedFor {
+    name: String,
+    text: String,
+    sets: Vec<String>,
+    loaded: Loaded,
 }
 
 /// What controller `i`'s run depends on: the configuration without the other controllers.
@@ -278,28 +296,212 @@ fn run_key(cfg: &SimConfig, i: usize) -> String {
     serde_json::to_string(&(i, &own)).unwrap_or_default()
 }
 
+/// A short name of a run key for the page (hex of a 64-bit hash): which runs an engine
+/// holds. Only a hint: an engine stores a run handed to it under the key it computes itself.
+fn key_id(key: &str) -> String {
+    use std::hash::{Hash, Hasher};
+    // SipHash with fixed keys: the same in every instance of the module.
+    #[allow(deprecated)]
+    let mut h = std::hash::SipHasher::new();
+    key.hash(&mut h);
+    format!("{:016x}", h.finish())
+}
+
+/// A run handed from another instance of the module ([`pack`]): the controller's index, the
+/// id of the key it was run from, and where its packed trace is in the request's numbers.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Import {
+    /// The controller's index.
+    pub controller: usize,
+    /// The id of the run's key (a 64-bit hash, hex) in the instance that ran it.
+    pub id: String,
+    /// First number of the packed trace.
+    pub at: usize,
+    /// How many numbers.
+    pub len: usize,
+}
+
+/// The numbers before the columns of a packed trace: `ts, decimation, rows`.
+const PACK_HEAD: usize = 3;
+
+/// The trace's columns in [`Trace::columns`]'s order, to fill them.
+fn columns_mut(t: &mut Trace) -> [&mut Vec<f64>; 19] {
+    [
+        &mut t.t,
+        &mut t.theta_ref,
+        &mut t.omega_ref,
+        &mut t.theta,
+        &mut t.omega,
+        &mut t.theta_meas,
+        &mut t.omega_meas,
+        &mut t.iq_ref,
+        &mut t.iq,
+        &mut t.id,
+        &mut t.ud,
+        &mut t.uq,
+        &mut t.s,
+        &mut t.e_hat,
+        &mut t.load_torque,
+        &mut t.p_copper,
+        &mut t.u_eq,
+        &mut t.u_sw,
+        &mut t.u_ks,
+    ]
+}
+
+/// A whole trace as numbers, to hand a run to another instance of the module (a Web Worker):
+/// `ts, decimation, rows`, the 19 numeric columns, then `saturated`, `event` (0/1) and the
+/// fault bits, `rows` numbers each.
+pub fn pack(trace: &Trace) -> Vec<f64> {
+    let rows = trace.len();
+    let mut out = Vec::with_capacity(PACK_HEAD + 22 * rows);
+    out.extend([trace.ts, f64::from(trace.decimation), rows as f64]);
+    for (_, c) in trace.columns() {
+        out.extend_from_slice(c);
+    }
+    out.extend(trace.saturated.iter().map(|&b| f64::from(u8::from(b))));
+    out.extend(trace.event.iter().map(|&b| f64::from(u8::from(b))));
+    out.extend(trace.fault.iter().map(|f| f64::from(f.0)));
+    out
+}
+
+/// The trace [`pack`] packed, or `None` if `data` is not one.
+pub fn unpack(data: &[f64]) -> Option<Trace> {
+    let (&[ts, decimation, rows], rest) = data.split_first_chunk::<PACK_HEAD>()?;
+    let ok = |x: f64, max: f64| x >= 0.0 && x <= max && x.fract() == 0.0;
+    if !ok(decimation, f64::from(u32::MAX)) || !ok(rows, PAGE_MAX_ROWS as f64) {
+        return None;
+    }
+    let rows = rows as usize;
+    if rest.len() != 22 * rows {
+        return None;
+    }
+    let mut t = Trace::new(decimation as u32);
+    t.ts = ts;
+    if rows == 0 {
+        return Some(t);
+    }
+    let mut chunks = rest.chunks_exact(rows);
+    for c in columns_mut(&mut t) {
+        *c = chunks.next()?.to_vec();
+    }
+    let flags = |c: &[f64]| c.iter().map(|&x| x != 0.0).collect();
+    t.saturated = flags(chunks.next()?);
+    t.event = flags(chunks.next()?);
+    t.fault = chunks.next()?.iter().map(|&x| Fault(x as u16)).collect();
+    Some(t)
+}
+
 impl Engine {
     /// A fresh engine (nothing cached).
     pub fn new() -> Self {
         Engine::default()
     }
 
-    /// Controller `i` of `loaded`, from the cache when its configuration is unchanged.
-    fn run(&mut self, loaded: &Loaded, i: usize) -> Result<Cached, LocatedError> {
-        let key = run_key(loaded.config(), i);
-        if let Some(k) = self.cache.iter().position(|c| c.key == key) {
-            return Ok(self.cache.swap_remove(k));
+    /// `text` with `sets`, loaded and validated as `pmsm run` does (and within the page's
+    /// limits); kept for the next call with the same arguments.
+    fn load(&mut self, name: &str, text: &str, sets: &[String]) -> Result<&Loaded, LocatedError> {
+        let same = |l: &LoadedFor| l.name == name && l.text == text && l.sets == sets;
+        if !self.loaded.as_ref().is_some_and(same) {
+            self.loaded = None;
+            let loaded = load(name, text, sets)?;
+            check_page_size(&loaded)?;
+            self.loaded =
+                Some(LoadedFor { name: name.into(), text: text.into(), sets: sets.into(), loaded });
         }
-        let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| loaded.doc.sim_error(&e))?;
-        let name = loaded.config().controllers[i].name.clone();
-        let run = ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics };
-        Ok(Cached { key, run })
+        match &self.loaded {
+            Some(l) => Ok(&l.loaded),
+            None => Err(LocatedError::argument("internal: no scenario loaded")),
+        }
+    }
+
+    /// Keeps `c` as controller `c.index`'s last run.
+    fn keep(&mut self, c: Cached) {
+        self.cache.retain(|x| x.index != c.index);
+        self.cache.push(c);
+    }
+
+    /// The ids of the runs this engine holds.
+    fn held(&self) -> Vec<String> {
+        let mut ids: Vec<String> = self.cache.iter().map(|c| key_id(&c.key)).collect();
+        ids.sort();
+        ids
+    }
+
+    /// Runs controller `i` of `text` with `sets` (or finds it cached) and keeps it: `{"ok",
+    /// "id"}` (a hash of the configuration the run depends on), with the [`pack`]ed trace as the answer's columns
+    /// unless `held` (the ids another engine holds) has it. The page's workers run one
+    /// controller each this way; [`Engine::simulate`] with the runs as imports then answers.
+    pub fn run_one(
+        &mut self,
+        name: &str,
+        text: &str,
+        sets: &[String],
+        i: usize,
+        held: &[String],
+    ) -> Answer {
+        let key = self.load(name, text, sets).and_then(|l| {
+            check_controller(l.config(), i)?;
+            Ok(run_key(l.config(), i))
+        });
+        let key = match key {
+            Ok(k) => k,
+            Err(e) => return Answer::error(&e),
+        };
+        let id = key_id(&key);
+        let fresh = !self.cache.iter().any(|c| c.key == key);
+        if let (true, Some(l)) = (fresh, &self.loaded) {
+            match simulate_one(&l.loaded, i, &mut self.simulated) {
+                Ok(run) => self.keep(Cached { index: i, key, run }),
+                Err(e) => return Answer::error(&e),
+            }
+        }
+        let columns = match self.cache.iter().find(|c| c.index == i) {
+            Some(c) if !held.contains(&id) => pack(&c.run.trace),
+            _ => Vec::new(),
+        };
+        Answer { json: json!({"ok": true, "id": id, "fresh": fresh}).to_string(), columns }
+    }
+
+    /// Stores the runs `imports` (packed in `numbers`) under the keys this engine computes
+    /// for them from `loaded` (an import whose id differs was run from another
+    /// configuration and is ignored); the metrics are recomputed from the trace
+    /// ([`Metrics::from_trace`], equal to the streaming ones for an undecimated trace; a
+    /// decimated one is not imported).
+    fn import(&mut self, imports: &[Import], numbers: &[f64]) {
+        let Some(l) = self.loaded.as_ref().map(|l| &l.loaded) else { return };
+        let cfg = l.config();
+        let mut got = Vec::new();
+        for im in imports {
+            let key = run_key(cfg, im.controller);
+            let data = numbers.get(im.at..im.at.saturating_add(im.len));
+            if im.controller >= cfg.controllers.len()
+                || key_id(&key) != im.id
+                || self.cache.iter().any(|c| c.key == key)
+            {
+                continue;
+            }
+            let Some(trace) = data.and_then(unpack).filter(|t| t.decimation == 1) else {
+                continue;
+            };
+            let metrics = Metrics::from_trace(&trace, &cfg.metrics);
+            let name = cfg.controllers[im.controller].name.clone();
+            let run = ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics };
+            got.push(Cached { index: im.controller, key, run });
+        }
+        for c in got {
+            self.keep(c);
+        }
     }
 
     /// Runs controller `controller` of `text` with `sets` (exactly `pmsm run`'s loading and
     /// validation): its [`Metrics`] (as in `metrics.json`), the metrics table, θ, θ_d, i_q*,
     /// i_q (drive mode), s and Ê decimated to at most `2·buckets` points each, and, for a
     /// paper figure, the verdicts of the claims it tests on the runs of its controllers.
+    /// `imports` are runs other instances made ([`Engine::run_one`], packed in `numbers`);
+    /// what is neither imported nor cached is simulated here.
+    #[allow(clippy::too_many_arguments)]
     pub fn simulate(
         &mut self,
         name: &str,
@@ -307,42 +509,57 @@ impl Engine {
         sets: &[String],
         controller: usize,
         buckets: usize,
+        imports: &[Import],
+        numbers: &[f64],
     ) -> Answer {
-        let loaded = match load(name, text, sets).and_then(|l| check_page_size(&l).map(|()| l)) {
-            Ok(l) => l,
-            Err(e) => return Answer::error(&e),
-        };
-        let cfg = loaded.config();
-        if controller >= cfg.controllers.len() {
-            return Answer::error(&LocatedError::argument(format!(
-                "controller {controller} does not exist: the scenario has {} controller(s)",
-                cfg.controllers.len()
-            )));
+        if let Err(e) =
+            self.load(name, text, sets).and_then(|l| check_controller(l.config(), controller))
+        {
+            return Answer::error(&e);
         }
+        self.import(imports, numbers);
+        let Some(l) = self.loaded.take() else {
+            return Answer::error(&LocatedError::argument("internal: no scenario loaded"));
+        };
+        let answer = self.answer_for(&l.loaded, controller, buckets);
+        self.loaded = Some(l);
+        answer
+    }
+
+    /// The answer of [`Engine::simulate`] on the loaded scenario.
+    fn answer_for(&mut self, loaded: &Loaded, controller: usize, buckets: usize) -> Answer {
+        let cfg = loaded.config();
         let figure = figure_of(cfg);
         let mut wanted = vec![controller];
-        for c in figure.iter().flat_map(|f| f.controllers) {
-            if let Some(i) = cfg.controllers.iter().position(|x| x.name == *c) {
-                if !wanted.contains(&i) {
-                    wanted.push(i);
-                }
+        for i in companions(cfg) {
+            if !wanted.contains(&i) {
+                wanted.push(i);
             }
         }
         let mut done = Vec::with_capacity(wanted.len());
         let mut failed = Vec::new();
         for &i in &wanted {
-            match self.run(&loaded, i) {
-                Ok(c) => done.push(c),
+            let key = run_key(cfg, i);
+            let hit = self.cache.iter().position(|c| c.key == key);
+            let run = match hit {
+                Some(k) => Ok(self.cache.swap_remove(k).run),
+                None => simulate_one(loaded, i, &mut self.simulated),
+            };
+            match run {
+                Ok(run) => done.push(Cached { index: i, key, run }),
                 // The selected controller's failure is the answer; another's only leaves its
                 // claims unevaluated (and says why).
                 Err(e) if i == controller => {
-                    self.cache = done;
+                    for c in done {
+                        self.keep(c);
+                    }
                     return Answer::error(&e);
                 }
                 Err(e) => failed.push(format!("{}: {}", cfg.controllers[i].name, e.message)),
             }
         }
-        let keys: Vec<String> = done.iter().map(|c| c.key.clone()).collect();
+        let index_key: Vec<(usize, String)> =
+            done.iter().map(|c| (c.index, c.key.clone())).collect();
         let scenario = ScenarioRun {
             id: figure.as_ref().map_or_else(|| cfg.name.clone(), |f| f.id.clone()),
             title: cfg.description.clone(),
@@ -350,11 +567,43 @@ impl Engine {
             runs: done.into_iter().map(|c| c.run).collect(),
         };
         let verdicts = figure.as_ref().map(|f| verdicts(f, &scenario, &failed));
-        let answer = answer(&scenario.runs[0], cfg, verdicts, buckets);
-        self.cache =
-            keys.into_iter().zip(scenario.runs).map(|(key, run)| Cached { key, run }).collect();
-        answer
+        for ((index, key), run) in index_key.into_iter().zip(scenario.runs) {
+            self.keep(Cached { index, key, run });
+        }
+        let Some(shown) = self.cache.iter().find(|c| c.index == controller).map(|c| &c.run) else {
+            return Answer::error(&LocatedError::argument("internal: the run was not kept"));
+        };
+        answer(shown, cfg, verdicts, buckets, self.held())
     }
+}
+
+/// An error unless the scenario has controller `i`.
+fn check_controller(cfg: &SimConfig, i: usize) -> Result<(), LocatedError> {
+    if i < cfg.controllers.len() {
+        return Ok(());
+    }
+    Err(LocatedError::argument(format!(
+        "controller {i} does not exist: the scenario has {} controller(s)",
+        cfg.controllers.len()
+    )))
+}
+
+/// The controllers whose runs the claims of `cfg`'s figure compare (none if it is not one).
+fn companions(cfg: &SimConfig) -> Vec<usize> {
+    let names = figure_of(cfg).map_or(&[][..], |f| f.controllers);
+    names.iter().filter_map(|n| cfg.controllers.iter().position(|c| c.name == *n)).collect()
+}
+
+/// Simulates controller `i` of `loaded`, counting it in `count`.
+fn simulate_one(
+    loaded: &Loaded,
+    i: usize,
+    count: &mut usize,
+) -> Result<ControllerRun, LocatedError> {
+    *count += 1;
+    let (trace, metrics) = loaded.sim.run_trace(i).map_err(|e| loaded.doc.sim_error(&e))?;
+    let name = loaded.config().controllers[i].name.clone();
+    Ok(ControllerRun { stem: pmsm_sim::file_stem(&name), name, trace, metrics })
 }
 
 /// The verdicts of the claims figure `f` tests, from [`pmsm_paper::claims`] on `scenario`
@@ -389,7 +638,13 @@ fn verdicts(f: &Figure, scenario: &ScenarioRun, failed: &[String]) -> Value {
 }
 
 /// The JSON answer for run `run` of `cfg`, with the drawn columns.
-fn answer(run: &ControllerRun, cfg: &SimConfig, verdicts: Option<Value>, buckets: usize) -> Answer {
+fn answer(
+    run: &ControllerRun,
+    cfg: &SimConfig,
+    verdicts: Option<Value>,
+    buckets: usize,
+    held: Vec<String>,
+) -> Answer {
     let trace = &run.trace;
     let drive = matches!(cfg.current, CurrentMode::Dq(_));
     let rows: Vec<Value> = table(&run.metrics)
@@ -419,6 +674,7 @@ fn answer(run: &ControllerRun, cfg: &SimConfig, verdicts: Option<Value>, buckets
         "table": rows,
         "series": series,
         "verdicts": verdicts,
+        "held": held,
     })
     .to_string();
     Answer { json, columns }
@@ -488,8 +744,8 @@ mod tests {
     fn an_override_changes_the_run_and_the_export_runs_the_same() {
         let mut e = Engine::new();
         let edited = sets(&["controllers[3].k=2.5", "timing.duration=0.6"]);
-        let a = e.simulate("fig3.toml", fig3(), &edited, 3, 400);
-        let b = e.simulate("fig3.toml", fig3(), &sets(&["timing.duration=0.6"]), 3, 400);
+        let a = e.simulate("fig3.toml", fig3(), &edited, 3, 400, &[], &[]);
+        let b = e.simulate("fig3.toml", fig3(), &sets(&["timing.duration=0.6"]), 3, 400, &[], &[]);
         let (ja, jb) = (parse(&a.json), parse(&b.json));
         assert_eq!(ja["ok"], true, "{ja}");
         assert_ne!(ja["metrics"]["iae"], jb["metrics"]["iae"]);
@@ -499,14 +755,16 @@ mod tests {
         let x = parse(&export_toml("fig3.toml", fig3(), &edited));
         let text = x["toml"].as_str().unwrap();
         assert!(text.contains("# Paper Fig. 3"), "comments kept");
-        let c = Engine::new().simulate("exported.toml", text, &[], 3, 400);
+        let c = Engine::new().simulate("exported.toml", text, &[], 3, 400, &[], &[]);
         assert_eq!(ja["metrics"], parse(&c.json)["metrics"]);
     }
 
     #[test]
     fn bad_input_gives_the_located_message() {
         let e = parse(
-            &Engine::new().simulate("fig3.toml", fig3(), &sets(&["motor.j=-1"]), 3, 400).json,
+            &Engine::new()
+                .simulate("fig3.toml", fig3(), &sets(&["motor.j=-1"]), 3, 400, &[], &[])
+                .json,
         );
         assert_eq!(e["ok"], false);
         assert_eq!(e["error"]["path"], "motor.j");
@@ -526,11 +784,18 @@ mod tests {
             s
         };
         let mut e = Engine::new();
-        let _ = e.simulate("fig3.toml", fig3(), &short(&[]), 3, 200);
+        let _ = e.simulate("fig3.toml", fig3(), &short(&[]), 3, 200, &[], &[]);
         // CVSC (index 2) is cached from the first call; only adaptive's K changes.
-        let a = e.simulate("fig3.toml", fig3(), &short(&["controllers[3].k=9"]), 2, 200);
-        let fresh =
-            Engine::new().simulate("fig3.toml", fig3(), &short(&["controllers[3].k=9"]), 2, 200);
+        let a = e.simulate("fig3.toml", fig3(), &short(&["controllers[3].k=9"]), 2, 200, &[], &[]);
+        let fresh = Engine::new().simulate(
+            "fig3.toml",
+            fig3(),
+            &short(&["controllers[3].k=9"]),
+            2,
+            200,
+            &[],
+            &[],
+        );
         assert_eq!(a.json, fresh.json);
         assert_eq!(a.columns, fresh.columns);
         // A plant edit re-runs every controller.
@@ -540,6 +805,8 @@ mod tests {
             &short(&["controllers[3].k=9", "motor.b=1e-3"]),
             2,
             200,
+            &[],
+            &[],
         );
         assert_ne!(parse(&b.json)["metrics"], parse(&a.json)["metrics"]);
     }
@@ -550,7 +817,8 @@ mod tests {
     fn paper_figures_carry_their_claims() {
         let mut e = Engine::new();
         let short = sets(&["timing.duration=0.8"]);
-        let v = parse(&e.simulate("fig3.toml", fig3(), &short, 0, 100).json)["verdicts"].clone();
+        let v = parse(&e.simulate("fig3.toml", fig3(), &short, 0, 100, &[], &[]).json)["verdicts"]
+            .clone();
         assert_eq!(v["figure"], "fig3");
         let numbers: Vec<u64> =
             v["claims"].as_array().unwrap().iter().map(|c| c["number"].as_u64().unwrap()).collect();
@@ -562,17 +830,66 @@ mod tests {
         assert!(v["claims"][3]["verdict"].as_str().unwrap().contains("pmsm paper"));
         let mut nf = short.clone();
         nf.push("friction={ kind = \"none\" }".into());
-        let v = parse(&e.simulate("fig3.toml", fig3(), &nf, 3, 100).json)["verdicts"].clone();
+        let v =
+            parse(&e.simulate("fig3.toml", fig3(), &nf, 3, 100, &[], &[]).json)["verdicts"].clone();
         assert_eq!(v["figure"], "fig3-nofriction");
         let fig6 = pmsm_scenario::builtin(Kind::Scenario, "fig6").unwrap().text;
-        let v = parse(&e.simulate("fig6.toml", fig6, &sets(&["timing.duration=1.8"]), 0, 100).json)
-            ["verdicts"]
+        let v = parse(
+            &e.simulate("fig6.toml", fig6, &sets(&["timing.duration=1.8"]), 0, 100, &[], &[]).json,
+        )["verdicts"]
             .clone();
         assert_eq!(v["claims"][0]["number"], 5, "{v}");
         assert!(v["claims"][0]["holds"].is_boolean(), "{v}");
         let fig4 = pmsm_scenario::builtin(Kind::Scenario, "fig4").unwrap().text;
-        let j = parse(&e.simulate("fig4.toml", fig4, &sets(&["timing.duration=0.5"]), 0, 100).json);
+        let j = parse(
+            &e.simulate("fig4.toml", fig4, &sets(&["timing.duration=0.5"]), 0, 100, &[], &[]).json,
+        );
         assert!(j["verdicts"].is_null(), "{j}");
+    }
+
+    /// The page's workers: each runs one controller ([`Engine::run_one`]), the selected one's
+    /// engine imports the others' packed runs and answers. The answer equals one engine's
+    /// serial `simulate` of the same request, and an imported run is not simulated again.
+    #[test]
+    fn runs_from_other_engines_give_the_serial_answer() {
+        let s = sets(&["timing.duration=0.8", "motor.b=2e-4"]);
+        let d = parse(&describe("fig3.toml", fig3(), &s));
+        assert_eq!(d["companions"], json!([3, 1]), "adaptive and CVSC");
+        assert_eq!(d["controllers"][1]["name"], "CVSC");
+        let mut serial_engine = Engine::new();
+        let serial = serial_engine.simulate("fig3.toml", fig3(), &s, 3, 300, &[], &[]);
+        let (mut adaptive, mut cvsc) = (Engine::new(), Engine::new());
+        let own = adaptive.run_one("fig3.toml", fig3(), &s, 3, &[]);
+        assert!(own.columns.len() > 1000, "a run asked for without `held` is packed");
+        let other = cvsc.run_one("fig3.toml", fig3(), &s, 1, &[]);
+        let id = parse(&other.json)["id"].as_str().unwrap().to_string();
+        assert_eq!(parse(&other.json)["fresh"], true);
+        let trace = unpack(&other.columns).unwrap();
+        assert!(trace.identical(&cvsc.cache[0].run.trace), "pack/unpack keep every column");
+        let im = Import { controller: 1, id: id.clone(), at: 0, len: other.columns.len() };
+        let a = adaptive.simulate("fig3.toml", fig3(), &s, 3, 300, &[im], &other.columns);
+        assert_eq!(a.json, serial.json);
+        assert_eq!(a.columns, serial.columns);
+        assert_eq!((adaptive.simulated, serial_engine.simulated), (1, 2), "CVSC was imported");
+        // The answer names what the engine holds; asked with it, the worker does not pack.
+        let held: Vec<String> = parse(&a.json)["held"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap().to_string())
+            .collect();
+        assert!(held.contains(&id), "{held:?}");
+        let again = cvsc.run_one("fig3.toml", fig3(), &s, 1, &held);
+        assert_eq!(parse(&again.json)["fresh"], false);
+        assert!(again.columns.is_empty());
+        // A run from another configuration (its id differs) is not imported, so it is
+        // simulated here: still the serial answer.
+        let s2 = sets(&["timing.duration=0.8", "motor.b=3e-4"]);
+        let im = Import { controller: 1, id, at: 0, len: other.columns.len() };
+        let b = Engine::new().simulate("fig3.toml", fig3(), &s2, 3, 300, &[im], &other.columns);
+        let serial2 = Engine::new().simulate("fig3.toml", fig3(), &s2, 3, 300, &[], &[]);
+        assert_eq!(b.json, serial2.json);
+        assert!(unpack(&other.columns[..10]).is_none() && unpack(&[]).is_none());
     }
 
     /// Hostile requests get an error answer, never a panic.
@@ -610,7 +927,7 @@ mod tests {
             ),
             (format!(r#"{{"fn":"describe","name":"f.toml","text":{f3},"sets":["=1"]}}"#), ""),
         ] {
-            let a = boundary::handle(&mut e, req.as_bytes());
+            let a = boundary::handle(&mut e, req.as_bytes(), &[]);
             let j = parse(&a.json);
             assert_eq!(j["ok"], false, "{req}: {j}");
             assert!(j["error"]["display"].as_str().unwrap().contains(want), "{req}: {j}");
