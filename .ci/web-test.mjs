@@ -312,6 +312,16 @@ try {
   } finally {
     server.kill();
   }
+  // Without Web Workers (here: a page where Worker is missing) the page says so and
+  // simulates on the main thread, computing the same.
+  const p3 = await browser.newPage();
+  await p3.addInitScript(() => { delete window.Worker; });
+  await p3.goto(url);
+  await p3.waitForFunction(() => document.body.dataset.ready, null, { timeout: 60000 });
+  const [n3, mode3] = await p3.evaluate(() => [window.__pmsmPool.workers.length, document.getElementById("mode").textContent]);
+  const m3 = await p3.evaluate(() => window.__pmsm.last && window.__pmsm.last.metrics);
+  check(n3 === 0 && /main thread/.test(mode3) && m3 && compare(m3, m0).bad.length === 0, "without Web Workers: said in the page, simulated on the main thread, the same metrics", mode3);
+  await p3.close();
   check(consoleErrors.length === 0, "no page errors", consoleErrors.join("; "));
 } finally {
   await browser.close();
