@@ -6,8 +6,11 @@
 # changes the plot and the metrics and they equal `pmsm run`'s, the claim verdicts of Figs. 3
 # and 6 equal `pmsm paper`'s, the exported TOML validates and reproduces the CLI run, bad
 # input shows the CLI's located message and keeps the plot, hostile requests and a panic
-# become messages, the canvas is drawn. Prints the input → redrawn-plot timing beside the
-# native time of the same engine calls (a benchmark, not an assertion).
+# become messages (on the main thread and in a worker), the canvas is drawn, it simulates in
+# Web Workers from file:// and over HTTP and says so (and on the main thread without them).
+# Prints the input → redrawn-plot timing with the runs in Web Workers and on the main thread,
+# interleaved edit by edit (A/B), beside the native time of the same engine calls (a
+# benchmark, not an assertion).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD

@@ -16,7 +16,10 @@
 //! Where the scenario is one of the paper's figures that a claim is tested on (Fig. 3:
 //! claims 1–3, Fig. 6: claim 5), the answer carries the verdicts of [`pmsm_paper::claims`]
 //! on the runs shown. [`Engine`] keeps the last runs and re-simulates only the controllers
-//! whose configuration changed.
+//! whose configuration changed. The page runs the controllers of one edit in parallel, one
+//! Web Worker (one instance of this module) each: [`Engine::run_one`] in each worker, then
+//! [`Engine::simulate`] in the selected controller's worker with the others' runs handed
+//! over ([`pack`]ed traces, metrics recomputed by [`Metrics::from_trace`]).
 //!
 //! Every answer is JSON text: `{"ok": true, …}` or `{"ok": false, "error": {…}}`,
 //! the error being the [`LocatedError`] (its `display` is the CLI's message).
@@ -351,46 +354,69 @@ fn columns_mut(t: &mut Trace) -> [&mut Vec<f64>; 19] {
 }
 
 /// A whole trace as numbers, to hand a run to another instance of the module (a Web Worker):
-/// `ts, decimation, rows`, the 19 numeric columns, then `saturated`, `event` (0/1) and the
-/// fault bits, `rows` numbers each.
+/// `ts, decimation, rows`, then the 19 numeric columns, `saturated`, `event` (0/1) and the
+/// fault bits, each as `n` and `n` numbers: `n = rows`, or `n = 1` for a column whose rows
+/// all hold the same bits (NaN where a quantity does not apply, the flags of a quiet run),
+/// which is not repeated.
 pub fn pack(trace: &Trace) -> Vec<f64> {
     let rows = trace.len();
-    let mut out = Vec::with_capacity(PACK_HEAD + 22 * rows);
+    let mut out = Vec::with_capacity(PACK_HEAD + 22 * (rows + 1));
     out.extend([trace.ts, f64::from(trace.decimation), rows as f64]);
     for (_, c) in trace.columns() {
-        out.extend_from_slice(c);
+        push_column(&mut out, c.iter().copied());
     }
-    out.extend(trace.saturated.iter().map(|&b| f64::from(u8::from(b))));
-    out.extend(trace.event.iter().map(|&b| f64::from(u8::from(b))));
-    out.extend(trace.fault.iter().map(|f| f64::from(f.0)));
+    let flag = |b: &bool| f64::from(u8::from(*b));
+    push_column(&mut out, trace.saturated.iter().map(flag));
+    push_column(&mut out, trace.event.iter().map(flag));
+    push_column(&mut out, trace.fault.iter().map(|f| f64::from(f.0)));
     out
+}
+
+/// One column of [`pack`]: its length and its numbers, or `1` and the one value of a
+/// constant column (every row the same bits).
+fn push_column(out: &mut Vec<f64>, col: impl Iterator<Item = f64> + Clone) {
+    let mut rest = col.clone();
+    if let Some(first) = rest.next() {
+        if rest.all(|x| x.to_bits() == first.to_bits()) {
+            out.extend([1.0, first]);
+            return;
+        }
+    }
+    let at = out.len();
+    out.push(0.0);
+    out.extend(col);
+    out[at] = (out.len() - at - 1) as f64;
 }
 
 /// The trace [`pack`] packed, or `None` if `data` is not one.
 pub fn unpack(data: &[f64]) -> Option<Trace> {
-    let (&[ts, decimation, rows], rest) = data.split_first_chunk::<PACK_HEAD>()?;
+    let (&[ts, decimation, rows], mut rest) = data.split_first_chunk::<PACK_HEAD>()?;
     let ok = |x: f64, max: f64| x >= 0.0 && x <= max && x.fract() == 0.0;
     if !ok(decimation, f64::from(u32::MAX)) || !ok(rows, PAGE_MAX_ROWS as f64) {
         return None;
     }
     let rows = rows as usize;
-    if rest.len() != 22 * rows {
-        return None;
-    }
+    // The next column: `rows` numbers (a constant one repeated).
+    let mut column = || -> Option<Vec<f64>> {
+        let (&n, tail) = rest.split_first()?;
+        let n = if n == 1.0 || (rows > 0 && n == rows as f64) { n as usize } else { return None };
+        let (c, tail) = tail.split_at_checked(n)?;
+        rest = tail;
+        Some(if n == rows { c.to_vec() } else { vec![c[0]; rows] })
+    };
     let mut t = Trace::new(decimation as u32);
     t.ts = ts;
     if rows == 0 {
         return Some(t);
     }
-    let mut chunks = rest.chunks_exact(rows);
     for c in columns_mut(&mut t) {
-        *c = chunks.next()?.to_vec();
+        *c = column()?;
     }
-    let flags = |c: &[f64]| c.iter().map(|&x| x != 0.0).collect();
-    t.saturated = flags(chunks.next()?);
-    t.event = flags(chunks.next()?);
-    t.fault = chunks.next()?.iter().map(|&x| Fault(x as u16)).collect();
-    Some(t)
+    let flags = |c: Vec<f64>| c.into_iter().map(|x| x != 0.0).collect();
+    t.saturated = flags(column()?);
+    t.event = flags(column()?);
+    t.fault = column()?.into_iter().map(|x| Fault(x as u16)).collect();
+    rest.is_empty().then_some(t)
 }
 
 impl Engine {
@@ -866,6 +892,8 @@ mod tests {
         assert_eq!(parse(&other.json)["fresh"], true);
         let trace = unpack(&other.columns).unwrap();
         assert!(trace.identical(&cvsc.cache[0].run.trace), "pack/unpack keep every column");
+        // Paper mode: i_d, u_d, u_q and the fault bits are constant, sent once.
+        assert!(other.columns.len() < 19 * trace.len(), "{} numbers", other.columns.len());
         let im = Import { controller: 1, id: id.clone(), at: 0, len: other.columns.len() };
         let a = adaptive.simulate("fig3.toml", fig3(), &s, 3, 300, &[im], &other.columns);
         assert_eq!(a.json, serial.json);
