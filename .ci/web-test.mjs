@@ -298,6 +298,14 @@ try {
   }
   console.log(`BENCH labels: fixed = an edit of a controller not shown (P-PI's kp_pos): every shown run cached, the fixed cost of a request; gamma = fig3 (4 s, stick-slip, its default integrator), only adaptive re-simulated; plant_b = fig3, adaptive and CVSC re-simulated; exact_gamma = fig3 without friction, exact integrator, adaptive only; ${buckets} buckets; ${nWorkers} workers`);
 
+  // A worker that fails after starting (its error event): the page says so, and the next
+  // edit is simulated on the main thread, as pmsm run computes it.
+  await page.evaluate(() => { window.__pmsm.sets.clear(); window.__pmsmPool.workers[0].w.onerror({ message: "the check's simulated failure" }); });
+  await setField("controllers[3].k", "2.5");
+  const after = await page.evaluate(() => [window.__pmsmPool.workers.length, document.getElementById("mode").textContent]);
+  check(after[0] === 0 && /main thread/.test(after[1]) && compare(await metrics(), cli1).bad.length === 0,
+    "a failed worker: said in the page, the main thread simulates as pmsm run does", after[1]);
+
   // Over HTTP (python3 -m http.server) it loads and computes the same.
   const server = spawn("python3", ["-m", "http.server", "--bind", "127.0.0.1", "18765", "--directory", PAGE], { stdio: "ignore" });
   try {
