@@ -276,7 +276,10 @@ try {
       const t = all.filter((x) => x.workers === on), col = (k) => t.map((x) => x[k]);
       const tot = col("total");
       const row = { label: `${label} ${on ? "workers" : "main"}`, median: q(tot, 0.5), p90: q(tot, 0.9), max: Math.max(...tot), sim: q(col("sim"), 0.5), draw: q(col("draw"), 0.5), n: t.length };
-      const parts = on ? `runs in parallel ${q(col("runs"), 0.5).toFixed(1)} (slowest worker's call ${q(col("slowest"), 0.5).toFixed(1)}), answer ${q(col("answer"), 0.5).toFixed(1)} (in its worker ${q(col("answerWorker"), 0.5).toFixed(1)})` : `main-thread wasm ${row.sim.toFixed(1)}`;
+      // Workers: the plot comes first when other controllers run for the verdicts ("plot"),
+      // the verdicts when their runs are in ("verdicts": input → verdicts drawn).
+      const m = (k) => { const v = col(k).filter((x) => x !== undefined); return v.length ? q(v, 0.5).toFixed(1) : "–"; };
+      const parts = on ? `in workers ${row.sim.toFixed(1)} (plot-first calls ${t.filter((x) => x.plot !== undefined).length}: plot in its worker ${m("plotWorker")}); input → verdicts drawn ${m("verdicts")} (runs in parallel ${m("runs")}, slowest worker's call ${m("slowest")}, answer with the hand-over ${m("answer")}, in its worker ${m("answerWorker")})` : `main-thread wasm ${row.sim.toFixed(1)} (verdicts drawn with the plot)`;
       benchRows.push(row);
       console.log(`BENCH ${row.label}: input → redrawn plot median ${row.median.toFixed(1)} ms, p90 ${row.p90.toFixed(1)} ms, max ${row.max.toFixed(1)} ms; medians ${parts}, draw ${row.draw.toFixed(1)} ms; n = ${row.n}`);
     }

@@ -25,7 +25,7 @@ use pmsm_scenario::LocatedError;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Request {
-    /// `scenarios`, `describe`, `simulate`, `export_toml` or `panic`.
+    /// `scenarios`, `describe`, `simulate`, `plot`, `run`, `export_toml` or `panic`.
     #[serde(rename = "fn")]
     function: String,
     #[serde(default)]
@@ -64,6 +64,7 @@ pub fn handle(engine: &mut Engine, request: &[u8], numbers: &[f64]) -> Answer {
         "simulate" => {
             engine.simulate(&r.name, &r.text, &r.sets, r.controller, r.buckets, &r.imports, numbers)
         }
+        "plot" => engine.plot(&r.name, &r.text, &r.sets, r.controller, r.buckets),
         "run" => engine.run_one(&r.name, &r.text, &r.sets, r.controller, &r.held),
         "export_toml" => text(export_toml(&r.name, &r.text, &r.sets)),
         "panic" => panic!("the page asked for a panic (the check of the panic path)"),

@@ -538,6 +538,35 @@ impl Engine {
         imports: &[Import],
         numbers: &[f64],
     ) -> Answer {
+        self.respond(name, text, sets, controller, buckets, imports, numbers, true)
+    }
+
+    /// [`Engine::simulate`] without the verdicts (`"verdicts": null`): only the selected
+    /// controller is run, so the page can draw it before the figure's other controllers,
+    /// which the verdicts need, are in (the page then asks [`Engine::simulate`] for them).
+    pub fn plot(
+        &mut self,
+        name: &str,
+        text: &str,
+        sets: &[String],
+        controller: usize,
+        buckets: usize,
+    ) -> Answer {
+        self.respond(name, text, sets, controller, buckets, &[], &[], false)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn respond(
+        &mut self,
+        name: &str,
+        text: &str,
+        sets: &[String],
+        controller: usize,
+        buckets: usize,
+        imports: &[Import],
+        numbers: &[f64],
+        with_verdicts: bool,
+    ) -> Answer {
         if let Err(e) =
             self.load(name, text, sets).and_then(|l| check_controller(l.config(), controller))
         {
@@ -547,18 +576,24 @@ impl Engine {
         let Some(l) = self.loaded.take() else {
             return Answer::error(&LocatedError::argument("internal: no scenario loaded"));
         };
-        let answer = self.answer_for(&l.loaded, controller, buckets);
+        let answer = self.answer_for(&l.loaded, controller, buckets, with_verdicts);
         self.loaded = Some(l);
         answer
     }
 
-    /// The answer of [`Engine::simulate`] on the loaded scenario.
-    fn answer_for(&mut self, loaded: &Loaded, controller: usize, buckets: usize) -> Answer {
+    /// The answer of [`Engine::simulate`] (or [`Engine::plot`]) on the loaded scenario.
+    fn answer_for(
+        &mut self,
+        loaded: &Loaded,
+        controller: usize,
+        buckets: usize,
+        with_verdicts: bool,
+    ) -> Answer {
         let cfg = loaded.config();
-        let figure = figure_of(cfg);
+        let figure = figure_of(cfg).filter(|_| with_verdicts);
         let mut wanted = vec![controller];
         for i in companions(cfg) {
-            if !wanted.contains(&i) {
+            if with_verdicts && !wanted.contains(&i) {
                 wanted.push(i);
             }
         }
@@ -918,6 +953,19 @@ mod tests {
         let serial2 = Engine::new().simulate("fig3.toml", fig3(), &s2, 3, 300, &[], &[]);
         assert_eq!(b.json, serial2.json);
         assert!(unpack(&other.columns[..10]).is_none() && unpack(&[]).is_none());
+    }
+
+    /// `plot` answers the selected controller alone: `simulate`'s answer without the
+    /// verdicts, simulating nothing else.
+    #[test]
+    fn plot_is_the_answer_without_verdicts() {
+        let s = sets(&["timing.duration=0.6"]);
+        let mut e = Engine::new();
+        let p = parse(&e.plot("fig3.toml", fig3(), &s, 3, 200).json);
+        assert_eq!(e.simulated, 1);
+        let full = parse(&Engine::new().simulate("fig3.toml", fig3(), &s, 3, 200, &[], &[]).json);
+        assert!(p["verdicts"].is_null() && full["verdicts"]["figure"] == "fig3");
+        assert_eq!((&p["metrics"], &p["table"]), (&full["metrics"], &full["table"]));
     }
 
     /// Hostile requests get an error answer, never a panic.
