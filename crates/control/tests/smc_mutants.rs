@@ -29,9 +29,14 @@ fn the_implicit_law_refuses_a_c_whose_prediction_overflows() {
     // C²·ts²/2 overflows (C·ts = 1e196) while b̂·h = 510·ts·(1 + C ts/2) ≈ 2.6e194 is finite.
     let e = SlidingMode::new(implicit(1e200, TABLE1_NO_B, 0.0, 1.0), TS).unwrap_err();
     assert_eq!(e.field, "c", "{e}");
-    // b̂·h overflows (b̂ = 1e161, h ≈ 5e148 s: 1/(b̂h) = 0) while C²ts²/2 = 5e305 is finite.
-    let huge_gain = NominalModel { j: 1e-81, b: 0.0, kt: 1e80, tl: 0.0 };
-    let e = SlidingMode::new(implicit(1e157, huge_gain, 0.0, 1.0), TS).unwrap_err();
+    // b̂·h overflows to +∞ while C² and C²ts²/2 stay finite: C = 1e150 (C² = 1e300,
+    // C²ts²/2 = 5e291), h = ts(1 + C ts/2) ≈ 5e141 s, b̂ = 1e80/1e-87 = 1e167, b̂h ≈ 5e308 > f64::MAX.
+    // Then 1/(b̂h) = +0 and only the `1/(b̂h) > 0` clause refuses it (with `≥ 0` the law would
+    // be built with 1 − b̂hK = 1 − ∞·0 = NaN).
+    let huge_gain = NominalModel { j: 1e-87, b: 0.0, kt: 1e80, tl: 0.0 };
+    let (c, cb) = (1e150, 1e80 / 1e-87);
+    assert!((c * c * TS * TS).is_finite() && (cb * (TS * (1.0 + c * TS / 2.0))).is_infinite());
+    let e = SlidingMode::new(implicit(c, huge_gain, 0.0, 1.0), TS).unwrap_err();
     assert_eq!(e.field, "c", "{e}");
     // Both just inside: C·ts = 1e150 (C²ts²/2 = 5e299), b̂ = 510.
     SlidingMode::new(implicit(1e154, TABLE1_NO_B, 0.0, 1.0), TS).unwrap();
