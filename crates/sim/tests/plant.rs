@@ -351,3 +351,137 @@ fn dq_plant_with_stick_slip_holds_below_break_away_and_stops_without_creep() {
         assert_eq!((p.state().omega, p.state().theta), (0.0, stopped.theta));
     }
 }
+
+/// RK4 on the linear `ẏ = λ(y − y∞)` is exactly `y⁺ − y∞ = P(λh)(y − y∞)` with the degree-4
+/// Taylor polynomial of the exponential, `P(z) = 1 + z + z²/2 + z³/6 + z⁴/24` (Hairer,
+/// Nørsett, Wanner, *Solving ODEs I*, §IV.2, the stability function of RK4).
+fn rk4_factor(z: f64) -> f64 {
+    1.0 + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0
+}
+
+/// A dq plant whose rotor cannot accelerate (J = ∞, so ω̇ = T/J = 0 exactly): the currents
+/// then follow eqs. 1–2 at the frozen speed of the state.
+fn frozen(friction: Friction, h_max: f64) -> DqPlant {
+    let mut p = DqPlant::new(&hand_motor(), friction, 0.0, h_max);
+    p.params_mut().j = f64::INFINITY;
+    p
+}
+
+#[test]
+fn apply_takes_ceil_dt_over_h_max_equal_substeps() {
+    // At ω = 0 the axes decouple: L di/dt = u − R i, λ_d = −R/L_d = −500/s, λ_q = −250/s,
+    // i∞ = u/R. `apply(u, dt)` with n substeps of dt/n gives i = i∞(1 − P(λ dt/n)ⁿ) from 0.
+    // dt = 1 ms: h_max = 2 ms → n = 1, h_max = 1 ms → 1, 0.25 ms → 4, 0.4 ms → ceil(2.5) = 3.
+    // (P(λdt/n)ⁿ differs between n and n + 1 by ≈ 1e-5 here, far above the 1e-13 tolerance.)
+    let u = Dq { d: 5.0, q: 10.0 };
+    let dt = 1e-3;
+    for (h_max, n) in [(2e-3, 1), (1e-3, 1), (2.5e-4, 4), (4e-4, 3)] {
+        let mut p = frozen(Friction::None, h_max);
+        p.apply(u, dt);
+        let s = p.state();
+        let h = dt / n as f64;
+        let id = 2.5 * (1.0 - rk4_factor(-500.0 * h).powi(n));
+        let iq = 5.0 * (1.0 - rk4_factor(-250.0 * h).powi(n));
+        assert!((s.id - id).abs() < 1e-13, "h_max {h_max}, n {n}: id {} vs {id}", s.id);
+        assert!((s.iq - iq).abs() < 1e-13, "h_max {h_max}, n {n}: iq {} vs {iq}", s.iq);
+        assert_eq!((s.theta, s.omega), (0.0, 0.0));
+        assert_eq!(p.time(), dt);
+    }
+}
+
+#[test]
+fn currents_at_a_frozen_speed_settle_to_the_steady_state_of_eqs_1_2() {
+    // ω = 50 rad/s held (ω_e = 150 rad/s), u = (3, 20) V. Steady state of eqs. 1–2:
+    //   R i_d − ω_e L_q i_q = u_d,   ω_e L_d i_d + R i_q = u_q − ω_e λ,
+    // solved by Cramer's rule. The transient decays with Re(eig) = −R(L_d + L_q)/(2 L_d L_q)
+    // = −375/s: after 0.1 s, e^{−37.5} ≈ 5e-17 of it is left. θ = θ0 + ω t exactly (eq. 9).
+    // The same with the friction laws (the path fig3-drive takes): at ω = 50 rad/s ≫ ω_s
+    // they only change the torque, which an infinite inertia ignores.
+    let m = hand_motor();
+    let (w, theta0) = (50.0, 0.2);
+    let we = 3.0 * w;
+    let (ud, uq) = (3.0, 20.0);
+    let (a, b, c, d) = (m.r, -we * m.lq, we * m.ld, m.r);
+    let (e, f) = (ud, uq - we * m.lambda_af);
+    let det = a * d - b * c;
+    let (id, iq) = ((e * d - b * f) / det, (a * f - e * c) / det);
+    let te = 1.5 * 3.0 * (m.lambda_af * iq + (m.ld - m.lq) * id * iq); // eq. 6
+    for friction in [
+        Friction::None,
+        Friction::Stribeck(Stribeck::default()),
+        Friction::StickSlip(StickSlip::default()),
+    ] {
+        let mut p = frozen(friction.clone(), 1e-5);
+        p.set_state(DqState { theta: theta0, omega: w, id: 0.0, iq: 0.0 });
+        p.apply(Dq { d: ud, q: uq }, 0.1);
+        let s = p.state();
+        assert!((s.id - id).abs() < 1e-9 && (s.iq - iq).abs() < 1e-9, "{friction:?}: {s:?}");
+        assert_eq!(s.omega, w, "{friction:?}");
+        assert!((s.theta - (theta0 + w * 0.1)).abs() < 1e-10, "{friction:?}: {}", s.theta);
+        assert!((p.torque() - te).abs() < 1e-9, "{friction:?}: {} vs {te}", p.torque());
+    }
+    // i_d = 12/4.72 = 2.54 A and i_q = 8.2/4.72 = 1.74 A here: the cross-coupling terms
+    // and the reluctance torque all matter.
+    assert!((id - 12.0 / 4.72).abs() < 1e-12 && (iq - 8.2 / 4.72).abs() < 1e-12, "{id} {iq}");
+}
+
+#[test]
+fn a_zero_length_apply_leaves_a_sliding_stick_slip_rotor_alone() {
+    // ω = 5e-4 rad/s is inside the stick window (1e-3): a real substep with no torque would
+    // stick it, but `apply` with dt ≤ 0 integrates nothing and must not stick it either.
+    let m = MotorParams::table1();
+    let mut p = DqPlant::new(&m, Friction::StickSlip(StickSlip::default()), 0.0, 1e-5);
+    let s = DqState { theta: 0.1, omega: 5e-4, id: 0.0, iq: 0.0 };
+    p.set_state(s);
+    for dt in [0.0, -1e-3, f64::NAN] {
+        p.apply(Dq { d: 0.0, q: 0.0 }, dt);
+        assert_eq!((p.state(), p.time()), (s, 0.0), "dt = {dt}");
+    }
+    // One real substep does stick it (no drive torque, |T_a| = 0 ≤ f_e).
+    p.apply(Dq { d: 0.0, q: 0.0 }, 1e-5);
+    assert_eq!(p.state().omega, 0.0);
+}
+
+/// The Table 1 motor without viscous damping, stick–slip friction (f_e = 2 N·m,
+/// f_c = 0.95 N·m) and one cogging harmonic `T_cog(θ) = 0.8 sin(12θ + φ)` N·m.
+fn sticky_cogged(phase: f64) -> PlantParams {
+    let m = MotorParams { b: 0.0, ..MotorParams::table1() };
+    let mut p = PlantParams::new(&m, Friction::StickSlip(StickSlip::default()), 0.0);
+    let harmonics = vec![pmsm_control::CoggingHarmonic { order: 1, amplitude: 0.8, phase }];
+    p.cogging = Some(pmsm_sim::CoggingModel { n_c: 12.0, harmonics });
+    p
+}
+
+#[test]
+fn the_stuck_rotor_balances_drive_and_cogging_torque_against_static_friction() {
+    // At rest the rotor stays stuck iff |T_e + T_cog(θ)| ≤ f_e (the friction's torque
+    // balance, SPEC §1 / Karnopp). T_e = 1.6 N·m alone is below f_e = 2 N·m.
+    use std::f64::consts::FRAC_PI_2;
+    let kt = 1.5 * 2.0 * 0.2244;
+    let (h, n) = (1e-5, 100); // 1 ms
+    let t = h * n as f64;
+    for sign in [1.0, -1.0] {
+        let iq = sign * 1.6 / kt;
+        // Cogging opposing the drive: |1.6 − 0.8| = 0.8 ≤ 2, held exactly.
+        let p = sticky_cogged(-sign * FRAC_PI_2);
+        assert!((p.cogging_torque(0.0) + sign * 0.8).abs() < 1e-15);
+        let mut x = [0.0, 0.0];
+        p.step_ideal(&mut x, iq, h, n);
+        assert_eq!(x, [0.0, 0.0], "sign {sign}: cogging against the drive");
+        // Cogging with the drive: |1.6 + 0.8| = 2.4 > 2, it breaks away. While it slides
+        // the friction is between f_c and f_e, and T_cog stays within 2e-6 of 0.8 (θ moves
+        // < 2e-4 rad in 1 ms), so 0.4/J·t ≤ |ω(t)| ≤ 1.45/J·t.
+        let p = sticky_cogged(sign * FRAC_PI_2);
+        let mut x = [0.0, 0.0];
+        p.step_ideal(&mut x, iq, h, n);
+        let (lo, hi) = (0.4 / 1.32e-3 * t, 1.45 / 1.32e-3 * t);
+        assert!(x[1] * sign >= lo && x[1] * sign <= hi, "sign {sign}: ω {} ∉ [{lo}, {hi}]", x[1]);
+        assert!(x[0] * sign > 0.0, "{x:?}");
+        // Without the cogging the same drive is held.
+        let mut held = sticky_cogged(0.0);
+        held.cogging = None;
+        let mut x = [0.0, 0.0];
+        held.step_ideal(&mut x, iq, h, n);
+        assert_eq!(x, [0.0, 0.0]);
+    }
+}
