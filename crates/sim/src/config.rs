@@ -2,8 +2,9 @@
 //!
 //! Every struct rejects unknown keys and has defaults for every field (the paper's values
 //! where the paper gives them, SPEC §3 assumptions otherwise), so a scenario file states
-//! only what differs. [`SimConfig::validate`] checks everything once and names the dotted
-//! key path of the first bad value.
+//! only what differs. [`crate::Simulation::new`] checks everything once, building the
+//! runtime parts as it goes, and names the dotted key path of the first bad value
+//! ([`SimConfig::validate`] is the same call).
 
 use crate::controller::ControllerConfig;
 use crate::error::{check, SimError};
@@ -413,12 +414,17 @@ impl SimConfig {
     }
 
     /// Checks every value (plant, drive, sensors, reference, each controller, events,
-    /// metrics); the error names the dotted key path of the first bad one.
+    /// metrics); the error names the dotted key path of the first bad one. Validating is
+    /// building: this is [`Simulation::new`](crate::Simulation::new), the one place that
+    /// builds the runtime parts of a scenario, with the result dropped.
     pub fn validate(&self) -> Result<(), SimError> {
-        let t = &self.timing;
-        self.validate_timing()?;
-        self.motor.validate("motor")?;
-        if t.integrator == Integrator::Exact
+        crate::Simulation::new(self.clone()).map(drop)
+    }
+
+    /// `timing.integrator = "exact"` applies to the ideal current mode without friction or
+    /// with stick–slip friction, and without cogging.
+    pub(crate) fn validate_integrator(&self) -> Result<(), SimError> {
+        if self.timing.integrator == Integrator::Exact
             && !(matches!(self.current, CurrentMode::Ideal(_))
                 && matches!(self.friction, Friction::None | Friction::StickSlip(_))
                 && self.cogging.is_none())
@@ -429,30 +435,27 @@ impl SimConfig {
                  \"stick_slip\", and no [cogging]; use \"rk4\"",
             ));
         }
-        self.validate_cogging()?;
-        let h = t.ts / t.substeps as f64;
-        self.friction.validate("friction", h, self.motor.j)?;
+        Ok(())
+    }
+
+    /// `[load]` and `[initial]`: finite values.
+    pub(crate) fn validate_load_initial(&self) -> Result<(), SimError> {
         check::finite("load.torque", self.load.torque)?;
         check::finite("initial.theta", self.initial.theta)?;
         check::finite("initial.omega", self.initial.omega)?;
-        self.validate_current()?;
-        self.validate_sensors()?;
+        Ok(())
+    }
+
+    /// `[noise]`: non-negative deviations.
+    pub(crate) fn validate_noise(&self) -> Result<(), SimError> {
         check::non_negative("noise.theta", self.noise.theta)?;
         check::non_negative("noise.omega", self.noise.omega)?;
         check::non_negative("noise.current", self.noise.current)?;
-        for (i, f) in self.sensor_faults.iter().enumerate() {
-            f.validate(&format!("sensor_faults[{i}]"))?;
-        }
-        pmsm_control::ReferenceGenerator::new(self.reference)
-            .map_err(|e| SimError::from_control("reference", e))?;
-        self.validate_nyquist()?;
-        if let Some(sc) = self.supervisor {
-            pmsm_control::Supervisor::new(sc, t.ts)
-                .map_err(|e| SimError::from_control("supervisor", e))?;
-        }
-        self.validate_controllers()?;
-        self.validate_events(h)?;
-        self.metrics.validate("metrics", t.ts)?;
+        Ok(())
+    }
+
+    /// `[limits]` and `[output]`.
+    pub(crate) fn validate_limits_and_output(&self) -> Result<(), SimError> {
         check::positive("limits.omega", self.limits.omega)?;
         check::positive("limits.theta", self.limits.theta)?;
         check::positive("limits.current", self.limits.current)?;
@@ -462,8 +465,10 @@ impl SimConfig {
         Ok(())
     }
 
-    /// `[cogging]` and `[anticogging]`: slots, harmonics, the table.
-    fn validate_cogging(&self) -> Result<(), SimError> {
+    /// `[cogging]` and `[anticogging]`: slots, harmonics; builds the drive's table.
+    pub(crate) fn validate_cogging(
+        &self,
+    ) -> Result<Option<pmsm_control::AnticoggingTable<f64, ANTICOGGING_POINTS>>, SimError> {
         if let Some(c) = &self.cogging {
             if c.slots == 0 {
                 return Err(SimError::invalid("cogging.slots", "must be an integer >= 1, got 0"));
@@ -479,11 +484,11 @@ impl SimConfig {
                     .map_err(|e| SimError::from_control(&format!("cogging.harmonics[{i}]"), e))?;
             }
         }
-        self.anticogging_table().map(|_| ())
+        self.anticogging_table()
     }
 
     /// `[timing]`: the sample period, the substeps and the duration.
-    fn validate_timing(&self) -> Result<(), SimError> {
+    pub(crate) fn validate_timing(&self) -> Result<(), SimError> {
         let t = &self.timing;
         if !(t.ts > 0.0 && t.ts <= 1.0) {
             return Err(SimError::invalid(
@@ -513,7 +518,7 @@ impl SimConfig {
     /// `[reference]`: its (fundamental) frequency must lie below the Nyquist frequency
     /// 1/(2 T_s) of the position loop, or the samples alias it (a sine at exactly 1/(2 T_s)
     /// is sampled at its zeros or peaks only).
-    fn validate_nyquist(&self) -> Result<(), SimError> {
+    pub(crate) fn validate_nyquist(&self) -> Result<(), SimError> {
         use pmsm_control::ReferenceConfig as R;
         let ts = self.timing.ts;
         let nyquist = 0.5 / ts;
@@ -544,14 +549,18 @@ impl SimConfig {
         Ok(())
     }
 
-    /// `[current]`: the limit; for the dq drive its rates, DC link and current loop.
-    fn validate_current(&self) -> Result<(), SimError> {
+    /// `[current]`: the limit; for the dq drive its rates, DC link, and its current loop
+    /// (built).
+    pub(crate) fn validate_current(
+        &self,
+    ) -> Result<Option<pmsm_control::CurrentLoop<f64>>, SimError> {
         let t = &self.timing;
         match &self.current {
             CurrentMode::Ideal(c) => {
                 if let Some(l) = c.limit {
                     check::positive("current.limit", l)?;
                 }
+                Ok(None)
             }
             CurrentMode::Dq(c) => {
                 if c.rate_multiple == 0 {
@@ -574,24 +583,27 @@ impl SimConfig {
                     check::positive("current.limit", l)?;
                 }
                 pmsm_control::CurrentLoop::new(c.current_loop, t.ts / c.rate_multiple as f64)
-                    .map_err(|e| SimError::from_control("current.current_loop", e))?;
+                    .map(Some)
+                    .map_err(|e| SimError::from_control("current.current_loop", e))
             }
         }
-        Ok(())
     }
 
-    /// `[sensors]`: the encoder and its speed estimator (built once to validate them).
-    fn validate_sensors(&self) -> Result<(), SimError> {
+    /// `[sensors]`: builds the encoder and its speed estimator (with the encoder's counts
+    /// per radian).
+    pub(crate) fn validate_sensors(
+        &self,
+    ) -> Result<Option<crate::sensors::EncoderParts>, SimError> {
         let t = &self.timing;
         match &self.sensors {
-            Sensors::Ideal => {}
+            Sensors::Ideal => Ok(None),
             Sensors::Encoder(e) => {
-                pmsm_control::Encoder::new(pmsm_control::EncoderConfig {
+                let enc = pmsm_control::Encoder::new(pmsm_control::EncoderConfig {
                     counts_per_rev: e.counts_per_rev,
                     counter_bits: e.counter_bits,
                 })
                 .map_err(|err| SimError::from_control("sensors", err))?;
-                pmsm_control::VelocityEstimator::new(e.speed, t.ts)
+                let est = pmsm_control::VelocityEstimator::new(e.speed, t.ts)
                     .map_err(|err| SimError::from_control("sensors.speed", err))?;
                 if self.noise.omega != 0.0 {
                     return Err(SimError::invalid(
@@ -599,18 +611,21 @@ impl SimConfig {
                         "applies to ideal sensors only (an encoder's speed comes from its estimator); set 0",
                     ));
                 }
+                Ok(Some((enc, est, e.counts_per_rev as f64 / std::f64::consts::TAU)))
             }
         }
-        Ok(())
     }
 
-    /// `[[controllers]]`: each builds at `ts`, and no two write the same output file.
-    fn validate_controllers(&self) -> Result<(), SimError> {
+    /// `[[controllers]]`: each is built at `ts`, and no two write the same output file.
+    pub(crate) fn validate_controllers(
+        &self,
+    ) -> Result<Vec<crate::controller::AnyController>, SimError> {
         let t = &self.timing;
         let mut names = std::collections::HashMap::new();
+        let mut built = Vec::with_capacity(self.controllers.len());
         for (i, c) in self.controllers.iter().enumerate() {
             let prefix = format!("controllers[{i}]");
-            c.build(t.ts, &prefix)?;
+            built.push(c.build(t.ts, &prefix)?);
             let stem = crate::controller::file_stem(&c.name);
             if let Some(j) = names.insert(stem.clone(), i) {
                 return Err(SimError::invalid(
@@ -623,18 +638,21 @@ impl SimConfig {
                 ));
             }
         }
-        Ok(())
+        Ok(built)
     }
 
-    /// `[[events]]`: their schedule, and the RK4 stiffness bound on the friction for the
-    /// smallest J an event sets (`h`: the integration step).
-    fn validate_events(&self, h: f64) -> Result<(), SimError> {
+    /// `[[events]]`: their schedule (sample index, action), and the RK4 stiffness bound on
+    /// the friction for the smallest J an event sets (`h`: the integration step; `base`: the
+    /// plant before any event).
+    pub(crate) fn validate_events(
+        &self,
+        h: f64,
+        base: &crate::plant::PlantParams,
+    ) -> Result<Vec<(u64, crate::events::Action)>, SimError> {
         let t = &self.timing;
-        let base =
-            crate::plant::PlantParams::new(&self.motor, self.friction.clone(), self.load.torque);
-        let order = crate::events::schedule(&self.events, t.ts, &base)?;
+        let order = crate::events::schedule(&self.events, t.ts, base)?;
         // The stiffness bound on the Stribeck regularisation must hold for the smallest J.
-        let mut p = base;
+        let mut p = base.clone();
         for &(_, i) in &order {
             self.events[i].action.apply(&mut p);
             if p.j < self.motor.j {
@@ -646,6 +664,6 @@ impl SimConfig {
                 })?;
             }
         }
-        Ok(())
+        Ok(order.iter().map(|&(k, i)| (k, self.events[i].action)).collect())
     }
 }

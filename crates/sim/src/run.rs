@@ -2,17 +2,19 @@
 //! [`Stepper::step`](crate::Stepper::step) (what one position sample does is documented in
 //! [`crate::stepper`]).
 
-use crate::config::SimConfig;
+use crate::config::{CurrentMode, Integrator, SimConfig, ANTICOGGING_POINTS};
 use crate::controller::AnyController;
 use crate::error::SimError;
 use crate::events::Action;
 use crate::metrics::{Metrics, MetricsSink};
 use crate::plant::{DqState, PlantParams};
+use crate::sensors::SensorState;
 use crate::sink::Sink;
-use crate::stepper::{StepInput, Stepper};
+use crate::stepper::{ModeState, StepInput, Stepper};
 use crate::trace::Trace;
 use pmsm_control::{
-    Command, Measurement, PositionController, Reference, ReferenceGenerator, Telemetry,
+    AnticoggingTable, Command, Dq, Measurement, PositionController, Reference, ReferenceGenerator,
+    Supervisor, Telemetry,
 };
 
 /// A source of the position reference at time t (s).
@@ -47,21 +49,107 @@ pub struct RunEnd {
     pub ticks: u64,
 }
 
-/// A validated scenario, ready to run any number of times.
+/// A validated scenario, ready to run any number of times: the configuration and the
+/// runtime parts built from it once, by [`Simulation::new`] (every run clones them).
 #[derive(Clone, Debug)]
 pub struct Simulation {
     cfg: SimConfig,
     schedule: Vec<(u64, Action)>,
+    parts: Parts,
+}
+
+/// The runtime parts of a scenario, as a run starts (built once by [`Simulation::new`]; a
+/// [`Stepper`] clones them).
+#[derive(Clone, Debug)]
+pub(crate) struct Parts {
+    /// True plant parameters before any event (with the cogging model).
+    pub(crate) plant: PlantParams,
+    /// The drive's anticogging table.
+    pub(crate) anticogging: Option<AnticoggingTable<f64, ANTICOGGING_POINTS>>,
+    /// The sensors (encoder, speed estimator, noise, sensor faults).
+    pub(crate) sensors: SensorState,
+    /// The drive's supervisor.
+    pub(crate) supervisor: Option<Supervisor<f64>>,
+    /// The mode's initial state (plant state; the exact step or the current loop).
+    pub(crate) mode: ModeState,
+    /// The drive's current limit, A (∞ without one).
+    pub(crate) imax: f64,
+    /// The reference generator.
+    reference: ReferenceGenerator<f64>,
+    /// Every controller of the scenario, fresh.
+    controllers: Vec<AnyController>,
 }
 
 impl Simulation {
-    /// Validates `cfg` ([`SimConfig::validate`]) and prepares the event schedule.
+    /// Validates `cfg` and builds its runtime parts (validating is building: this is the
+    /// one place a scenario's controllers, reference, plant, sensors, supervisor, current
+    /// loop and event schedule are made). The error names the dotted key path of the first
+    /// bad value; the checks run in a fixed order (timing, motor, integrator, cogging,
+    /// friction, load and initial state, current, sensors, noise, sensor faults, reference,
+    /// supervisor, controllers, events, metrics, limits, output).
     pub fn new(cfg: SimConfig) -> Result<Self, SimError> {
-        cfg.validate()?;
-        let base = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
-        let order = crate::events::schedule(&cfg.events, cfg.timing.ts, &base)?;
-        let schedule = order.iter().map(|&(k, i)| (k, cfg.events[i].action)).collect();
-        Ok(Self { cfg, schedule })
+        cfg.validate_timing()?;
+        cfg.motor.validate("motor")?;
+        cfg.validate_integrator()?;
+        let anticogging = cfg.validate_cogging()?;
+        let t = &cfg.timing;
+        let (ts, h) = (t.ts, t.ts / t.substeps as f64);
+        cfg.friction.validate("friction", h, cfg.motor.j)?;
+        cfg.validate_load_initial()?;
+        let current_loop = cfg.validate_current()?;
+        let encoder = cfg.validate_sensors()?;
+        cfg.validate_noise()?;
+        for (i, f) in cfg.sensor_faults.iter().enumerate() {
+            f.validate(&format!("sensor_faults[{i}]"))?;
+        }
+        let reference = ReferenceGenerator::new(cfg.reference)
+            .map_err(|e| SimError::from_control("reference", e))?;
+        cfg.validate_nyquist()?;
+        let supervisor = match cfg.supervisor {
+            Some(sc) => {
+                Some(Supervisor::new(sc, ts).map_err(|e| SimError::from_control("supervisor", e))?)
+            }
+            None => None,
+        };
+        let controllers = cfg.validate_controllers()?;
+        let mut plant = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        let schedule = cfg.validate_events(h, &plant)?;
+        cfg.metrics.validate("metrics", ts)?;
+        cfg.validate_limits_and_output()?;
+
+        plant.cogging = cfg.cogging_model();
+        let sensors = SensorState::new(encoder, &cfg.noise, &cfg.sensor_faults, ts);
+        let (mode, imax) = match (&cfg.current, current_loop) {
+            (CurrentMode::Ideal(ideal), _) => {
+                let zoh = (t.integrator == Integrator::Exact).then(|| plant.zoh(ts));
+                let x = [cfg.initial.theta, cfg.initial.omega];
+                (ModeState::Ideal { x, zoh }, ideal.limit.unwrap_or(f64::INFINITY))
+            }
+            (CurrentMode::Dq(dq), Some(cl)) => {
+                let m = dq.rate_multiple;
+                let mode = ModeState::Dq {
+                    x: [cfg.initial.theta, cfg.initial.omega, 0.0, 0.0],
+                    cl,
+                    pending: Dq::default(),
+                    m,
+                    sub: t.substeps / m,
+                    vmax: dq.v_dc / 3f64.sqrt(),
+                    delay: dq.delay,
+                };
+                (mode, dq.limit.unwrap_or(f64::INFINITY))
+            }
+            (CurrentMode::Dq(_), None) => {
+                return Err(SimError::invalid("current.current_loop", "was not built"))
+            }
+        };
+        let parts =
+            Parts { plant, anticogging, sensors, supervisor, mode, imax, reference, controllers };
+        Ok(Self { cfg, schedule, parts })
+    }
+
+    /// The runtime parts as a run starts.
+    pub(crate) fn parts(&self) -> &Parts {
+        &self.parts
     }
 
     /// The validated configuration.
@@ -69,18 +157,17 @@ impl Simulation {
         &self.cfg
     }
 
-    /// Builds controller `i` of the scenario (fresh state).
+    /// Controller `i` of the scenario, fresh (a copy of the one built by
+    /// [`Simulation::new`]).
     pub fn controller(&self, i: usize) -> Result<AnyController, SimError> {
-        let c = self.cfg.controllers.get(i).ok_or_else(|| {
+        self.parts.controllers.get(i).cloned().ok_or_else(|| {
             SimError::invalid("controllers", format!("no controller with index {i}"))
-        })?;
-        c.build(self.cfg.timing.ts, &format!("controllers[{i}]"))
+        })
     }
 
-    /// The scenario's reference generator.
+    /// The scenario's reference generator (a copy of the one built by [`Simulation::new`]).
     pub fn reference(&self) -> Result<ReferenceGenerator<f64>, SimError> {
-        ReferenceGenerator::new(self.cfg.reference)
-            .map_err(|e| SimError::from_control("reference", e))
+        Ok(self.parts.reference)
     }
 
     /// Runs only the first sample (t = 0) of controller `i`: `Err` with the

@@ -1,48 +1,40 @@
 //! What the controllers and the current loop see: ideal or encoder position, measured or
 //! estimated speed, and seeded Gaussian noise.
 
-use crate::config::{Noise, Sensors};
-use crate::error::SimError;
+use crate::config::Noise;
 use crate::faults::{FaultState, SensorFault};
 use crate::rng::Rng;
-use pmsm_control::{Dq, Encoder, EncoderConfig, Stateful, VelocityEstimator};
+use pmsm_control::{Dq, Encoder, Stateful, VelocityEstimator};
 
 /// Runtime state of the sensors of one run.
 #[derive(Clone, Debug)]
 pub(crate) struct SensorState {
     rng: Rng,
     noise: Noise,
-    encoder: Option<(Encoder, VelocityEstimator<f64>, f64)>,
+    encoder: Option<EncoderParts>,
     /// Sensor faults on the delivered measurement, if any.
     faults: Option<FaultState>,
     /// No noise, no encoder, no fault: the measurement is the true state.
     exact: bool,
 }
 
+/// The encoder, its speed estimator and its counts per radian (built by
+/// [`crate::Simulation::new`]).
+pub(crate) type EncoderParts = (Encoder, VelocityEstimator<f64>, f64);
+
 impl SensorState {
+    /// The sensors of a run from their validated parts: the encoder (if any), the noise and
+    /// the sensor faults.
     pub(crate) fn new(
-        sensors: &Sensors,
+        encoder: Option<EncoderParts>,
         noise: &Noise,
         faults: &[SensorFault],
         ts: f64,
-    ) -> Result<Self, SimError> {
-        let encoder = match sensors {
-            Sensors::Ideal => None,
-            Sensors::Encoder(e) => {
-                let enc = Encoder::new(EncoderConfig {
-                    counts_per_rev: e.counts_per_rev,
-                    counter_bits: e.counter_bits,
-                })
-                .map_err(|err| SimError::from_control("sensors", err))?;
-                let est = VelocityEstimator::new(e.speed, ts)
-                    .map_err(|err| SimError::from_control("sensors.speed", err))?;
-                Some((enc, est, e.counts_per_rev as f64 / std::f64::consts::TAU))
-            }
-        };
+    ) -> Self {
         let faults = FaultState::new(faults, ts);
         let exact =
             encoder.is_none() && faults.is_none() && !(noise.theta > 0.0) && !(noise.omega > 0.0);
-        Ok(Self { rng: Rng::new(noise.seed), noise: noise.clone(), encoder, faults, exact })
+        Self { rng: Rng::new(noise.seed), noise: noise.clone(), encoder, faults, exact }
     }
 
     #[inline(always)]

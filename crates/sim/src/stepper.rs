@@ -28,8 +28,7 @@
 //!
 //! After an error the stepper is halted: every later [`Stepper::step`] returns that error.
 
-use crate::config::ANTICOGGING_POINTS;
-use crate::config::{CurrentMode, Integrator, RunawayLimits};
+use crate::config::{RunawayLimits, ANTICOGGING_POINTS};
 use crate::error::SimError;
 use crate::plant::{DqState, PlantParams, Zoh};
 use crate::run::{ReferenceSource, Simulation};
@@ -73,7 +72,7 @@ pub enum CommandOverride {
 /// variants costs nothing, boxing the large one would add an indirection to every step.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
-enum ModeState {
+pub(crate) enum ModeState {
     /// Ideal current source: x = (θ, ω).
     Ideal {
         /// Plant state.
@@ -155,56 +154,24 @@ where
     }
 
     fn from_cow(sim: Cow<'a, Simulation>, controller: C, reference: R) -> Result<Self, SimError> {
-        let cfg = sim.config();
-        let ts = cfg.timing.ts;
-        let mut p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
-        p.cogging = cfg.cogging_model();
-        let anticogging = cfg.anticogging_table()?;
-        let sensors = SensorState::new(&cfg.sensors, &cfg.noise, &cfg.sensor_faults, ts)?;
-        let nsub = cfg.timing.substeps;
-        let supervisor = match cfg.supervisor {
-            Some(sc) => {
-                Some(Supervisor::new(sc, ts).map_err(|e| SimError::from_control("supervisor", e))?)
-            }
-            None => None,
-        };
-        let (mode, imax) = match &cfg.current {
-            CurrentMode::Ideal(ideal) => {
-                let exact = cfg.timing.integrator == Integrator::Exact;
-                let zoh = exact.then(|| p.zoh(ts));
-                let x = [cfg.initial.theta, cfg.initial.omega];
-                (ModeState::Ideal { x, zoh }, ideal.limit.unwrap_or(f64::INFINITY))
-            }
-            CurrentMode::Dq(dq) => {
-                let m = dq.rate_multiple;
-                let cl = CurrentLoop::new(dq.current_loop, ts / m as f64)
-                    .map_err(|e| SimError::from_control("current.current_loop", e))?;
-                let mode = ModeState::Dq {
-                    x: [cfg.initial.theta, cfg.initial.omega, 0.0, 0.0],
-                    cl,
-                    pending: Dq::default(),
-                    m,
-                    sub: nsub / m,
-                    vmax: dq.v_dc / 3f64.sqrt(),
-                    delay: dq.delay,
-                };
-                (mode, dq.limit.unwrap_or(f64::INFINITY))
-            }
-        };
+        // Every part was built (and validated) once by `Simulation::new`: a run copies them.
+        let parts = sim.parts();
+        let timing = &sim.config().timing;
+        let (ts, nsub) = (timing.ts, timing.substeps);
         Ok(Self {
             controller,
             reference,
-            p,
-            sensors,
-            supervisor,
-            anticogging,
-            mode,
+            p: parts.plant.clone(),
+            sensors: parts.sensors.clone(),
+            supervisor: parts.supervisor.clone(),
+            anticogging: parts.anticogging.clone(),
+            mode: parts.mode.clone(),
             next_event: 0,
             k: 0,
             ts,
             h: ts / nsub as f64,
             nsub,
-            imax,
+            imax: parts.imax,
             last: Row::default(),
             halted: None,
             sim,
@@ -421,10 +388,9 @@ where
 {
     fn visit_state(&mut self, v: &mut dyn StateVisitor) {
         v.word("k", &mut self.k, u64::MAX);
-        let cfg = self.sim.config();
         let schedule = self.sim.schedule();
         self.next_event = schedule.iter().take_while(|(ke, _)| *ke < self.k).count();
-        let mut p = PlantParams::new(&cfg.motor, cfg.friction.clone(), cfg.load.torque);
+        let mut p = self.sim.parts().plant.clone();
         for (_, a) in schedule.iter().take(self.next_event) {
             a.apply(&mut p);
         }

@@ -5,7 +5,8 @@
 //!
 //! Run: `cargo bench -p pmsm-sweep --bench sweep` (default 1000 runs = 4000 simulations for
 //! the shipped sweep, 200 for the friction variant; `SWEEP_BENCH_RUNS=10000` for the full
-//! issue-5 size of the shipped sweep). Reports, in the same run, the wall time with
+//! issue-5 size of the shipped sweep; `SWEEP_BENCH_FRICTION_RUNS=N` for the friction
+//! variant, 0 to skip it). Reports, in the same run, the wall time with
 //! `--jobs 1` and `--jobs 2`, their ratio, the cost of one simulation, and the time 10 000
 //! runs take at the measured rate. The outputs of the two thread counts are also compared
 //! (they must be identical).
@@ -50,10 +51,18 @@ fn main() {
     let friction = base.replace("\"friction\" = { kind = \"none\" }\n", "");
     assert_ne!(friction, base, "fig3-robust no longer has the expected [set] lines");
     println!("sweep bench: fig3-robust, 4 controllers per run, paper mode (4 s at 100 us)");
+    // `SWEEP_BENCH_FRICTION_RUNS` (default min(runs, 200); 0 skips the friction variant).
+    let friction_runs: u64 = std::env::var("SWEEP_BENCH_FRICTION_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(runs.min(200));
     for (label, spec, runs) in [
         ("as shipped: no friction, exact ZOH", base.to_string(), runs),
-        ("stick-slip friction, exact (events)", friction, runs.min(200)),
+        ("stick-slip friction, exact (events)", friction, friction_runs),
     ] {
+        if runs == 0 {
+            continue;
+        }
         let mut times = Vec::new();
         let mut outputs = Vec::new();
         for jobs in [1usize, 2] {

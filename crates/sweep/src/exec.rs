@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use pmsm_sim::{SimConfig, SimError, Simulation};
+use pmsm_sim::{SimError, Simulation};
 use rayon::prelude::*;
-use serde::Deserialize;
-use toml::Value;
 
 use crate::error::SweepError;
 use crate::plot;
@@ -18,7 +16,7 @@ use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
 use pmsm_output::{escape, html_page, Staging};
-use pmsm_scenario::path::{format_path, set};
+use pmsm_scenario::path::format_path;
 
 /// Which slice of the runs to compute: run indices `i` with `i mod count = index − 1`
 /// (round-robin, so every shard gets the same mix of early and late runs and the same
@@ -179,29 +177,24 @@ fn group_labels(m: &Meta) -> Vec<String> {
 /// recorded in the row.
 pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) -> Record {
     let nc = plan.controllers.len();
-    let mut doc = plan.docs.get(grid * nc + controller).cloned().unwrap_or_default();
+    let mut cfg = plan.configs.get(grid * nc + controller).cloned().unwrap_or_default();
     let mut params = Vec::with_capacity(plan.vary.len());
     for (k, v) in plan.vary.iter().enumerate() {
         let x = v.dist.draw(&mut Stream::new(plan.seed, run, k as u64));
-        for (pi, p) in v.paths.iter().enumerate() {
-            // The paths were checked against this document when the plan was built.
-            let _ = set(&mut doc, p, Value::Float(v.value(pi, x)));
-        }
+        v.apply(&mut cfg, x);
         params.push(v.value(0, x));
     }
-    let status_metrics = match SimConfig::deserialize(Value::Table(doc)) {
-        Err(e) => Err(Status::Invalid { message: e.message().trim_end().to_string() }),
-        Ok(cfg) => match Simulation::new(cfg).and_then(|sim| sim.run_metrics(0)) {
-            Ok(m) => Ok(m),
-            Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
-            // A controller fault stops the run like a divergence: recorded, not dropped.
-            Err(SimError::ControllerFault { time, fault }) => {
-                Err(Status::Diverged { time, message: format!("controller fault: {fault}") })
-            }
-            Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
-                Err(Status::Invalid { message: e.to_string() })
-            }
-        },
+    // The run's one build (validating it: a sampled plant may be invalid).
+    let status_metrics = match Simulation::new(cfg).and_then(|sim| sim.run_metrics(0)) {
+        Ok(m) => Ok(m),
+        Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
+        // A controller fault stops the run like a divergence: recorded, not dropped.
+        Err(SimError::ControllerFault { time, fault }) => {
+            Err(Status::Diverged { time, message: format!("controller fault: {fault}") })
+        }
+        Err(e @ (SimError::Invalid { .. } | SimError::Control { .. })) => {
+            Err(Status::Invalid { message: e.to_string() })
+        }
     };
     match status_metrics {
         Ok(m) => {

@@ -113,6 +113,17 @@ pub struct Vary {
 }
 
 impl Vary {
+    /// Writes the plant values for draw `x` into `cfg` (typed: no TOML in between). Every
+    /// path was checked to name a plant value of `cfg` when the plan was built
+    /// ([`plant_value_mut`]).
+    pub fn apply(&self, cfg: &mut SimConfig, x: f64) {
+        for (pi, p) in self.paths.iter().enumerate() {
+            if let Some(slot) = plant_value_mut(cfg, p) {
+                *slot = self.value(pi, x);
+            }
+        }
+    }
+
     /// The plant value at path `p` for draw `x`.
     pub fn value(&self, p: usize, x: f64) -> f64 {
         let nominal = self.nominal.get(p).copied().unwrap_or(f64::NAN);
@@ -142,9 +153,10 @@ pub struct Plan {
     pub grid_labels: Vec<Vec<String>>,
     /// Controller names, in scenario order (after the `controllers` subset).
     pub controllers: Vec<String>,
-    /// Per grid point × controller (index `g·C + c`): the full scenario document (with
-    /// defaults) holding only that controller.
-    pub(crate) docs: Vec<Table>,
+    /// Per grid point × controller (index `g·C + c`): the typed scenario (with defaults)
+    /// holding only that controller; a run writes its sampled plant values into a copy
+    /// ([`Vary::apply`]) and builds it once ([`Simulation::new`]).
+    pub(crate) configs: Vec<SimConfig>,
     /// Pass/fail spec: (metric index, upper bound), in metric order.
     pub pass: Vec<(usize, f64)>,
     /// Scatter plot: (parameter index, metric index), if there is a parameter.
@@ -192,6 +204,72 @@ fn is_plant_path(p: &[Seg]) -> bool {
             e == "events" && a == "action" && (f == "value" || f == "factor")
         }
         _ => false,
+    }
+}
+
+/// The real-valued plant parameter of `cfg` at key path `p` (the [`is_plant_path`] paths:
+/// `motor.*`, `friction.*` of the configured law, `load.torque`, `initial.*`,
+/// `current.v_dc` of the dq drive, `events[i].action.value|factor`), or `None` if `cfg`
+/// has no such real number. The typed counterpart of the key path, so a sweep sample is
+/// written into the scenario without going through TOML.
+pub fn plant_value_mut<'a>(cfg: &'a mut SimConfig, p: &[Seg]) -> Option<&'a mut f64> {
+    use pmsm_sim::{Action, CurrentMode, Friction};
+    fn k(s: &Seg) -> Option<&str> {
+        match s {
+            Seg::Key(k) => Some(k.as_str()),
+            Seg::Index(_) => None,
+        }
+    }
+    match p {
+        [a, b] => match (k(a)?, k(b)?) {
+            ("motor", f) => {
+                let m = &mut cfg.motor;
+                Some(match f {
+                    "r" => &mut m.r,
+                    "ld" => &mut m.ld,
+                    "lq" => &mut m.lq,
+                    "lambda_af" => &mut m.lambda_af,
+                    "j" => &mut m.j,
+                    "b" => &mut m.b,
+                    _ => return None,
+                })
+            }
+            ("friction", f) => match &mut cfg.friction {
+                Friction::None => None,
+                Friction::Stribeck(s) => Some(match f {
+                    "fc" => &mut s.fc,
+                    "fe" => &mut s.fe,
+                    "omega_s" => &mut s.omega_s,
+                    "eps" => &mut s.eps,
+                    _ => return None,
+                }),
+                Friction::StickSlip(s) => Some(match f {
+                    "fc" => &mut s.fc,
+                    "fe" => &mut s.fe,
+                    "omega_s" => &mut s.omega_s,
+                    "window" => &mut s.window,
+                    _ => return None,
+                }),
+            },
+            ("load", "torque") => Some(&mut cfg.load.torque),
+            ("initial", "theta") => Some(&mut cfg.initial.theta),
+            ("initial", "omega") => Some(&mut cfg.initial.omega),
+            ("current", "v_dc") => match &mut cfg.current {
+                CurrentMode::Dq(d) => Some(&mut d.v_dc),
+                CurrentMode::Ideal(_) => None,
+            },
+            _ => None,
+        },
+        [Seg::Key(e), Seg::Index(i), Seg::Key(a), Seg::Key(f)]
+            if e == "events" && a == "action" =>
+        {
+            match (&mut cfg.events.get_mut(*i)?.action, f.as_str()) {
+                (Action::Set { value, .. }, "value") => Some(value),
+                (Action::Scale { factor, .. }, "factor") => Some(factor),
+                _ => None,
+            }
+        }
+        _ => None,
     }
 }
 
@@ -280,7 +358,7 @@ pub fn load(
         .collect();
     let mut vary: Vec<Vary> = Vec::new();
     for (k, v) in raw.vary.iter().enumerate() {
-        let parsed = parse_vary(&loc, k, v, &base.nominal, &vary)?;
+        let parsed = parse_vary(&loc, k, v, &base, &vary)?;
         vary.push(parsed);
     }
     let (grid_paths, grid_segs) = parse_grid(&loc, &raw.grid)?;
@@ -288,8 +366,9 @@ pub fn load(
         let at = [key("vary"), Seg::Index(k), key("name")];
         return Err(loc.err(&at, format!("`{}` is already a [[grid]] column of runs.csv", v.name)));
     }
-    let (grid_labels, docs) = expand_grid(&loc, &raw.grid, &grid_segs, &base.nominal, &selected)?;
-    check_extremes(&loc, &vary, &docs)?;
+    let (grid_labels, configs) =
+        expand_grid(&loc, &raw.grid, &grid_segs, &base.nominal, &selected)?;
+    check_extremes(&loc, &vary, &configs)?;
     let pass = parse_pass(&loc, &raw.pass)?;
     let scatter = parse_plots(&loc, &raw.plots, &vary)?;
     let base_text = base.text;
@@ -309,7 +388,7 @@ pub fn load(
         grid_paths,
         grid_labels,
         controllers,
-        docs,
+        configs,
         pass,
         scatter,
         fingerprint,
@@ -394,15 +473,16 @@ fn select_controllers(
     Ok(selected)
 }
 
-/// One `[[vary]]` entry (index `k`), checked against the nominal document and the entries
-/// before it (`earlier`).
+/// One `[[vary]]` entry (index `k`), checked against the base scenario (its nominal
+/// document and its typed configuration) and the entries before it (`earlier`).
 fn parse_vary(
     loc: &Document,
     k: usize,
     v: &RawVary,
-    nominal: &Table,
+    base: &Base,
     earlier: &[Vary],
 ) -> Result<Vary, SweepError> {
+    let nominal = &base.nominal;
     let at = |f: &str| vec![key("vary"), Seg::Index(k), key(f)];
     let texts: Vec<(String, Vec<Seg>)> = match (&v.path, &v.paths) {
         (Some(p), None) => vec![(p.clone(), at("path"))],
@@ -450,6 +530,9 @@ fn parse_vary(
                 ))
             }
         };
+        if plant_value_mut(&mut base.cfg.clone(), &p).is_none() {
+            return Err(loc.err(sp, format!("`{text}` is not a plant value a sweep can set")));
+        }
         if v.mode == Mode::Relative && nominal_v == 0.0 {
             return Err(loc.err(&at("mode"), format!("`{text}` is 0 in the base scenario, so a relative variation is always 0; use mode = \"absolute\"")));
         }
@@ -549,7 +632,7 @@ fn parse_grid(
 }
 
 /// Every grid point (mixed radix, last grid fastest): its labels and, per selected
-/// controller, the scenario document to run; each point must be a valid scenario.
+/// controller, the scenario to run; each point must be a valid scenario.
 #[allow(clippy::type_complexity)]
 fn expand_grid(
     loc: &Document,
@@ -557,7 +640,7 @@ fn expand_grid(
     grid_segs: &[Vec<Seg>],
     nominal: &Table,
     selected: &[usize],
-) -> Result<(Vec<Vec<String>>, Vec<Table>), SweepError> {
+) -> Result<(Vec<Vec<String>>, Vec<SimConfig>), SweepError> {
     let n_grid: usize = grid
         .iter()
         .map(|g| g.values.len())
@@ -567,7 +650,7 @@ fn expand_grid(
         return Err(loc.err(&[key("grid")], format!("{n_grid} grid points; at most 100000")));
     }
     let mut grid_labels = Vec::with_capacity(n_grid);
-    let mut docs = Vec::with_capacity(n_grid * selected.len());
+    let mut configs = Vec::with_capacity(n_grid * selected.len());
     for gi in 0..n_grid {
         // Mixed radix, last grid fastest.
         let mut rem = gi;
@@ -606,7 +689,7 @@ fn expand_grid(
                     .err(&[key("grid")], format!("gives an invalid scenario: `{path}`: {message}")),
             }
         };
-        let cfg_g: SimConfig = match serde_path_to_error::deserialize(Value::Table(doc.clone())) {
+        let cfg_g: SimConfig = match serde_path_to_error::deserialize(Value::Table(doc)) {
             Ok(c) => c,
             Err(e) => {
                 let path = e.path().to_string();
@@ -614,42 +697,33 @@ fn expand_grid(
             }
         };
         if let Some((path, message)) =
-            Simulation::new(cfg_g).err().as_ref().and_then(SimError::invalid_value)
+            Simulation::new(cfg_g.clone()).err().as_ref().and_then(SimError::invalid_value)
         {
             return Err(blame(path, message));
         }
-        let all = match doc.get("controllers") {
-            Some(Value::Array(a)) => a.clone(),
-            _ => Vec::new(),
-        };
         for &c in selected {
-            let mut d = doc.clone();
-            d.insert("controllers".into(), Value::Array(all.get(c).cloned().into_iter().collect()));
-            docs.push(d);
+            let mut one = cfg_g.clone();
+            one.controllers = cfg_g.controllers.get(c).cloned().into_iter().collect();
+            configs.push(one);
         }
         grid_labels.push(labels);
     }
 
-    Ok((grid_labels, docs))
+    Ok((grid_labels, configs))
 }
 
 /// The extremes of each parameter must give a valid plant (others nominal), and so must
 /// all parameters at their low ends together and at their high ends together.
-fn check_extremes(loc: &Document, vary: &[Vary], docs: &[Table]) -> Result<(), SweepError> {
+fn check_extremes(loc: &Document, vary: &[Vary], configs: &[SimConfig]) -> Result<(), SweepError> {
     let check_at = |which: &[(usize, bool)]| -> Result<(), (usize, bool, String)> {
-        let mut d = docs.first().cloned().unwrap_or_default();
+        let mut c = configs.first().cloned().unwrap_or_default();
         for &(k, hi) in which {
             if let Some(v) = vary.get(k) {
                 let (lo_x, hi_x) = v.dist.bounds();
-                let x = if hi { hi_x } else { lo_x };
-                for (pi, p) in v.paths.iter().enumerate() {
-                    let _ = set(&mut d, p, Value::Float(v.value(pi, x)));
-                }
+                v.apply(&mut c, if hi { hi_x } else { lo_x });
             }
         }
         let first = which.first().map_or((0, false), |&(k, h)| (k, h));
-        let c: SimConfig = serde_path_to_error::deserialize(Value::Table(d))
-            .map_err(|e| (first.0, first.1, e.to_string()))?;
         match Simulation::new(c).err().as_ref().and_then(SimError::invalid_value) {
             Some((path, message)) => {
                 let ep = parse_path(path).unwrap_or_default();
@@ -765,7 +839,7 @@ mod tests {
         let p = plan(HEAD).unwrap();
         assert_eq!((p.runs, p.seed, p.name.as_str()), (3, 1, "t.toml"));
         assert_eq!(p.controllers, ["P-PI", "CVSC", "two-phase", "adaptive"]);
-        assert_eq!((p.n_grid(), p.docs.len()), (1, 4));
+        assert_eq!((p.n_grid(), p.configs.len()), (1, 4));
         assert!(p.vary.is_empty() && p.scatter.is_none() && p.pass.is_empty());
     }
 
@@ -849,10 +923,11 @@ mod tests {
             labels,
             ["1.0 50.0", "1.0 100.0", "1.0 200.0", "2.0 50.0", "2.0 100.0", "2.0 200.0"]
         );
-        assert_eq!(p.docs.len(), 6, "one document per grid point and selected controller");
-        // Each document holds only the selected controller, with that point's gains.
-        let c = |d: &Table, f: &str| d["controllers"][0][f].as_float().unwrap();
-        assert_eq!((c(&p.docs[4], "k"), c(&p.docs[4], "c")), (2.0, 100.0));
+        assert_eq!(p.configs.len(), 6, "one scenario per grid point and selected controller");
+        // Each scenario holds only the selected controller, with that point's gains.
+        let [c] = p.configs[4].controllers.as_slice() else { panic!("one controller") };
+        let pmsm_sim::ControllerLaw::SlidingMode(smc) = &c.law else { panic!("{c:?}") };
+        assert_eq!((c.name.as_str(), smc.k, smc.c), ("adaptive", 2.0, 100.0));
         let e = spec_error(&format!("{HEAD}[[grid]]\npath = \"motor.j\"\nvalues = [1.0]\n"));
         assert_eq!(e.path, "grid[0].path");
     }
