@@ -207,7 +207,7 @@ fn is_plant_path(p: &[Seg]) -> bool {
     }
 }
 
-/// The real-valued plant parameter of `cfg` at key path `p` (the [`is_plant_path`] paths:
+/// The real-valued plant parameter of `cfg` at key path `p` (the paths `[[vary]]` accepts:
 /// `motor.*`, `friction.*` of the configured law, `load.torque`, `initial.*`,
 /// `current.v_dc` of the dq drive, `events[i].action.value|factor`), or `None` if `cfg`
 /// has no such real number. The typed counterpart of the key path, so a sweep sample is
@@ -930,6 +930,65 @@ mod tests {
         assert_eq!((c.name.as_str(), smc.k, smc.c), ("adaptive", 2.0, 100.0));
         let e = spec_error(&format!("{HEAD}[[grid]]\npath = \"motor.j\"\nvalues = [1.0]\n"));
         assert_eq!(e.path, "grid[0].path");
+    }
+
+    /// Every real-valued plant leaf of a scenario's document (with defaults) is a typed
+    /// field, and writing it there gives the scenario the TOML route gives (the document
+    /// with the value set, deserialised): the independent expectation.
+    #[test]
+    fn every_plant_value_is_a_typed_field_equal_to_the_toml_route() {
+        fn leaves(t: &Table, prefix: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
+            for (k, v) in t {
+                prefix.push(key(k));
+                match v {
+                    Value::Table(inner) => leaves(inner, prefix, out),
+                    Value::Array(a) => {
+                        for (i, x) in a.iter().enumerate() {
+                            if let Value::Table(inner) = x {
+                                prefix.push(Seg::Index(i));
+                                leaves(inner, prefix, out);
+                                prefix.pop();
+                            }
+                        }
+                    }
+                    Value::Float(_) if is_plant_path(prefix) => out.push(prefix.clone()),
+                    _ => {}
+                }
+                prefix.pop();
+            }
+        }
+        let stribeck = "[friction]\nkind = \"stribeck\"\n";
+        let mut cfgs: Vec<SimConfig> = ["fig3", "fig3-drive"]
+            .iter()
+            .map(|n| {
+                toml::from_str(pmsm_scenario::builtin(Kind::Scenario, n).unwrap().text).unwrap()
+            })
+            .collect();
+        cfgs.push(toml::from_str(stribeck).unwrap());
+        let mut seen = 0;
+        for cfg in &cfgs {
+            let table = Table::try_from(cfg).unwrap();
+            let mut paths = Vec::new();
+            leaves(&table, &mut Vec::new(), &mut paths);
+            for p in &paths {
+                let x = 0.123_456_789_012_345_67;
+                let mut doc = table.clone();
+                set(&mut doc, p, Value::Float(x)).unwrap();
+                let via_toml: SimConfig = SimConfig::deserialize(Value::Table(doc)).unwrap();
+                let mut typed = cfg.clone();
+                *plant_value_mut(&mut typed, p).unwrap_or_else(|| panic!("{}", format_path(p))) = x;
+                assert_eq!(typed, via_toml, "{}", format_path(p));
+                seen += 1;
+            }
+        }
+        // motor (6 reals) ×3, stick-slip and Stribeck (4 each), load, initial (2) ×3,
+        // v_dc, and the events' values and factors.
+        assert!(seen >= 3 * 6 + 8 + 3 * 3 + 1 + 2, "{seen}");
+        assert!(plant_value_mut(&mut cfgs[0].clone(), &parse_path("motor.pole_pairs").unwrap())
+            .is_none());
+        assert!(
+            plant_value_mut(&mut cfgs[0].clone(), &parse_path("current.v_dc").unwrap()).is_none()
+        );
     }
 
     #[test]

@@ -104,6 +104,14 @@ pub struct Problem {
     pub settings: DeSettings,
     /// Aggregation over samples.
     pub aggregate: Aggregate,
+    /// The typed scenario of every plant sample (index n) and of the nominal plant (last),
+    /// with the start gains: read once, by [`Problem::load`], through the scenario text
+    /// exactly as `tuned.toml` holds it. A run copies one and puts the candidate's
+    /// controller in ([`Problem::candidate`]).
+    plants: Vec<SimConfig>,
+    /// Some plant sample writes a value of the tuned controller itself: a run then reads
+    /// its scenario from the document with both the gains and the sample written.
+    sample_in_controller: bool,
 }
 
 fn seg_path(s: &str) -> Vec<Seg> {
@@ -170,7 +178,10 @@ impl Problem {
         let settings = settings(&at, &spec, opts, gains.len())?;
         let (samples, aggregate) =
             plant_samples(&at, &spec, &base, &base_config, &gains, &scen_name)?;
-        let problem = Problem {
+        let sample_in_controller = samples.iter().flatten().any(|(p, _, _)| {
+            matches!(p.as_slice(), [Seg::Key(k), Seg::Index(j), ..] if k == "controllers" && *j == controller)
+        });
+        let mut problem = Problem {
             spec,
             spec_src,
             base,
@@ -180,15 +191,19 @@ impl Problem {
             samples,
             settings,
             aggregate,
+            plants: Vec::new(),
+            sample_in_controller,
         };
-        problem.check_start()?;
+        problem.plants = problem.check_start()?;
         Ok(problem)
     }
 
-    /// The start point must be a valid scenario for every plant sample.
-    fn check_start(&self) -> Result<(), TuneError> {
+    /// The start point must be a valid scenario for every plant sample: their typed
+    /// scenarios, and the nominal one last.
+    fn check_start(&self) -> Result<Vec<SimConfig>, TuneError> {
         let problem = self;
         let start = problem.start_gains();
+        let mut plants = Vec::with_capacity(problem.samples.len() + 1);
         for n in 0..problem.samples.len() {
             let doc = problem.document(&start, Some(n)).map_err(|m| {
                 TuneError::InvalidSpec(format!(
@@ -202,7 +217,7 @@ impl Problem {
                     problem.base.name()
                 ))
             })?;
-            Simulation::new(cfg).map_err(|e| {
+            Simulation::new(cfg.clone()).map_err(|e| {
                 let ctx = if n == 0 {
                     " (with the start gains)".to_string()
                 } else {
@@ -210,8 +225,20 @@ impl Problem {
                 };
                 sim_invalid(&problem.base, &e, &ctx)
             })?;
+            plants.push(cfg);
         }
-        Ok(())
+        let nominal = problem.document(&start, None).and_then(|d| scenario_config(&d));
+        plants.push(nominal.map_err(|m| {
+            TuneError::InvalidSpec(format!("{}: with the start gains: {m}", problem.base.name()))
+        })?);
+        Ok(plants)
+    }
+
+    /// The tuned controller's configuration with `gains`, read through the scenario text
+    /// (once per candidate; every plant sample then reuses it).
+    pub fn candidate(&self, gains: &[f64]) -> Result<pmsm_sim::ControllerConfig, String> {
+        let cfg = scenario_config(&self.document(gains, None)?)?;
+        cfg.controllers.get(self.controller).cloned().ok_or_else(|| "no tuned controller".into())
     }
 
     /// The start gains.
@@ -251,9 +278,41 @@ impl Problem {
         Simulation::new(cfg).map_err(|e| invalid(e.to_string()))
     }
 
+    /// The scenario of `candidate` (its controller, [`Problem::candidate`] of `gains`) on
+    /// plant sample `sample` (`None` or out of range: the nominal plant), built once: the
+    /// typed plant sample with the candidate's controller put in, no TOML in between.
+    fn sample_simulation(
+        &self,
+        gains: &[f64],
+        candidate: &Result<pmsm_sim::ControllerConfig, String>,
+        sample: Option<usize>,
+    ) -> Result<Simulation, Outcome> {
+        if self.sample_in_controller {
+            return self.simulation(gains, sample);
+        }
+        let invalid = |message: String| Outcome::Invalid { message };
+        let n = sample.filter(|&n| n < self.samples.len()).unwrap_or(self.samples.len());
+        let mut cfg = self.plants.get(n).cloned().ok_or_else(|| invalid("no plant".into()))?;
+        let c = candidate.clone().map_err(invalid)?;
+        if let Some(slot) = cfg.controllers.get_mut(self.controller) {
+            *slot = c;
+        }
+        Simulation::new(cfg).map_err(|e| invalid(e.to_string()))
+    }
+
     /// Runs the tuned controller with `gains` on plant sample `sample`.
     pub fn run(&self, gains: &[f64], sample: usize) -> Outcome {
-        let sim = match self.simulation(gains, Some(sample)) {
+        self.run_candidate(gains, &self.candidate(gains), sample)
+    }
+
+    /// [`Problem::run`] with the candidate's controller already read.
+    fn run_candidate(
+        &self,
+        gains: &[f64],
+        candidate: &Result<pmsm_sim::ControllerConfig, String>,
+        sample: usize,
+    ) -> Outcome {
+        let sim = match self.sample_simulation(gains, candidate, Some(sample)) {
             Ok(s) => s,
             Err(o) => return o,
         };
@@ -317,12 +376,13 @@ impl Problem {
         interrupted: &(dyn Fn() -> bool + Sync),
     ) -> Vec<(Scored, Vec<Outcome>)> {
         let ns = self.samples.len();
+        let controllers: Vec<_> = candidates.par_iter().map(|g| self.candidate(g)).collect();
         let outcomes: Vec<Outcome> = (0..candidates.len() * ns)
             .into_par_iter()
-            .map(|k| match candidates.get(k / ns) {
+            .map(|k| match (candidates.get(k / ns), controllers.get(k / ns)) {
                 _ if interrupted() => Outcome::Invalid { message: "interrupted".into() },
-                Some(g) => self.run(g, k % ns),
-                None => Outcome::Invalid { message: "no candidate".into() },
+                (Some(g), Some(c)) => self.run_candidate(g, c, k % ns),
+                _ => Outcome::Invalid { message: "no candidate".into() },
             })
             .collect();
         outcomes.chunks(ns.max(1)).map(|o| (self.score(o), o.to_vec())).collect()
