@@ -727,6 +727,28 @@ mod tests {
         );
     }
 
+    /// A run's scenario (the typed plant sample with the candidate's controller put in) is
+    /// the scenario the document route gives (gains and sample written into the text, read
+    /// back), for samples of the plant and for samples inside the tuned controller.
+    #[test]
+    fn a_run_builds_the_scenario_of_the_document_route() {
+        for unc in ["motor.j", "controllers[3].c"] {
+            let robust = format!(
+                "[robust]\nsamples = 3\n[[robust.uncertain]]\npath = \"{unc}\"\nrel = 0.2\n"
+            );
+            let p = load(&format!("{HEAD}{GAIN}{robust}"), &TuneOptions::default()).unwrap();
+            assert_eq!(p.sample_in_controller, unc.starts_with("controllers"));
+            for gains in [p.start_gains(), vec![7.25]] {
+                let candidate = p.candidate(&gains);
+                for n in [Some(0), Some(1), Some(2), None] {
+                    let typed = p.sample_simulation(&gains, &candidate, n).unwrap();
+                    let text = p.simulation(&gains, n).unwrap();
+                    assert_eq!(typed.config(), text.config(), "{unc}, {gains:?}, {n:?}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn robust_samples_are_seeded_draws_within_the_relative_band() {
         let robust = "[robust]\nsamples = 4\n[[robust.uncertain]]\npath = \"motor.j\"\nrel = 0.2\n";
