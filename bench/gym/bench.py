@@ -20,14 +20,15 @@ Same motor on both sides: paper Table 1, P = 2 (R = 1.47 Ω, L_d = L_q = 5.33 mH
   step of the frictionless mechanics, plus the adaptive SMC.
 * The vector environment steps N = 64 plants in one call (``PositionVectorEnv``), with its
   default ``copy=True`` (fresh arrays returned every step) and with ``copy=False`` (its own
-  buffers returned).
+  buffers returned), serially (its default at N = 64) and with ``threads=2`` (two chunks
+  of 32 plants, one on the calling thread and one on rayon's pool).
 
 Load on a shared machine distorts timings, so the environments are measured in turns: each
 of REPEATS rounds times every environment once for about BENCH_SECONDS (default 2) s, and
 each rate is the best over the rounds. Two rates are reported: steps per wall-clock second
-and per CPU second of the stepping thread (``time.thread_time``; every environment here
-steps on the calling thread, so CPU time is the work done, whatever the load let it run).
-Ratios are against GEM's rate of the same kind.
+and per CPU second of the whole process (``time.process_time``: all its threads, so that
+the pool thread of ``threads=2`` is counted; CPU time is the work done, whatever the load
+let it run). Ratios are against GEM's rate of the same kind.
 """
 
 import argparse
@@ -68,7 +69,7 @@ def time_steps(env, actions, vector=False):
     of wall time have passed."""
     per_call = actions.shape[1] if vector else 1
     n = 0
-    w0, c0 = time.perf_counter(), time.thread_time()
+    w0, c0 = time.perf_counter(), time.process_time()
     while True:
         for a in actions:
             _, _, terminated, truncated, _ = env.step(a)
@@ -78,7 +79,7 @@ def time_steps(env, actions, vector=False):
         wall = time.perf_counter() - w0
         if wall >= SECONDS:
             break
-    cpu = time.thread_time() - c0
+    cpu = time.process_time() - c0
     return n * per_call / wall, n * per_call / cpu
 
 
@@ -103,9 +104,10 @@ def main():
         cases.append((f"ours {label}, gymnasium.make env.step", made, single, False))
         raw = PositionEnv(scenario, set=sets, controller="adaptive")
         cases.append((f"ours {label}, PositionEnv.step (no wrappers)", raw, single, False))
-        for copy in (True, False):
-            vec = PositionVectorEnv(N_VEC, scenario, set=sets, controller="adaptive", copy=copy)
-            cases.append((f"ours {label}, PositionVectorEnv N={N_VEC} copy={copy}", vec, batch, True))
+        for copy, threads in ((True, None), (False, None), (True, 2), (False, 2)):
+            vec = PositionVectorEnv(N_VEC, scenario, set=sets, controller="adaptive", copy=copy, threads=threads)
+            what = f"copy={copy}" + ("" if threads is None else f" threads={threads}")
+            cases.append((f"ours {label}, PositionVectorEnv N={N_VEC} {what}", vec, batch, True))
 
     best = {label: (0.0, 0.0) for label, *_ in cases}
     for rep in range(REPEATS):
@@ -117,9 +119,9 @@ def main():
 
     gem_wall, gem_cpu = best[cases[0][0]]
     rows = [(k, w, c, w / gem_wall, c / gem_cpu) for k, (w, c) in best.items()]
-    print(f"\n{'environment':<62} {'steps/s wall':>13} {'× GEM':>8} {'steps/s CPU':>13} {'× GEM':>8}")
+    print(f"\n{'environment':<72} {'steps/s wall':>13} {'× GEM':>8} {'steps/s CPU':>13} {'× GEM':>8}")
     for k, w, c, rw, rc in rows:
-        print(f"{k:<62} {w:>13,.0f} {rw:>8.1f} {c:>13,.0f} {rc:>8.1f}")
+        print(f"{k:<72} {w:>13,.0f} {rw:>8.1f} {c:>13,.0f} {rc:>8.1f}")
     machine = {
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "python": platform.python_version(),

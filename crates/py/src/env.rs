@@ -25,10 +25,19 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::scenario::Scenario;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// I_max when the scenario has no current limit: 3× the rated current of the paper's
 /// motor (2.5 N·m / 0.6732 N·m/A = 3.71 A), as in the fig3-drive scenario.
 const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
+
+/// With `threads = None`, a vector step runs on rayon's pool only when every thread gets at
+/// least this many plants. Handing a chunk to a pool thread and waiting for it costs a
+/// wake-up (a few µs on an idle machine, tens of µs when the cores are oversubscribed),
+/// against ≈ 0.25–0.45 µs per drive-mode plant step: 128 plants (≈ 30–55 µs) per thread
+/// pay on an idle machine; measured at load average 16–18 on 2 cores (README), 2 threads
+/// gave 0.56× the serial wall-clock rate at N = 64 and 0.92–1.03× at N = 256–1024.
+const PARALLEL_MIN_ENVS_PER_THREAD: usize = 128;
 
 /// The constants of an environment.
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +69,8 @@ pub struct PositionCore {
     controller: Option<ControllerConfig>,
     p: Params,
     plants: Vec<Plant>,
+    /// Threads of a vector step: 0 = automatic ([`PositionCore::threads_for`]).
+    threads: usize,
 }
 
 impl PositionCore {
@@ -136,16 +147,120 @@ impl PositionCore {
         let en = e / p.theta_scale;
         (-(en * en) - p.effort_weight * a * a, false, truncated)
     }
+    /// The threads a vector step of `n` plants uses: the constructor's `threads`, else
+    /// all of rayon's pool when the plants per thread pay for handing work to it
+    /// ([`PARALLEL_MIN_ENVS_PER_THREAD`]), else 1. Never more threads than plants.
+    fn threads_for(&self, n: usize) -> usize {
+        let t = match self.threads {
+            0 => {
+                let pool = rayon::current_num_threads();
+                if n >= PARALLEL_MIN_ENVS_PER_THREAD * pool {
+                    pool
+                } else {
+                    1
+                }
+            }
+            t => t,
+        };
+        t.clamp(1, n.max(1))
+    }
+}
+
+/// The caller's buffers of a vector step (or a chunk of them): actions (N,), observations
+/// (N·d), rewards, terminated, truncated (N,).
+struct Buffers<'a> {
+    a: &'a [f32],
+    obs: &'a mut [f32],
+    rewards: &'a mut [f64],
+    term: &'a mut [bool],
+    trunc: &'a mut [bool],
+}
+
+impl<'a> Buffers<'a> {
+    /// No plant's buffers.
+    fn empty() -> Self {
+        Buffers { a: &[], obs: &mut [], rewards: &mut [], term: &mut [], trunc: &mut [] }
+    }
+
+    /// The first `k` plants' buffers and the rest's.
+    fn split_at(self, k: usize, d: usize) -> (Buffers<'a>, Buffers<'a>) {
+        let (a0, a1) = self.a.split_at(k);
+        let (o0, o1) = self.obs.split_at_mut(k * d);
+        let (r0, r1) = self.rewards.split_at_mut(k);
+        let (te0, te1) = self.term.split_at_mut(k);
+        let (tr0, tr1) = self.trunc.split_at_mut(k);
+        (
+            Buffers { a: a0, obs: o0, rewards: r0, term: te0, trunc: tr0 },
+            Buffers { a: a1, obs: o1, rewards: r1, term: te1, trunc: tr1 },
+        )
+    }
+}
+
+/// One vector step of `plants` on `threads` threads: the plants are cut into `threads`
+/// contiguous chunks (sizes differing by at most one); the calling thread steps the first
+/// with [`step_chunk`] while rayon's pool steps the others (`rayon::in_place_scope`, one
+/// job each). Each plant's step reads and writes only its own state and buffer slots, so
+/// the result does not depend on the split (tested bit for bit against `threads = 1`).
+/// Returns whether some plant's episode had already ended (it is to be reset).
+fn step_split(p: &Params, d: usize, threads: usize, plants: &mut [Plant], b: Buffers<'_>) -> bool {
+    let n = plants.len();
+    if threads <= 1 || n <= 1 {
+        return step_chunk(p, d, plants, b);
+    }
+    // Chunk j holds plants [n·j/t, n·(j+1)/t); the calling thread steps chunk 0.
+    let first = n / threads;
+    let (mine, mut rest) = plants.split_at_mut(first);
+    let (my_b, mut rest_b) = b.split_at(first, d);
+    let any_done = AtomicBool::new(false);
+    rayon::in_place_scope(|s| {
+        let mut start = first;
+        for j in 1..threads {
+            let len = n * (j + 1) / threads - start;
+            let (chunk, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            let (chunk_b, tail_b) =
+                std::mem::replace(&mut rest_b, Buffers::empty()).split_at(len, d);
+            (rest, rest_b) = (tail, tail_b);
+            let any_done = &any_done;
+            s.spawn(move |_| {
+                if step_chunk(p, d, chunk, chunk_b) {
+                    any_done.store(true, Ordering::Relaxed);
+                }
+            });
+            start += len;
+        }
+        if step_chunk(p, d, mine, my_b) {
+            any_done.store(true, Ordering::Relaxed);
+        }
+    });
+    any_done.into_inner()
+}
+
+/// Steps every plant of a chunk whose episode runs, writing its observation, reward and
+/// flags; a plant whose episode ended at the previous step gets reward 0 and both flags
+/// false (it is reset by the caller). Returns whether there was such a plant.
+fn step_chunk(p: &Params, d: usize, plants: &mut [Plant], b: Buffers<'_>) -> bool {
+    let mut any_done = false;
+    for (i, plant) in plants.iter_mut().enumerate() {
+        if plant.done {
+            any_done = true;
+            (b.rewards[i], b.term[i], b.trunc[i]) = (0.0, false, false);
+            continue;
+        }
+        (b.rewards[i], b.term[i], b.trunc[i]) = PositionCore::advance(p, plant, f64::from(b.a[i]));
+        PositionCore::observe(p, plant, &mut b.obs[i * d..(i + 1) * d]);
+    }
+    any_done
 }
 
 #[pymethods]
 impl PositionCore {
     /// PositionCore(scenario, num_envs, controller=None, current_limit=None,
-    /// theta_scale=2π, omega_scale=100, effort_weight=0.01, termination_penalty=100)
+    /// theta_scale=2π, omega_scale=100, effort_weight=0.01, termination_penalty=100,
+    /// threads=None): `threads` of a vector step (None: automatic, 1: serial).
     #[new]
     #[pyo3(signature = (scenario, num_envs, controller = None, current_limit = None,
         theta_scale = std::f64::consts::TAU, omega_scale = 100.0, effort_weight = 0.01,
-        termination_penalty = 100.0))]
+        termination_penalty = 100.0, threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scenario: &Scenario,
@@ -156,6 +271,7 @@ impl PositionCore {
         omega_scale: f64,
         effort_weight: f64,
         termination_penalty: f64,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
         let config = scenario.loaded.config().clone();
         let positive = |name: &str, v: f64| {
@@ -167,6 +283,9 @@ impl PositionCore {
         };
         if num_envs == 0 {
             return Err(PyValueError::new_err("`num_envs` must be >= 1"));
+        }
+        if threads == Some(0) {
+            return Err(PyValueError::new_err("`threads` must be >= 1 (or None: automatic)"));
         }
         let (drive, limit) = match &config.current {
             CurrentMode::Ideal(c) => (false, c.limit),
@@ -192,7 +311,13 @@ impl PositionCore {
             drive,
             n_ticks: config.n_ticks(),
         };
-        let mut core = PositionCore { config, controller: ctl, p, plants: Vec::new() };
+        let mut core = PositionCore {
+            config,
+            controller: ctl,
+            p,
+            plants: Vec::new(),
+            threads: threads.unwrap_or(0),
+        };
         let seed = core.config.noise.seed;
         core.plants = (0..num_envs).map(|_| core.plant(seed)).collect::<PyResult<_>>()?;
         Ok(core)
@@ -208,6 +333,12 @@ impl PositionCore {
     #[getter]
     fn num_envs(&self) -> usize {
         self.plants.len()
+    }
+
+    /// Threads a vector step uses (see the constructor's `threads`).
+    #[getter]
+    fn threads(&self) -> usize {
+        self.threads_for(self.plants.len())
     }
 
     /// Sample period of one step, s.
@@ -325,18 +456,11 @@ impl PositionCore {
                 )));
             }
         }
+        let threads = self.threads_for(n);
         py.detach(|| {
             let p = self.p;
-            let mut any_done = false;
-            for (i, plant) in self.plants.iter_mut().enumerate() {
-                if plant.done {
-                    any_done = true;
-                    (rewards[i], term[i], trunc[i]) = (0.0, false, false);
-                    continue;
-                }
-                (rewards[i], term[i], trunc[i]) = Self::advance(&p, plant, f64::from(a[i]));
-                Self::observe(&p, plant, &mut obs[i * d..(i + 1) * d]);
-            }
+            let bufs = Buffers { a, obs: &mut *obs, rewards, term, trunc };
+            let any_done = step_split(&p, d, threads, &mut self.plants, bufs);
             if any_done {
                 for i in 0..n {
                     if self.plants[i].done {

@@ -99,9 +99,13 @@ def test_divergence_terminates_with_the_penalty_and_a_reason():
         env.step(np.ones(1, np.float32))
 
 
-def test_vector_env_equals_single_envs_including_autoreset():
+@pytest.mark.parametrize("threads", [None, 1, 2, 3])
+def test_vector_env_equals_single_envs_including_autoreset(threads):
+    """Serial (1), automatic (None: serial for 5 plants) and parallel steps (2, 3 threads:
+    chunks of 2/3 and 1/2/2 plants) all equal 5 independent single environments."""
     n, sets = 5, {"timing.duration": 0.005}  # 50 steps per episode
-    vec = PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive")
+    vec = PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive", threads=threads)
+    assert vec.threads == (threads or 1)
     singles = [PositionEnv("fig3-drive", set=sets, controller="adaptive") for _ in range(n)]
     rng = np.random.default_rng(1)
     obs, _ = vec.reset(seed=10)
@@ -121,6 +125,30 @@ def test_vector_env_equals_single_envs_including_autoreset():
             assert (rew[i], term[i], trunc[i]) == (r, te, tt)
         done = term | trunc
     assert vec.observation_space.shape == (n, 7)
+
+
+def test_parallel_vector_step_is_bit_identical_to_the_serial_one():
+    """The same rollout stepped by 1, 2 and 4 threads: every observation, reward and flag
+    equal bit for bit, through terminations (large actions without a controller trip the
+    supervisor or diverge) and autoresets; 130 plants cut into chunks of 65 or 32-33."""
+    n, sets = 130, {"timing.duration": 0.003}  # 30 steps per episode
+    envs = [PositionVectorEnv(n, "fig3-drive", set=sets, copy=True, threads=t) for t in (1, 2, 4, None)]
+    assert [e.threads for e in envs[:3]] == [1, 2, 4]
+    first = [e.reset(seed=3)[0] for e in envs]
+    for o in first[1:]:
+        assert o.tobytes() == first[0].tobytes()
+    rng = np.random.default_rng(5)
+    ended = 0
+    for _ in range(70):
+        a = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+        out = [e.step(a)[:4] for e in envs]
+        for o in out[1:]:
+            for x, y in zip(o, out[0]):
+                assert x.tobytes() == y.tobytes()
+        ended += int(out[0][2].sum() + out[0][3].sum())
+    assert ended >= n  # every copy ended an episode at least once (autoresets exercised)
+    with pytest.raises(ValueError, match="`threads` must be >= 1"):
+        PositionVectorEnv(2, "fig3", threads=0)
 
 
 def test_vector_env_without_copies_returns_its_buffers_with_the_same_values():

@@ -57,7 +57,7 @@ def _scenario(scenario: ScenarioLike, set: Optional[Dict[str, Any]]) -> "_native
 
 
 def _core(scenario, set, num_envs, controller, current_limit, theta_scale, omega_scale,
-          effort_weight, termination_penalty):
+          effort_weight, termination_penalty, threads=None):
     return _native.PositionCore(
         _scenario(scenario, set),
         num_envs,
@@ -67,6 +67,7 @@ def _core(scenario, set, num_envs, controller, current_limit, theta_scale, omega
         omega_scale=omega_scale,
         effort_weight=effort_weight,
         termination_penalty=termination_penalty,
+        threads=threads,
     )
 
 
@@ -139,7 +140,12 @@ class PositionVectorEnv(VectorEnv):
     The step writes into buffers the environment owns (no allocation in Rust). With
     ``copy=True`` (the default, as in Gymnasium's ``SyncVectorEnv``) ``step`` returns copies
     of them; with ``copy=False`` it returns the buffers themselves, which the next ``step``
-    or ``reset`` overwrites (faster; copy what you keep)."""
+    or ``reset`` overwrites (faster; copy what you keep).
+
+    ``threads``: how many threads a step uses (the plants are cut into that many contiguous
+    chunks; the calling thread steps one, rayon's pool the others, with the GIL released).
+    ``None`` (default): all of the pool's threads when each gets at least 128 plants, else
+    1; ``1``: serial. The results do not depend on it (bit for bit, tested)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -155,9 +161,10 @@ class PositionVectorEnv(VectorEnv):
         effort_weight: float = 0.01,
         termination_penalty: float = 100.0,
         copy: bool = True,
+        threads: Optional[int] = None,
     ):
         self._core = _core(scenario, set, num_envs, controller, current_limit, theta_scale, omega_scale,
-                           effort_weight, termination_penalty)
+                           effort_weight, termination_penalty, threads)
         self.num_envs = num_envs
         self._copy = bool(copy)
         self._obs = np.zeros((num_envs, self._core.obs_dim), dtype=np.float32)
@@ -169,6 +176,11 @@ class PositionVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(self._core.obs_dim,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(num_envs, 1), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(num_envs, self._core.obs_dim), dtype=np.float32)
+
+    @property
+    def threads(self) -> int:
+        """Threads a step uses (the ``threads`` argument; None: automatic)."""
+        return self._core.threads
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
