@@ -35,8 +35,9 @@ const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
 /// least this many plants. Handing a chunk to a pool thread and waiting for it costs a
 /// wake-up (a few µs on an idle machine, tens of µs when the cores are oversubscribed),
 /// against ≈ 0.25–0.45 µs per drive-mode plant step: 128 plants (≈ 30–55 µs) per thread
-/// pay on an idle machine; measured at load average 16–18 on 2 cores (README), 2 threads
-/// gave 0.56× the serial wall-clock rate at N = 64 and 0.92–1.03× at N = 256–1024.
+/// pay on an idle machine. Measured at load average 15–18 on 2 cores (README, "Speed
+/// against gym-electric-motor"), 2 threads gave 0.56–1.06× the serial wall-clock rate at
+/// N = 64, 0.60–1.05× at N = 256 and 0.92–2.78× at N = 1024.
 const PARALLEL_MIN_ENVS_PER_THREAD: usize = 128;
 
 /// The constants of an environment.
@@ -147,6 +148,7 @@ impl PositionCore {
         let en = e / p.theta_scale;
         (-(en * en) - p.effort_weight * a * a, false, truncated)
     }
+
     /// The threads a vector step of `n` plants uses: the constructor's `threads`, else
     /// all of rayon's pool when the plants per thread pay for handing work to it
     /// ([`PARALLEL_MIN_ENVS_PER_THREAD`]), else 1. Never more threads than plants.
