@@ -37,7 +37,8 @@ const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
 /// against ≈ 0.25–0.45 µs per drive-mode plant step: 128 plants (≈ 30–55 µs) per thread
 /// pay on an idle machine. Measured at load average 15–18 on 2 cores (README, "Speed
 /// against gym-electric-motor"), 2 threads gave 0.56–1.06× the serial wall-clock rate at
-/// N = 64, 0.60–1.05× at N = 256 and 0.92–2.78× at N = 1024.
+/// N = 64, 0.60–1.05× at N = 256 and 0.92–2.78× at N = 1024; at load 2.4, 1.10×, 1.41× and
+/// 1.79× (and the N = 64 benchmark lost with 2 threads at every load measured).
 const PARALLEL_MIN_ENVS_PER_THREAD: usize = 128;
 
 /// The constants of an environment.
