@@ -340,13 +340,17 @@ pub fn register_font() -> Result<(), OutputError> {
 
 /// Encodes an 8-bit RGB buffer of `width` × `height` pixels (row-major, as plotters'
 /// `BitMapBackend::with_buffer` fills it) as a PNG file.
+///
+/// zlib level 1, not the encoder's default level 6: on the figures `pmsm paper` writes it
+/// encodes 5–6× faster for files 1.55–1.6× larger (≈ 240–400 KB; measured by
+/// `examples/png_speed.rs`, see the README), and PNG encoding was 8 % of `pmsm paper`'s CPU.
 pub fn png_from_rgb(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, OutputError> {
     let mut out = Vec::with_capacity(rgb.len() / 8);
     {
         let mut enc = png::Encoder::new(&mut out, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Balanced);
+        enc.set_deflate_compression(png::DeflateCompression::Level(1));
         let mut writer = enc.write_header()?;
         writer.write_image_data(rgb)?;
         writer.finish()?;
