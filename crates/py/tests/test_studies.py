@@ -13,6 +13,17 @@ import pytest
 import pmsm_servo as ps
 
 
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt during the test, however the process was started: a
+    process started in the background by a non-interactive shell (`cmd &`, e.g. a CI script
+    run with nohup) inherits SIGINT ignored, Python then keeps it ignored, and the Ctrl-C
+    tests below, which send SIGINT to themselves, would run their hours-long work to the end."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def test_sweep_equals_the_cli_runs_csv(pmsm, tmp_path):
     out = tmp_path / "cli"
     p = pmsm("sweep", "fig3-robust", "--runs", 3, "--seed", 5, "--jobs", 2, "--no-plots", "--out", out)
@@ -52,7 +63,7 @@ def test_sweep_spec_error_names_the_key_path(tmp_path):
     assert info.value.line is not None
 
 
-def test_ctrl_c_stops_a_sweep_cleanly(tmp_path):
+def test_ctrl_c_stops_a_sweep_cleanly(tmp_path, sigint_raises):
     out = tmp_path / "long"
     # SIGINT to this process while the sweep runs in Rust (the main thread waits in Rust).
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
@@ -67,7 +78,7 @@ def test_ctrl_c_stops_a_sweep_cleanly(tmp_path):
     assert ps.sweep("fig3-robust", runs=1, seed=1).rows == 4
 
 
-def test_ctrl_c_stops_a_tune_cleanly(tmp_path):
+def test_ctrl_c_stops_a_tune_cleanly(tmp_path, sigint_raises):
     out = tmp_path / "long"
     # A budget of hours (10^6 evaluations of a 4 s drive run); SIGINT to this process while
     # the tuning runs in Rust.
