@@ -1,10 +1,12 @@
 //! `pmsm_sweep::merge` on an arbitrary runs.csv: a real one-shard sweep directory is made
-//! once (fig3-robust, 2 runs), then for each input its runs.csv is replaced by the input
-//! and merged into a fresh directory. A corrupt file must be an error, never a panic.
+//! once (fig3-robust, 2 runs, shard 1/1), then for each input its runs.csv is replaced by the
+//! input and merged into a fresh directory. A corrupt file must be an error, never a panic.
+//! (It must be a shard: merge refuses the output of a whole sweep before reading its rows,
+//! which left this target exercising only that refusal until session 5.)
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use pmsm_sweep::{ProgressMode, SweepOptions};
+use pmsm_sweep::{ProgressMode, Shard, SweepOptions};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -18,6 +20,7 @@ fn shard() -> &'static PathBuf {
         let opts = SweepOptions {
             runs: Some(2),
             jobs: Some(1),
+            shard: Some(Shard { index: 1, count: 1 }),
             no_plots: true,
             progress: ProgressMode::Off,
             ..SweepOptions::default()
