@@ -14,13 +14,17 @@ import pmsm_servo as ps
 
 
 @pytest.fixture
-def sigint_raises():
-    """SIGINT raises KeyboardInterrupt during the test, however the process was started: a
-    process started in the background by a non-interactive shell (`cmd &`, e.g. a CI script
-    run with nohup) inherits SIGINT ignored, Python then keeps it ignored, and the Ctrl-C
-    tests below, which send SIGINT to themselves, would run their hours-long work to the end."""
+def ctrl_c_soon():
+    """SIGINT to this process 0.5 s into the test, while the work runs in Rust (the main
+    thread waits there), raising KeyboardInterrupt however the process was started: a process
+    started in the background by a non-interactive shell (`cmd &`, e.g. a CI script run with
+    nohup) inherits SIGINT ignored and Python keeps it ignored, so the handler is installed
+    for the test's duration (without it the hours-long work below would run to its end)."""
     old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
     yield
+    timer.cancel()
     signal.signal(signal.SIGINT, old)
 
 
@@ -63,32 +67,20 @@ def test_sweep_spec_error_names_the_key_path(tmp_path):
     assert info.value.line is not None
 
 
-def test_ctrl_c_stops_a_sweep_cleanly(tmp_path, sigint_raises):
+def test_ctrl_c_stops_a_sweep_cleanly(tmp_path, ctrl_c_soon):
     out = tmp_path / "long"
-    # SIGINT to this process while the sweep runs in Rust (the main thread waits in Rust).
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            ps.sweep("fig3-robust", runs=100000, seed=1, jobs=2, out=out)
-    finally:
-        timer.cancel()
+    with pytest.raises(KeyboardInterrupt):
+        ps.sweep("fig3-robust", runs=100000, seed=1, jobs=2, out=out)
     assert not (out / "runs.csv").exists(), "an interrupted sweep writes no runs.csv"
     # The interpreter is usable afterwards and the next sweep runs normally.
     assert ps.sweep("fig3-robust", runs=1, seed=1).rows == 4
 
 
-def test_ctrl_c_stops_a_tune_cleanly(tmp_path, sigint_raises):
+def test_ctrl_c_stops_a_tune_cleanly(tmp_path, ctrl_c_soon):
     out = tmp_path / "long"
-    # A budget of hours (10^6 evaluations of a 4 s drive run); SIGINT to this process while
-    # the tuning runs in Rust.
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            ps.tune("fig3-drive-adaptive", max_evals=1_000_000, seed=1, jobs=2, out=out)
-    finally:
-        timer.cancel()
+    # A budget of hours: 10^6 evaluations of a 4 s drive run.
+    with pytest.raises(KeyboardInterrupt):
+        ps.tune("fig3-drive-adaptive", max_evals=1_000_000, seed=1, jobs=2, out=out)
     assert not out.exists(), "an interrupted tuning writes nothing"
     # The interpreter is usable afterwards and the next tuning runs normally.
     assert len(ps.tune("fig3-drive-adaptive", max_evals=4, seed=1).history["eval"]) == 4
