@@ -157,13 +157,7 @@ where
                 });
         }
         if panel.series.len() > 1 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(200, 200, 200))
-                .label_font((FAMILY, 12))
-                .draw()
+            pmsm_output::draw_legend(&mut chart, SeriesLabelPosition::LowerRight)
                 .map_err(draw_err)?;
         }
     }
@@ -296,14 +290,7 @@ where
             PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
         });
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(200, 200, 200))
-        .label_font((FAMILY, 12))
-        .draw()
-        .map_err(draw_err)?;
+    pmsm_output::draw_legend(chart, SeriesLabelPosition::LowerLeft).map_err(draw_err)?;
     Ok(())
 }
 

@@ -253,6 +253,28 @@ fn parent_of(path: &Path) -> &Path {
 }
 
 #[cfg(feature = "plot")]
+/// Draws the series legend of `chart` at `position` in the plots' common style: a white box
+/// (85 % opaque) with a light grey border, labels in the plot font at 12 px.
+pub fn draw_legend<'a, DB, CT>(
+    chart: &mut plotters::chart::ChartContext<'a, DB, CT>,
+    position: plotters::chart::SeriesLabelPosition,
+) -> Result<(), OutputError>
+where
+    DB: plotters::prelude::DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    use plotters::style::{Color, RGBColor, WHITE};
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font((FONT_FAMILY, 12))
+        .draw()
+        .map_err(OutputError::draw)
+}
+
+#[cfg(feature = "plot")]
 /// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), in the order the plots use
 /// it: blue, vermillion, bluish green, reddish purple, orange, sky blue, black.
 pub const PALETTE: [plotters::style::RGBColor; 7] = {

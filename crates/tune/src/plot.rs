@@ -100,13 +100,7 @@ where
                             PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                         });
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(RGBColor(200, 200, 200))
-                    .label_font((FAMILY, 12))
-                    .draw()
+                pmsm_output::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
                     .map_err(err)?;
             }};
         }
