@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use pmsm_scenario::Kind;
-use pmsm_web::Engine;
+use pmsm_web::{Engine, Source};
 
 /// A benchmark: its label, the fixed overrides, the edited key and its values.
 type Bench<'a> = (&'a str, &'a [&'a str], &'a str, &'a dyn Fn(usize) -> String);
@@ -28,13 +28,25 @@ fn main() {
     for (label, fixed, key, value) in benches {
         let mut engine = Engine::new();
         let base: Vec<String> = fixed.iter().map(|s| s.to_string()).collect();
-        let _ = engine.simulate("scenarios/fig3.toml", fig3, &base, 3, buckets, &[], &[]);
+        let _ = engine.simulate(
+            Source { name: "scenarios/fig3.toml", text: fig3, sets: &base },
+            3,
+            buckets,
+            &[],
+            &[],
+        );
         let mut ms: Vec<f64> = (0..40)
             .map(|i| {
                 let mut sets = base.clone();
                 sets.push(format!("{key}={}", value(i)));
                 let t = Instant::now();
-                let a = engine.simulate("scenarios/fig3.toml", fig3, &sets, 3, buckets, &[], &[]);
+                let a = engine.simulate(
+                    Source { name: "scenarios/fig3.toml", text: fig3, sets: &sets },
+                    3,
+                    buckets,
+                    &[],
+                    &[],
+                );
                 let dt = t.elapsed().as_secs_f64() * 1e3;
                 let j: serde_json::Value = serde_json::from_str(&a.json).expect("JSON");
                 assert_eq!(j["ok"], true, "{j}");

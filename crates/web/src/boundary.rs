@@ -18,7 +18,7 @@ use std::sync::{Mutex, Once};
 
 use serde::Deserialize;
 
-use crate::{describe, error, export_toml, scenarios, Answer, Engine, Import};
+use crate::{describe, error, export_toml, scenarios, Answer, Engine, Import, Source};
 use pmsm_scenario::LocatedError;
 
 /// One request from the page.
@@ -58,15 +58,14 @@ pub fn handle(engine: &mut Engine, request: &[u8], numbers: &[f64]) -> Answer {
         }
     };
     let text = Answer::text;
+    let src = Source { name: &r.name, text: &r.text, sets: &r.sets };
     match r.function.as_str() {
         "scenarios" => text(scenarios()),
-        "describe" => text(describe(&r.name, &r.text, &r.sets)),
-        "simulate" => {
-            engine.simulate(&r.name, &r.text, &r.sets, r.controller, r.buckets, &r.imports, numbers)
-        }
-        "plot" => engine.plot(&r.name, &r.text, &r.sets, r.controller, r.buckets),
-        "run" => engine.run_one(&r.name, &r.text, &r.sets, r.controller, &r.held),
-        "export_toml" => text(export_toml(&r.name, &r.text, &r.sets)),
+        "describe" => text(describe(src)),
+        "simulate" => engine.simulate(src, r.controller, r.buckets, &r.imports, numbers),
+        "plot" => engine.plot(src, r.controller, r.buckets),
+        "run" => engine.run_one(src, r.controller, &r.held),
+        "export_toml" => text(export_toml(src)),
         "panic" => panic!("the page asked for a panic (the check of the panic path)"),
         other => text(error(&LocatedError::argument(format!("no function `{other}`")))),
     }

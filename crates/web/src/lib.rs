@@ -37,6 +37,26 @@ use pmsm_sim::{ControllerRun, CurrentMode, Friction, Metrics, ScenarioRun, SimCo
 use serde::Serialize;
 use serde_json::{json, Value};
 
+/// A scenario as the page holds it: the file's name (in messages), its TOML text and the
+/// `--set KEY.PATH=VALUE` overrides the page's edits make. Every function of the page takes
+/// one and loads it exactly as `pmsm run FILE --set …` does.
+#[derive(Clone, Copy, Debug)]
+pub struct Source<'a> {
+    /// The file name errors are reported against.
+    pub name: &'a str,
+    /// The scenario file's text.
+    pub text: &'a str,
+    /// The overrides, applied in order after the file.
+    pub sets: &'a [String],
+}
+
+impl Source<'_> {
+    /// [`pmsm_scenario::load()`] on this source.
+    fn load(&self) -> Result<Loaded, LocatedError> {
+        load(self.name, self.text, self.sets)
+    }
+}
+
 /// The built-in scenarios: `[{name, file, description, text}]`.
 pub fn scenarios() -> String {
     let list: Vec<Value> = builtins(Kind::Scenario)
@@ -96,12 +116,12 @@ fn fields_of<T: Serialize>(path: &str, value: &T, skip: &[&str]) -> Vec<Field> {
     out
 }
 
-/// What the page can edit in `text` with `sets`: the controllers (name, kind, numeric
+/// What the page can edit in `src`: the controllers (name, kind, numeric
 /// fields with their key paths and values, defaults included), the controllers the figure's
 /// claims compare (`companions`, indices: simulated beside the selected one), the plant and reference
 /// fields, whether friction is on, the drive mode and the current limit.
-pub fn describe(name: &str, text: &str, sets: &[String]) -> String {
-    let loaded = match load(name, text, sets) {
+pub fn describe(src: Source) -> String {
+    let loaded = match src.load() {
         Ok(l) => l,
         Err(e) => return error(&e),
     };
@@ -425,16 +445,16 @@ impl Engine {
         Engine::default()
     }
 
-    /// `text` with `sets`, loaded and validated as `pmsm run` does (and within the page's
-    /// limits); kept for the next call with the same arguments.
-    fn load(&mut self, name: &str, text: &str, sets: &[String]) -> Result<&Loaded, LocatedError> {
-        let same = |l: &LoadedFor| l.name == name && l.text == text && l.sets == sets;
+    /// `src`, loaded and validated as `pmsm run` does (and within the page's limits); kept
+    /// for the next call with the same source.
+    fn load(&mut self, src: Source) -> Result<&Loaded, LocatedError> {
+        let same = |l: &LoadedFor| l.name == src.name && l.text == src.text && l.sets == src.sets;
         if !self.loaded.as_ref().is_some_and(same) {
             self.loaded = None;
-            let loaded = load(name, text, sets)?;
+            let loaded = src.load()?;
             check_page_size(&loaded)?;
-            self.loaded =
-                Some(LoadedFor { name: name.into(), text: text.into(), sets: sets.into(), loaded });
+            let (name, text, sets) = (src.name.into(), src.text.into(), src.sets.into());
+            self.loaded = Some(LoadedFor { name, text, sets, loaded });
         }
         match &self.loaded {
             Some(l) => Ok(&l.loaded),
@@ -455,19 +475,12 @@ impl Engine {
         ids
     }
 
-    /// Runs controller `i` of `text` with `sets` (or finds it cached) and keeps it: `{"ok",
+    /// Runs controller `i` of `src` (or finds it cached) and keeps it: `{"ok",
     /// "id"}` (a hash of the configuration the run depends on), with the [`pack`]ed trace as the answer's columns
     /// unless `held` (the ids another engine holds) has it. The page's workers run one
     /// controller each this way; [`Engine::simulate`] with the runs as imports then answers.
-    pub fn run_one(
-        &mut self,
-        name: &str,
-        text: &str,
-        sets: &[String],
-        i: usize,
-        held: &[String],
-    ) -> Answer {
-        let key = self.load(name, text, sets).and_then(|l| {
+    pub fn run_one(&mut self, src: Source, i: usize, held: &[String]) -> Answer {
+        let key = self.load(src).and_then(|l| {
             check_controller(l.config(), i)?;
             Ok(run_key(l.config(), i))
         });
@@ -521,55 +534,40 @@ impl Engine {
         }
     }
 
-    /// Runs controller `controller` of `text` with `sets` (exactly `pmsm run`'s loading and
+    /// Runs controller `controller` of `src` (exactly `pmsm run`'s loading and
     /// validation): its [`Metrics`] (as in `metrics.json`), the metrics table, θ, θ_d, i_q*,
     /// i_q (drive mode), s and Ê decimated to at most `2·buckets` points each, and, for a
     /// paper figure, the verdicts of the claims it tests on the runs of its controllers.
     /// `imports` are runs other instances made ([`Engine::run_one`], packed in `numbers`);
     /// what is neither imported nor cached is simulated here.
-    #[allow(clippy::too_many_arguments)]
     pub fn simulate(
         &mut self,
-        name: &str,
-        text: &str,
-        sets: &[String],
+        src: Source,
         controller: usize,
         buckets: usize,
         imports: &[Import],
         numbers: &[f64],
     ) -> Answer {
-        self.respond(name, text, sets, controller, buckets, imports, numbers, true)
+        self.respond(src, controller, buckets, imports, numbers, true)
     }
 
     /// [`Engine::simulate`] without the verdicts (`"verdicts": null`): only the selected
     /// controller is run, so the page can draw it before the figure's other controllers,
     /// which the verdicts need, are in (the page then asks [`Engine::simulate`] for them).
-    pub fn plot(
-        &mut self,
-        name: &str,
-        text: &str,
-        sets: &[String],
-        controller: usize,
-        buckets: usize,
-    ) -> Answer {
-        self.respond(name, text, sets, controller, buckets, &[], &[], false)
+    pub fn plot(&mut self, src: Source, controller: usize, buckets: usize) -> Answer {
+        self.respond(src, controller, buckets, &[], &[], false)
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn respond(
         &mut self,
-        name: &str,
-        text: &str,
-        sets: &[String],
+        src: Source,
         controller: usize,
         buckets: usize,
         imports: &[Import],
         numbers: &[f64],
         with_verdicts: bool,
     ) -> Answer {
-        if let Err(e) =
-            self.load(name, text, sets).and_then(|l| check_controller(l.config(), controller))
-        {
+        if let Err(e) = self.load(src).and_then(|l| check_controller(l.config(), controller)) {
             return Answer::error(&e);
         }
         self.import(imports, numbers);
@@ -743,10 +741,10 @@ fn answer(
 
 /// The scenario `text` with `sets` written into it (comments and layout kept), after
 /// checking that it loads: the TOML `pmsm run` accepts unchanged and runs as the page did.
-pub fn export_toml(name: &str, text: &str, sets: &[String]) -> String {
-    let result = load(name, text, sets).and_then(|_| {
-        let mut doc = Document::parse(name, text)?;
-        for s in sets {
+pub fn export_toml(src: Source) -> String {
+    let result = src.load().and_then(|_| {
+        let mut doc = Document::parse(src.name, src.text)?;
+        for s in src.sets {
             doc.apply_set(s)?;
         }
         Ok(doc.to_toml())
@@ -763,6 +761,11 @@ mod tests {
 
     fn fig3() -> &'static str {
         pmsm_scenario::builtin(Kind::Scenario, "fig3").unwrap().text
+    }
+
+    /// The built-in Fig. 3 scenario with `sets`.
+    fn fig3_with(sets: &[String]) -> Source<'_> {
+        Source { name: "fig3.toml", text: fig3(), sets }
     }
 
     fn parse(s: &str) -> Value {
@@ -785,7 +788,7 @@ mod tests {
 
     #[test]
     fn describe_lists_the_adaptive_gains_with_their_paths() {
-        let d = parse(&describe("fig3.toml", fig3(), &[]));
+        let d = parse(&describe(fig3_with(&[])));
         assert_eq!(d["ok"], true, "{d}");
         let adaptive = &d["controllers"][3];
         assert_eq!(adaptive["name"], "adaptive");
@@ -805,33 +808,38 @@ mod tests {
     fn an_override_changes_the_run_and_the_export_runs_the_same() {
         let mut e = Engine::new();
         let edited = sets(&["controllers[3].k=2.5", "timing.duration=0.6"]);
-        let a = e.simulate("fig3.toml", fig3(), &edited, 3, 400, &[], &[]);
-        let b = e.simulate("fig3.toml", fig3(), &sets(&["timing.duration=0.6"]), 3, 400, &[], &[]);
+        let a = e.simulate(fig3_with(&edited), 3, 400, &[], &[]);
+        let b = e.simulate(fig3_with(&sets(&["timing.duration=0.6"])), 3, 400, &[], &[]);
         let (ja, jb) = (parse(&a.json), parse(&b.json));
         assert_eq!(ja["ok"], true, "{ja}");
         assert_ne!(ja["metrics"]["iae"], jb["metrics"]["iae"]);
         let (t, y) = series(&a, "theta");
         assert!(t.len() <= 800 && t.len() == y.len() && t.len() > 100, "{}", t.len());
         assert!(t.windows(2).all(|w| w[0] <= w[1]), "time is ordered");
-        let x = parse(&export_toml("fig3.toml", fig3(), &edited));
+        let x = parse(&export_toml(fig3_with(&edited)));
         let text = x["toml"].as_str().unwrap();
         assert!(text.contains("# Paper Fig. 3"), "comments kept");
-        let c = Engine::new().simulate("exported.toml", text, &[], 3, 400, &[], &[]);
+        let c = Engine::new().simulate(
+            Source { name: "exported.toml", text, sets: &[] },
+            3,
+            400,
+            &[],
+            &[],
+        );
         assert_eq!(ja["metrics"], parse(&c.json)["metrics"]);
     }
 
     #[test]
     fn bad_input_gives_the_located_message() {
         let e = parse(
-            &Engine::new()
-                .simulate("fig3.toml", fig3(), &sets(&["motor.j=-1"]), 3, 400, &[], &[])
-                .json,
+            &Engine::new().simulate(fig3_with(&sets(&["motor.j=-1"])), 3, 400, &[], &[]).json,
         );
         assert_eq!(e["ok"], false);
         assert_eq!(e["error"]["path"], "motor.j");
         let want = load("fig3.toml", fig3(), &["motor.j=-1".into()]).unwrap_err().to_string();
         assert_eq!(e["error"]["display"], want.as_str());
-        let e = parse(&describe("bad.toml", "[motor]\nj = = 1\n", &[]));
+        let e =
+            parse(&describe(Source { name: "bad.toml", text: "[motor]\nj = = 1\n", sets: &[] }));
         assert_eq!(e["error"]["line"], 2, "{e}");
     }
 
@@ -845,25 +853,16 @@ mod tests {
             s
         };
         let mut e = Engine::new();
-        let _ = e.simulate("fig3.toml", fig3(), &short(&[]), 3, 200, &[], &[]);
+        let _ = e.simulate(fig3_with(&short(&[])), 3, 200, &[], &[]);
         // CVSC (index 2) is cached from the first call; only adaptive's K changes.
-        let a = e.simulate("fig3.toml", fig3(), &short(&["controllers[3].k=9"]), 2, 200, &[], &[]);
-        let fresh = Engine::new().simulate(
-            "fig3.toml",
-            fig3(),
-            &short(&["controllers[3].k=9"]),
-            2,
-            200,
-            &[],
-            &[],
-        );
+        let a = e.simulate(fig3_with(&short(&["controllers[3].k=9"])), 2, 200, &[], &[]);
+        let fresh =
+            Engine::new().simulate(fig3_with(&short(&["controllers[3].k=9"])), 2, 200, &[], &[]);
         assert_eq!(a.json, fresh.json);
         assert_eq!(a.columns, fresh.columns);
         // A plant edit re-runs every controller.
         let b = e.simulate(
-            "fig3.toml",
-            fig3(),
-            &short(&["controllers[3].k=9", "motor.b=1e-3"]),
+            fig3_with(&short(&["controllers[3].k=9", "motor.b=1e-3"])),
             2,
             200,
             &[],
@@ -878,8 +877,7 @@ mod tests {
     fn paper_figures_carry_their_claims() {
         let mut e = Engine::new();
         let short = sets(&["timing.duration=0.8"]);
-        let v = parse(&e.simulate("fig3.toml", fig3(), &short, 0, 100, &[], &[]).json)["verdicts"]
-            .clone();
+        let v = parse(&e.simulate(fig3_with(&short), 0, 100, &[], &[]).json)["verdicts"].clone();
         assert_eq!(v["figure"], "fig3");
         let numbers: Vec<u64> =
             v["claims"].as_array().unwrap().iter().map(|c| c["number"].as_u64().unwrap()).collect();
@@ -891,19 +889,32 @@ mod tests {
         assert!(v["claims"][3]["verdict"].as_str().unwrap().contains("pmsm paper"));
         let mut nf = short.clone();
         nf.push("friction={ kind = \"none\" }".into());
-        let v =
-            parse(&e.simulate("fig3.toml", fig3(), &nf, 3, 100, &[], &[]).json)["verdicts"].clone();
+        let v = parse(&e.simulate(fig3_with(&nf), 3, 100, &[], &[]).json)["verdicts"].clone();
         assert_eq!(v["figure"], "fig3-nofriction");
         let fig6 = pmsm_scenario::builtin(Kind::Scenario, "fig6").unwrap().text;
         let v = parse(
-            &e.simulate("fig6.toml", fig6, &sets(&["timing.duration=1.8"]), 0, 100, &[], &[]).json,
+            &e.simulate(
+                Source { name: "fig6.toml", text: fig6, sets: &sets(&["timing.duration=1.8"]) },
+                0,
+                100,
+                &[],
+                &[],
+            )
+            .json,
         )["verdicts"]
             .clone();
         assert_eq!(v["claims"][0]["number"], 5, "{v}");
         assert!(v["claims"][0]["holds"].is_boolean(), "{v}");
         let fig4 = pmsm_scenario::builtin(Kind::Scenario, "fig4").unwrap().text;
         let j = parse(
-            &e.simulate("fig4.toml", fig4, &sets(&["timing.duration=0.5"]), 0, 100, &[], &[]).json,
+            &e.simulate(
+                Source { name: "fig4.toml", text: fig4, sets: &sets(&["timing.duration=0.5"]) },
+                0,
+                100,
+                &[],
+                &[],
+            )
+            .json,
         );
         assert!(j["verdicts"].is_null(), "{j}");
     }
@@ -914,15 +925,15 @@ mod tests {
     #[test]
     fn runs_from_other_engines_give_the_serial_answer() {
         let s = sets(&["timing.duration=0.8", "motor.b=2e-4"]);
-        let d = parse(&describe("fig3.toml", fig3(), &s));
+        let d = parse(&describe(fig3_with(&s)));
         assert_eq!(d["companions"], json!([3, 1]), "adaptive and CVSC");
         assert_eq!(d["controllers"][1]["name"], "CVSC");
         let mut serial_engine = Engine::new();
-        let serial = serial_engine.simulate("fig3.toml", fig3(), &s, 3, 300, &[], &[]);
+        let serial = serial_engine.simulate(fig3_with(&s), 3, 300, &[], &[]);
         let (mut adaptive, mut cvsc) = (Engine::new(), Engine::new());
-        let own = adaptive.run_one("fig3.toml", fig3(), &s, 3, &[]);
+        let own = adaptive.run_one(fig3_with(&s), 3, &[]);
         assert!(own.columns.len() > 1000, "a run asked for without `held` is packed");
-        let other = cvsc.run_one("fig3.toml", fig3(), &s, 1, &[]);
+        let other = cvsc.run_one(fig3_with(&s), 1, &[]);
         let id = parse(&other.json)["id"].as_str().unwrap().to_string();
         assert_eq!(parse(&other.json)["fresh"], true);
         let trace = unpack(&other.columns).unwrap();
@@ -930,7 +941,7 @@ mod tests {
         // Paper mode: i_d, u_d, u_q and the fault bits are constant, sent once.
         assert!(other.columns.len() < 19 * trace.len(), "{} numbers", other.columns.len());
         let im = Import { controller: 1, id: id.clone(), at: 0, len: other.columns.len() };
-        let a = adaptive.simulate("fig3.toml", fig3(), &s, 3, 300, &[im], &other.columns);
+        let a = adaptive.simulate(fig3_with(&s), 3, 300, &[im], &other.columns);
         assert_eq!(a.json, serial.json);
         assert_eq!(a.columns, serial.columns);
         assert_eq!((adaptive.simulated, serial_engine.simulated), (1, 2), "CVSC was imported");
@@ -942,15 +953,15 @@ mod tests {
             .map(|x| x.as_str().unwrap().to_string())
             .collect();
         assert!(held.contains(&id), "{held:?}");
-        let again = cvsc.run_one("fig3.toml", fig3(), &s, 1, &held);
+        let again = cvsc.run_one(fig3_with(&s), 1, &held);
         assert_eq!(parse(&again.json)["fresh"], false);
         assert!(again.columns.is_empty());
         // A run from another configuration (its id differs) is not imported, so it is
         // simulated here: still the serial answer.
         let s2 = sets(&["timing.duration=0.8", "motor.b=3e-4"]);
         let im = Import { controller: 1, id, at: 0, len: other.columns.len() };
-        let b = Engine::new().simulate("fig3.toml", fig3(), &s2, 3, 300, &[im], &other.columns);
-        let serial2 = Engine::new().simulate("fig3.toml", fig3(), &s2, 3, 300, &[], &[]);
+        let b = Engine::new().simulate(fig3_with(&s2), 3, 300, &[im], &other.columns);
+        let serial2 = Engine::new().simulate(fig3_with(&s2), 3, 300, &[], &[]);
         assert_eq!(b.json, serial2.json);
         assert!(unpack(&other.columns[..10]).is_none() && unpack(&[]).is_none());
     }
@@ -961,9 +972,9 @@ mod tests {
     fn plot_is_the_answer_without_verdicts() {
         let s = sets(&["timing.duration=0.6"]);
         let mut e = Engine::new();
-        let p = parse(&e.plot("fig3.toml", fig3(), &s, 3, 200).json);
+        let p = parse(&e.plot(fig3_with(&s), 3, 200).json);
         assert_eq!(e.simulated, 1);
-        let full = parse(&Engine::new().simulate("fig3.toml", fig3(), &s, 3, 200, &[], &[]).json);
+        let full = parse(&Engine::new().simulate(fig3_with(&s), 3, 200, &[], &[]).json);
         assert!(p["verdicts"].is_null() && full["verdicts"]["figure"] == "fig3");
         assert_eq!((&p["metrics"], &p["table"]), (&full["metrics"], &full["table"]));
     }
