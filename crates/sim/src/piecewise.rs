@@ -28,7 +28,7 @@
 //! loop against an independent event-located adaptive (Dormand–Prince) integration.
 
 use crate::friction::StickSlip;
-use crate::plant::{rk4, PlantParams, Zoh};
+use crate::plant::{PlantParams, Zoh};
 
 /// The band edge in units of ω_s: beyond it the Stribeck term is below the rounding of S.
 const BAND: f64 = 6.0;
@@ -56,9 +56,31 @@ impl Held<'_> {
     /// ω̇ on the branch of direction σ (smoothly continued through ω = 0).
     #[inline(always)]
     fn accel(&self, sigma: f64, w: f64) -> f64 {
+        self.accel_stribeck(sigma, w).0
+    }
+
+    /// ω̇ on the branch σ and the Stribeck factor e^{−(ω/ω_s)²} it used.
+    #[inline(always)]
+    fn accel_stribeck(&self, sigma: f64, w: f64) -> (f64, f64) {
         let x = w / self.f.omega_s;
-        let s = self.f.fc + (self.f.fe - self.f.fc) * (-x * x).exp();
-        (self.f0 - sigma * s) * self.inv_j - self.beta * w
+        let e = (-x * x).exp();
+        let s = self.f.fc + (self.f.fe - self.f.fc) * e;
+        ((self.f0 - sigma * s) * self.inv_j - self.beta * w, e)
+    }
+
+    /// One classical RK4 step of length `h` of (θ̇, ω̇) = (ω, ω̇(ω)) on the branch σ from
+    /// `x`, given `a` = ω̇(x[1]) (the first stage, which the caller has already evaluated):
+    /// the same arithmetic as [`crate::plant::rk4`], with one `exp` fewer.
+    #[inline(always)]
+    fn rk4(&self, sigma: f64, x: &[f64; 2], a: f64, h: f64) -> [f64; 2] {
+        let k1 = [x[1], a];
+        let w2 = x[1] + 0.5 * h * k1[1];
+        let k2 = [w2, self.accel(sigma, w2)];
+        let w3 = x[1] + 0.5 * h * k2[1];
+        let k3 = [w3, self.accel(sigma, w3)];
+        let w4 = x[1] + h * k3[1];
+        let k4 = [w4, self.accel(sigma, w4)];
+        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
     }
 }
 
@@ -145,28 +167,31 @@ fn band(held: &Held, sigma: f64, x: &mut [f64; 2], left: f64) -> BandEnd {
     let stiff = held.beta
         + (f.fe - f.fc) * std::f64::consts::SQRT_2 * (-0.5f64).exp() / f.omega_s * held.inv_j;
     let h_cap = STIFF / stiff;
-    let rhs = |y: &[f64; 2]| [y[1], held.accel(sigma, y[1])];
     let mut t = 0.0;
     loop {
         let rest = left - t;
-        let a = held.accel(sigma, x[1]);
+        let (a, e) = held.accel_stribeck(sigma, x[1]);
         let base = (STEP * f.omega_s / a.abs()).min(h_cap);
-        let grow = |w: f64| {
-            let xs = w / f.omega_s;
-            (0.25 * xs * xs).exp()
-        };
+        // e^{x²/4} = (e^{−x²})^{−1/4}: the start's factor from the Stribeck term just used.
+        let grow0 = 1.0 / e.sqrt().sqrt();
         // The factor at the slower end of the step (an Euler estimate of its end speed; 0
         // if it would cross ω = 0): a step towards 0 must not take the step size of its start.
-        let h1 = base * grow(x[1]);
-        let w1 = x[1] + a * h1;
-        let slow = if sigma * w1 <= 0.0 { 0.0 } else { w1.abs().min(x[1].abs()) };
-        let h_step = base * grow(slow);
+        let w1 = x[1] + a * base * grow0;
+        let grow = if sigma * w1 <= 0.0 {
+            1.0
+        } else if x[1].abs() <= w1.abs() {
+            grow0
+        } else {
+            let xs = w1 / f.omega_s;
+            (0.25 * xs * xs).exp()
+        };
+        let h_step = base * grow;
         let last = h_step >= rest;
         let h = if last { rest } else { h_step };
-        let y = rk4(x, h, rhs);
+        let y = held.rk4(sigma, x, a, h);
         if sigma * y[1] < 0.0 || (y[1] == 0.0 && sigma * a < 0.0) {
-            let tau = to_zero(x, h, y[1], &rhs);
-            *x = rk4(x, tau, rhs);
+            let tau = to_zero(x, h, y[1], |tau| held.rk4(sigma, x, a, tau)[1]);
+            *x = held.rk4(sigma, x, a, tau);
             x[1] = 0.0;
             return BandEnd::Zero(t + tau);
         }
@@ -182,9 +207,10 @@ fn band(held: &Held, sigma: f64, x: &mut [f64; 2], left: f64) -> BandEnd {
 }
 
 /// The step length τ ∈ (0, h] after which one RK4 step from `x` ends on ω = 0, given that a
-/// step of `h` ends at `w_h` on the other side: secant (regula falsi, Illinois variant)
-/// iterations on τ, to a speed below 1e-12 of the step's speed change.
-fn to_zero(x: &[f64; 2], h: f64, w_h: f64, rhs: &impl Fn(&[f64; 2]) -> [f64; 2]) -> f64 {
+/// step of `h` ends at `w_h` on the other side (`speed(τ)`: the speed after a step of τ):
+/// secant (regula falsi, Illinois variant) iterations on τ, to a speed below 1e-12 of the
+/// step's speed change.
+fn to_zero(x: &[f64; 2], h: f64, w_h: f64, speed: impl Fn(f64) -> f64) -> f64 {
     let (mut a, mut fa) = (0.0, x[1]);
     let (mut b, mut fb) = (h, w_h);
     let tol = 1e-12 * (x[1] - w_h).abs();
@@ -194,7 +220,7 @@ fn to_zero(x: &[f64; 2], h: f64, w_h: f64, rhs: &impl Fn(&[f64; 2]) -> [f64; 2])
         if !(c > a && c < b) {
             break;
         }
-        let fc = rk4(x, c, rhs)[1];
+        let fc = speed(c);
         if fc.abs() <= tol {
             return c;
         }
