@@ -55,6 +55,9 @@ TS = 1e-4  # s, sample time (voltage held over each sample)
 HORIZON = 0.4  # s (two periods of the sequence)
 OMEGA_FIXED = 50.0  # rad/s (mechanical) for the constant-speed case
 OUR_STEPS = (1e-4, 5e-5, 2.5e-5, 1e-4 / 6, 1.25e-5)  # s, RK4 substep: 1, 2, 4, 6, 8 per sample
+# The exponential integrator (pmsm_sim::DqExp: the electrical equations exact at the step's
+# frozen speed, the speed's change by a Taylor series): 1 and 2 steps per sample.
+OUR_EXP_STEPS = (1e-4, 5e-5)
 GEM_REPEATS = 3  # GEM timing: best of this many runs
 U_SUP = 100.0  # V, GEM DC-link voltage: phase voltage range +-U_SUP/2 covers |u_dq| <= 25 V
 
@@ -238,8 +241,9 @@ def run_gem_env(case, u):
 # Ours
 
 
-def run_ours(binary, case, input_csv, h_max, out_csv):
+def run_ours(binary, case, input_csv, h_max, out_csv, integrator="rk4"):
     cmd = [binary, "--input", input_csv, "--h-max", repr(h_max), "--output", out_csv, "--min-wall", "1.0"]
+    cmd += ["--integrator", integrator]
     if case == "const_speed":
         cmd += ["--omega-fixed", repr(OMEGA_FIXED)]
     line = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.strip()
@@ -300,6 +304,11 @@ def main():
         for h in OUR_STEPS:
             name = f"ours RK4 h={h:g}"
             x, best, nruns = run_ours(args.openloop, case, input_csv, h, os.path.join(args.out, f"ours_{case}_{h:g}.csv"))
+            runs[name] = (x, best, f"best of {nruns} runs")
+        for h in OUR_EXP_STEPS:
+            name = f"ours exponential h={h:g}"
+            out_csv = os.path.join(args.out, f"ours_{case}_exp_{h:g}.csv")
+            x, best, nruns = run_ours(args.openloop, case, input_csv, h, out_csv, "exponential")
             runs[name] = (x, best, f"best of {nruns} runs")
         for name, factory in GEM_SOLVERS.items():
             x, wall = run_gem(case, u, factory)
@@ -391,8 +400,9 @@ def current_err(r):
 
 
 def speed_summary(runs):
-    """Speed ratios: for each GEM configuration, the fastest of our step sizes whose max
-    current error vs the reference is equal or better (the issue's goal is >= 500x)."""
+    """Speed ratios: for each GEM configuration, the fastest of our runs (RK4 or exponential,
+    any step size) whose max current error vs the reference is equal or better (issue 11's
+    goal is >= 1000x)."""
     ours = {k: r for k, r in runs.items() if k.startswith("ours")}
     lines = []
     for name, g in runs.items():
@@ -407,7 +417,7 @@ def speed_summary(runs):
         lines.append(
             f"  vs GEM {name} (max current error {current_err(g):.1e} A): {k} "
             f"(error {current_err(r):.1e} A) is {ratio:.0f}x faster"
-            + (" [goal 500x met]" if ratio >= 500 else " [goal 500x NOT met]")
+            + (" [goal 1000x met]" if ratio >= 1000 else " [goal 1000x NOT met]")
         )
     return lines
 

@@ -12,7 +12,9 @@
 //!                      bench/gem/compare.py's `voltage_sequence`).
 //!   --ts SECONDS       sample time T_s (default 1e-4; with --input, taken from its t column)
 //!   --duration SECONDS horizon of the built-in sequence (default 0.4)
-//!   --h-max SECONDS    largest RK4 substep (default 1e-4: one substep per sample)
+//!   --h-max SECONDS    largest step (default 1e-4: one step per sample)
+//!   --integrator NAME  `rk4` (default) or `exponential` (pmsm_sim::DqExp: the electrical
+//!                      equations exact at the step's frozen speed + a Taylor correction)
 //!   --omega-fixed W    constant-speed test: ω held at W rad/s (mechanical) by J = ∞
 //!   --output FILE      CSV `t,theta,omega,i_d,i_q` (s, rad, rad/s, A, A), N+1 rows
 //!   --min-wall SECONDS repeat the whole run until this much wall time has passed
@@ -33,7 +35,7 @@
 //! | [0.05, 0.08) | −5 | −10 |
 //! | [0.08, 0.2) | 3 sin(2π·50 t) | 12 + 8 sin(2π·25 t) |
 use pmsm_control::Dq;
-use pmsm_sim::{DqPlant, DqState, Friction, MotorParams};
+use pmsm_sim::{DqPlant, DqState, Friction, Integrator, MotorParams};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -43,6 +45,7 @@ struct Options {
     ts: f64,
     duration: f64,
     h_max: f64,
+    integrator: Integrator,
     omega_fixed: Option<f64>,
     min_wall: f64,
 }
@@ -54,6 +57,7 @@ fn parse_args() -> Result<Options, String> {
         ts: 1e-4,
         duration: 0.4,
         h_max: 1e-4,
+        integrator: Integrator::Rk4,
         omega_fixed: None,
         min_wall: 1.0,
     };
@@ -67,11 +71,18 @@ fn parse_args() -> Result<Options, String> {
             "--ts" => o.ts = num(value()?)?,
             "--duration" => o.duration = num(value()?)?,
             "--h-max" => o.h_max = num(value()?)?,
+            "--integrator" => {
+                o.integrator = match value()?.as_str() {
+                    "rk4" => Integrator::Rk4,
+                    "exponential" => Integrator::Exponential,
+                    v => return Err(format!("--integrator: `{v}` is not rk4 or exponential")),
+                }
+            }
             "--omega-fixed" => o.omega_fixed = Some(num(value()?)?),
             "--min-wall" => o.min_wall = num(value()?)?,
             "-h" | "--help" => {
                 return Err("usage: openloop [--input u.csv] [--ts S] [--duration S] \
-                            [--h-max S] [--omega-fixed W] [--output out.csv] [--min-wall S]"
+                            [--h-max S] [--integrator rk4|exponential] [--omega-fixed W] [--output out.csv] [--min-wall S]"
                     .into())
             }
             other => return Err(format!("unknown option {other}")),
@@ -133,9 +144,11 @@ fn read_sequence(path: &str) -> Result<(Vec<Dq<f64>>, Option<f64>), String> {
 }
 
 /// One open-loop run from rest (or from ω = `omega_fixed`); writes N+1 states into `out`.
-fn run(u: &[Dq<f64>], ts: f64, h_max: f64, omega_fixed: Option<f64>, out: &mut Vec<DqState>) {
-    let mut plant = DqPlant::new(&MotorParams::table1(), Friction::None, 0.0, h_max);
-    if let Some(w) = omega_fixed {
+fn run(u: &[Dq<f64>], ts: f64, o: &Options, out: &mut Vec<DqState>) {
+    let mut plant = DqPlant::new(&MotorParams::table1(), Friction::None, 0.0, o.h_max)
+        .with_integrator(o.integrator)
+        .expect("frictionless, no cogging: every integrator of --integrator applies");
+    if let Some(w) = o.omega_fixed {
         // Infinite inertia: dω/dt = (T_e − Bω − T_L)/J = 0 exactly, the speed stays at w.
         plant.params_mut().j = f64::INFINITY;
         plant.set_state(DqState { omega: w, ..DqState::default() });
@@ -174,7 +187,7 @@ fn main() {
     let start = Instant::now();
     while runs < 3 || start.elapsed().as_secs_f64() < o.min_wall {
         let t0 = Instant::now();
-        run(black_box(&u), black_box(ts), o.h_max, o.omega_fixed, &mut states);
+        run(black_box(&u), black_box(ts), &o, &mut states);
         black_box(&states);
         best = best.min(t0.elapsed().as_secs_f64());
         runs += 1;

@@ -122,7 +122,7 @@ impl Default for Timing {
     }
 }
 
-/// Plant integration method. TOML `timing.integrator = "rk4" | "exact"`.
+/// Plant integration method. TOML `timing.integrator = "rk4" | "exact" | "exponential"`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
@@ -141,6 +141,42 @@ pub enum Integrator {
     /// choice for sweeps and tuning, and more accurate than `rk4` at 10 µs against an
     /// event-located reference (`tests/stick_slip.rs`).
     Exact,
+    /// The dq current mode only, without friction and cogging: each of the `substeps`
+    /// steps per sample solves the electrical equations (eqs. 1–2) exactly at the speed
+    /// frozen at the step's start (closed-form 2×2 matrix exponential, L_d = L_q or not)
+    /// and adds the effect of the speed's change over the step, with ω and θ, as a Taylor
+    /// series of order [`crate::plant::DQ_EXP_ORDER`] (eqs. 6, 7, 9); see
+    /// [`crate::plant::DqExp`]. Exact up to rounding at constant speed; in the free case
+    /// global error O(h⁶). At T_s = 100 µs one step per sample is as accurate as RK4 with
+    /// 8 substeps, at the cost of ≈ 1.4 RK4 steps (bench/gem/README.md).
+    Exponential,
+}
+
+/// The dq plant's integrator rule (shared by [`SimConfig::validate_integrator`] and
+/// [`crate::DqPlant::with_integrator`]): `exponential` needs no friction law and no
+/// cogging; `exact` is the ideal current mode's. Errors name `path`.
+pub(crate) fn check_dq_integrator(
+    path: &str,
+    integrator: Integrator,
+    friction: &Friction,
+    cogging: bool,
+) -> Result<(), SimError> {
+    match integrator {
+        Integrator::Rk4 => Ok(()),
+        Integrator::Exact => Err(SimError::invalid(
+            path,
+            "\"exact\" is for current.kind = \"ideal\"; the dq drive's closed-form step is \
+             \"exponential\" (no friction, no cogging), or use \"rk4\"",
+        )),
+        Integrator::Exponential if !matches!(friction, Friction::None) || cogging => {
+            Err(SimError::invalid(
+                path,
+                "\"exponential\" needs friction.kind = \"none\" and no [cogging] (its Taylor \
+                 series does not cover the friction's kinks and stick phases); use \"rk4\"",
+            ))
+        }
+        Integrator::Exponential => Ok(()),
+    }
 }
 
 /// Cogging torque of the motor (not in the paper): `T_cog(θ) = Σ_k A_k sin(k N_c θ + φ_k)`
@@ -422,20 +458,32 @@ impl SimConfig {
     }
 
     /// `timing.integrator = "exact"` applies to the ideal current mode without friction or
-    /// with stick–slip friction, and without cogging.
+    /// with stick–slip friction, and without cogging; `"exponential"` to the dq mode
+    /// without friction and cogging ([`check_dq_integrator`]).
     pub(crate) fn validate_integrator(&self) -> Result<(), SimError> {
-        if self.timing.integrator == Integrator::Exact
-            && !(matches!(self.current, CurrentMode::Ideal(_))
-                && matches!(self.friction, Friction::None | Friction::StickSlip(_))
-                && self.cogging.is_none())
-        {
-            return Err(SimError::invalid(
-                "timing.integrator",
-                "\"exact\" needs current.kind = \"ideal\", friction.kind = \"none\" or \
-                 \"stick_slip\", and no [cogging]; use \"rk4\"",
-            ));
+        let path = "timing.integrator";
+        match (&self.current, self.timing.integrator) {
+            (_, Integrator::Rk4) => Ok(()),
+            (CurrentMode::Dq(_), i) => {
+                check_dq_integrator(path, i, &self.friction, self.cogging.is_some())
+            }
+            (CurrentMode::Ideal(_), Integrator::Exponential) => Err(SimError::invalid(
+                path,
+                "\"exponential\" is for current.kind = \"dq\"; the ideal current mode's \
+                 closed-form step is \"exact\"",
+            )),
+            (CurrentMode::Ideal(_), Integrator::Exact)
+                if !(matches!(self.friction, Friction::None | Friction::StickSlip(_))
+                    && self.cogging.is_none()) =>
+            {
+                Err(SimError::invalid(
+                    path,
+                    "\"exact\" needs friction.kind = \"none\" or \"stick_slip\", and no \
+                     [cogging]; use \"rk4\"",
+                ))
+            }
+            (CurrentMode::Ideal(_), Integrator::Exact) => Ok(()),
         }
-        Ok(())
     }
 
     /// `[load]` and `[initial]`: finite values.

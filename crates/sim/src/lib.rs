@@ -92,7 +92,7 @@ pub use faults::{DelayFault, DropFault, SensorFault, Window};
 pub use friction::{Friction, StickSlip, Stribeck};
 pub use metrics::{EventMetrics, Metrics, MetricsConfig, MetricsSink, StepMetrics};
 pub use motor::MotorParams;
-pub use plant::{rk4, CoggingModel, DqPlant, DqState, PlantParams, Zoh};
+pub use plant::{rk4, CoggingModel, DqExp, DqPlant, DqState, PlantParams, Zoh, DQ_EXP_ORDER};
 pub use results::{ControllerRun, ScenarioRun};
 pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};

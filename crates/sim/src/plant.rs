@@ -22,6 +22,8 @@
 //! the PWM produces on average over a switching period; there is no PWM ripple, dead time
 //! or switching loss.
 
+use crate::config::Integrator;
+use crate::error::SimError;
 use crate::friction::Friction;
 use crate::motor::MotorParams;
 use pmsm_control::{cogging_torque, CoggingHarmonic, Dq};
@@ -298,6 +300,265 @@ impl PlantParams {
     }
 }
 
+impl PlantParams {
+    /// The constants of the exponential dq step ([`DqExp`]) of length `h` for the current
+    /// parameters (rebuild after an event changes R, L, J or λ_af).
+    pub fn dq_exp(&self, h: f64) -> DqExp {
+        let (inv_ld, inv_lq) = (1.0 / self.ld, 1.0 / self.lq);
+        let (a, d) = (-self.r * inv_ld, -self.r * inv_lq);
+        let m = 0.5 * (a + d);
+        let inv_j = 1.0 / self.j;
+        let hk_j: [f64; DQ_EXP_ORDER] = std::array::from_fn(|k| h * INV_K1[k] * inv_j);
+        let kt = self.kt();
+        DqExp {
+            h,
+            hk: std::array::from_fn(|k| h * INV_K1[k]),
+            hk_j,
+            hk_kt: hk_j.map(|c| c * kt),
+            hk_b: hk_j.map(|c| c * self.b),
+            hk_a: std::array::from_fn(|k| h * INV_K1[k] * a),
+            hk_d: std::array::from_fn(|k| h * INV_K1[k] * d),
+            hk_pkd: std::array::from_fn(|k| h * INV_K1[k] * self.pole_pairs * self.lq * inv_ld),
+            hk_pkq: std::array::from_fn(|k| h * INV_K1[k] * self.pole_pairs * self.ld * inv_lq),
+            pk_d: self.pole_pairs * self.lq * inv_ld,
+            pk_q: self.pole_pairs * self.ld * inv_lq,
+            p_psi_q: self.pole_pairs * self.lambda_af * inv_lq,
+            a,
+            d,
+            m,
+            q: 0.5 * (a - d),
+            em1: (h * m).exp_m1(),
+            inv_ld,
+            inv_lq,
+            inv_j,
+            lq_ld: self.lq * inv_ld,
+            ld_lq: self.ld * inv_lq,
+        }
+    }
+
+    /// `n` steps of length `e.h` of the frictionless dq plant with (u_d, u_q) held, by the
+    /// exponential integrator of [`DqExp`] (`e = self.dq_exp(h)`). Friction and cogging are
+    /// not modelled by it: the validated configuration and [`DqPlant::with_integrator`]
+    /// allow it only without them.
+    #[inline]
+    pub fn step_dq_exp(&self, e: &DqExp, x: &mut [f64; 4], u: Dq<f64>, n: u32) {
+        if self.ld == self.lq {
+            for _ in 0..n {
+                *x = self.exp_step::<false>(e, x, u);
+            }
+        } else {
+            for _ in 0..n {
+                *x = self.exp_step::<true>(e, x, u);
+            }
+        }
+    }
+
+    /// One exponential step (see [`DqExp`]); `SALIENT`: L_d ≠ L_q (the reluctance torque and
+    /// its Cauchy products are compiled out for L_d = L_q).
+    #[inline(always)]
+    fn exp_step<const SALIENT: bool>(&self, e: &DqExp, x: &[f64; 4], u: Dq<f64>) -> [f64; 4] {
+        let [theta0, omega0, id0, iq0] = *x;
+        let h = e.h;
+        let pp = self.pole_pairs;
+        let we = pp * omega0;
+        // A(ω₀) = [[a, b], [c, d]] (eqs. 1–2 at frozen ω), A − mI = [[q, b], [c, −q]].
+        let (b, c) = (we * e.lq_ld, -we * e.ld_lq);
+        // 1/det, det = R²/(L_d L_q) + ω_e² > 0 (R > 0 is validated), early: the division
+        // then overlaps the series below.
+        let inv_det = 1.0 / (e.a * e.d - b * c);
+        let z = h * h * (e.q * e.q + b * c); // (hδ)², δ² = q² + bc: eigenvalues m ± δ
+        let (cm1, s) = cosh_sinhc(z); // cosh(hδ) − 1, sinh(hδ)/(hδ)
+        let em = 1.0 + e.em1; // e^{hm}
+        let alpha = e.em1 * (1.0 + cm1) + cm1; // e^{hm} cosh(hδ) − 1
+        let beta = em * h * s; // e^{hm} sinh(hδ)/δ
+                               // Φ = A⁻¹(e^{hA} − I) = β I + (α − β m) A⁻¹, A⁻¹ = [[d, −b], [−c, a]]/det.
+        let g = (alpha - beta * e.m) * inv_det;
+        let phi = [[beta + g * e.d, -g * b], [-g * c, beta + g * e.a]];
+        // f₀ = A x₀ + b₀, the derivative at the start (eqs. 1–2).
+        let f0 = [
+            (u.d - self.r * id0 + we * self.lq * iq0) * e.inv_ld,
+            (u.q - self.r * iq0 - we * (self.ld * id0 + self.lambda_af)) * e.inv_lq,
+        ];
+        // The frozen-ω solution: x_f(h) = x₀ + Φ f₀ (exact for the linear ODE ẋ = A x + b₀).
+        let mut id = id0 + (phi[0][0] * f0[0] + phi[0][1] * f0[1]);
+        let mut iq = iq0 + (phi[1][0] * f0[0] + phi[1][1] * f0[1]);
+        if e.inv_j == 0.0 {
+            // J = ∞: ω is constant, x_f is the exact solution (eq. 7 gives ω̇ = 0).
+            return [theta0 + h * omega0, omega0, id, iq];
+        }
+
+        // The change of ω over the step, δω(t) = ω(t) − ω₀, adds P δω (K i − k_ψ) to
+        // di/dt (K = [[0, L_q/L_d], [−L_d/L_q, 0]], k_ψ = (0, λ_af/L_q)). Taylor
+        // coefficients scaled by h^k (x̂_k = X_k h^k) of the full solution (x̂: currents,
+        // ŵ: δω) and of the correction ê = x − x_f, from the recurrences of eqs. 1–2, 6, 7
+        // (bilinear: Cauchy products), ê₀ = ê₁ = 0, ŵ₀ = 0.
+        let (kt, sal) = (1.5 * pp * self.lambda_af, 1.5 * pp * (self.ld - self.lq));
+        let te0 = kt * iq0 + if SALIENT { sal * id0 * iq0 } else { 0.0 };
+        let mut xd = [0.0; DQ_EXP_ORDER];
+        let mut xq = [0.0; DQ_EXP_ORDER];
+        let mut w = [0.0; DQ_EXP_ORDER + 1];
+        let (mut ed, mut eq) = (0.0, 0.0);
+        let (mut sum_w, mut sum_wt) = (0.0, 0.0);
+        xd[0] = id0;
+        xq[0] = iq0;
+        xd[1] = h * f0[0];
+        xq[1] = h * f0[1];
+        w[1] = h * e.inv_j * (te0 - self.b * omega0 - self.load_torque);
+        // P (K x̂₀ − k_ψ): the m = k term of ĝ_k is ŵ_k v₀.
+        let v0 = [e.pk_d * iq0, -(e.pk_q * id0 + e.p_psi_q)];
+        for k in 1..DQ_EXP_ORDER {
+            // The factors h/(k+1) are folded into the coefficients, and the sums ordered
+            // so that the newest term enters last: the dependency chain per order is short.
+            let hk = e.hk[k];
+            let (ha, hb, hc, hd) = (e.hk_a[k], hk * b, hk * c, e.hk_d[k]);
+            // h/(k+1) ĝ_k, ĝ_k = P Σ_{m=1..k} ŵ_m K x̂_{k−m} − P ŵ_k k_ψ.
+            let (mut sd, mut sq) = (0.0, 0.0);
+            for mm in 1..k {
+                sd += w[mm] * xq[k - mm];
+                sq += w[mm] * xd[k - mm];
+            }
+            let hgd = e.hk_pkd[k] * sd + w[k] * (hk * v0[0]);
+            let hgq = w[k] * (hk * v0[1]) - e.hk_pkq[k] * sq;
+            // ê_{k+1} = h/(k+1) (A ê_k + ĝ_k).
+            let ed1 = (ha * ed + hb * eq) + hgd;
+            let eq1 = (hc * ed + hd * eq) + hgq;
+            (ed, eq) = (ed1, eq1);
+            id += ed;
+            iq += eq;
+            // ŵ_{k+1} = h/(k+1) (T̂_e,k − B ŵ_k)/J, T̂_e,k = K_t x̂q_k + (3P/2)(L_d − L_q) Σ x̂d_m x̂q_{k−m}.
+            let mut wk1 = e.hk_kt[k] * xq[k] - e.hk_b[k] * w[k];
+            if SALIENT {
+                let mut cp = 0.0;
+                for mm in 0..=k {
+                    cp += xd[mm] * xq[k - mm];
+                }
+                wk1 += e.hk_j[k] * sal * cp;
+            }
+            w[k + 1] = wk1;
+            sum_w += w[k];
+            sum_wt += w[k] * INV_K1[k];
+            if k + 1 < DQ_EXP_ORDER {
+                // x̂_{k+1} = h/(k+1) (A x̂_k + ĝ_k).
+                xd[k + 1] = (ha * xd[k] + hb * xq[k]) + hgd;
+                xq[k + 1] = (hc * xd[k] + hd * xq[k]) + hgq;
+            }
+        }
+        sum_w += w[DQ_EXP_ORDER];
+        sum_wt += w[DQ_EXP_ORDER] * INV_K1[DQ_EXP_ORDER];
+        // θ(h) = θ₀ + h Σ_k Ω_k h^k/(k+1) (eq. 9), ω(h) = ω₀ + Σ_k ŵ_k.
+        [theta0 + h * (omega0 + sum_wt), omega0 + sum_w, id, iq]
+    }
+}
+
+/// Order of the Taylor-series correction of [`DqExp`]: the terms through h⁶. At the GEM
+/// bench's step (h = 100 µs, h|λ| ≈ 0.03) each order gains a factor ≈ 40: order 6 is
+/// 1.4e-11 A from the reference over its 0.4 s free run, order 7 1e-13 A at ≈ 1.2× the
+/// cost, order 5 1.7e-9 A (measured 2026-12-17, bench/gem/README.md).
+pub const DQ_EXP_ORDER: usize = 6;
+
+/// `1/(k + 1)` for k = 0..=[`DQ_EXP_ORDER`].
+const INV_K1: [f64; DQ_EXP_ORDER + 1] = {
+    let mut a = [0.0; DQ_EXP_ORDER + 1];
+    let mut k = 0;
+    while k <= DQ_EXP_ORDER {
+        a[k] = 1.0 / (k + 1) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// `(cosh √z − 1, sinh(√z)/√z)` for real `z` of either sign (`√z` imaginary for `z < 0`:
+/// `(cos √−z − 1, sin(√−z)/√−z)`), both entire in `z`. Series for |z| ≤ 0.01 (the first
+/// neglected terms, z⁶/12! and z⁶/13!, are below 3e-21 there; Estrin's scheme, for a short
+/// dependency chain), libm beyond (|hδ| > 0.1, where cos − 1 loses at most 8 of 53 bits
+/// of its 5e-3 to cancellation, i.e. ≤ 1e-16 absolute).
+#[inline(always)]
+fn cosh_sinhc(z: f64) -> (f64, f64) {
+    if z.abs() <= 0.01 {
+        // Σ_{k≥1} z^k/(2k)! and Σ_{k≥0} z^k/(2k+1)!, k ≤ 5.
+        let (z2, z4) = (z * z, (z * z) * (z * z));
+        let cm1 = z
+            * ((1.0 / 2.0 + z * (1.0 / 24.0))
+                + z2 * (1.0 / 720.0 + z * (1.0 / 40_320.0))
+                + z4 * (1.0 / 3_628_800.0));
+        let s = (1.0 + z * (1.0 / 6.0))
+            + z2 * (1.0 / 120.0 + z * (1.0 / 5_040.0))
+            + z4 * (1.0 / 362_880.0 + z * (1.0 / 39_916_800.0));
+        (cm1, s)
+    } else if z < 0.0 {
+        let r = (-z).sqrt();
+        let (sn, cs) = r.sin_cos();
+        (cs - 1.0, sn / r)
+    } else {
+        let r = z.sqrt();
+        (r.cosh() - 1.0, r.sinh() / r)
+    }
+}
+
+/// The constants of the **exponential** dq step (`timing.integrator = "exponential"`) of
+/// length `h`, built by [`PlantParams::dq_exp`] (it holds R, L_d, L_q, λ_af, J and B:
+/// rebuild it when they change).
+///
+/// Over a step the electrical equations (eqs. 1–2) at the speed ω₀ of its start are linear
+/// with constant coefficients, `ẋ = A(ω₀) x + b₀`, x = (i_d, i_q),
+/// `A = [[−R/L_d, ω_e L_q/L_d], [−ω_e L_d/L_q, −R/L_q]]`, `b₀ = (u_d/L_d, (u_q − ω_e λ_af)/L_q)`,
+/// and solved exactly: `x(h) = x₀ + Φ (A x₀ + b₀)`, `Φ = A⁻¹(e^{hA} − I)`. The 2×2
+/// exponential is in closed form (Cayley–Hamilton, e.g. Moler & Van Loan, *Nineteen dubious
+/// ways to compute the exponential of a matrix*, SIAM Rev. 45, 2003, §4): with
+/// `m = tr A/2`, `δ² = ((a − d)/2)² + bc` (eigenvalues m ± δ, complex for δ² < 0, real
+/// for δ² > 0, e.g. a salient motor at low speed), `e^{hA} = e^{hm}[cosh(hδ) I +
+/// sinh(hδ)/δ (A − mI)]`, cosh and sinh(x)/x taken as entire functions of (hδ)², so both
+/// signs and δ = 0 are one formula. One sin/cos per step only when |hδ| > 0.1, a series
+/// below. At constant speed (J = ∞) this is the whole step, exact up to rounding.
+///
+/// The speed's change over the step (eqs. 6, 7, 9) enters through the terms
+/// `P δω(t) (K x − k_ψ)` of di/dt, which are added as a Taylor series of the correction
+/// `x − x_f` (zero through order h¹) to order [`DQ_EXP_ORDER`], computed with the state's
+/// own Taylor coefficients (the equations are bilinear: Cauchy products); ω and θ are
+/// Taylor series of the same order. Local error O(h⁷) in the free case (global O(h⁶),
+/// `tests/dq_exp.rs` measures it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DqExp {
+    /// Step length h, s.
+    h: f64,
+    /// h/(k + 1) and h/((k + 1) J), the recurrences' factors.
+    hk: [f64; DQ_EXP_ORDER],
+    hk_j: [f64; DQ_EXP_ORDER],
+    /// h K_t/((k + 1) J), h B/((k + 1) J).
+    hk_kt: [f64; DQ_EXP_ORDER],
+    hk_b: [f64; DQ_EXP_ORDER],
+    /// h a/(k + 1), h d/(k + 1), h P L_q/((k + 1) L_d), h P L_d/((k + 1) L_q).
+    hk_a: [f64; DQ_EXP_ORDER],
+    hk_d: [f64; DQ_EXP_ORDER],
+    hk_pkd: [f64; DQ_EXP_ORDER],
+    hk_pkq: [f64; DQ_EXP_ORDER],
+    /// P L_q/L_d, P L_d/L_q, P λ_af/L_q.
+    pk_d: f64,
+    pk_q: f64,
+    p_psi_q: f64,
+    /// −R/L_d, −R/L_q, 1/s.
+    a: f64,
+    d: f64,
+    /// m = (a + d)/2, q = (a − d)/2, 1/s.
+    m: f64,
+    q: f64,
+    /// e^{hm} − 1.
+    em1: f64,
+    inv_ld: f64,
+    inv_lq: f64,
+    inv_j: f64,
+    /// L_q/L_d, L_d/L_q.
+    lq_ld: f64,
+    ld_lq: f64,
+}
+
+impl DqExp {
+    /// The step length h, s.
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+}
+
 /// Reciprocals of the parameters, for the right-hand sides.
 #[derive(Clone, Copy, Debug)]
 struct Coeffs {
@@ -398,21 +659,58 @@ pub struct DqPlant {
     x: [f64; 4],
     h_max: f64,
     t: f64,
+    integrator: Integrator,
+    /// The exponential step's constants for the last step length (cleared by
+    /// [`DqPlant::params_mut`]).
+    exp: Option<DqExp>,
 }
 
 impl DqPlant {
     /// A plant at rest (θ = ω = i = 0) with RK4 substeps of at most `h_max` seconds.
     pub fn new(motor: &MotorParams, friction: Friction, load_torque: f64, h_max: f64) -> Self {
-        Self { params: PlantParams::new(motor, friction, load_torque), x: [0.0; 4], h_max, t: 0.0 }
+        Self {
+            params: PlantParams::new(motor, friction, load_torque),
+            x: [0.0; 4],
+            h_max,
+            t: 0.0,
+            integrator: Integrator::Rk4,
+            exp: None,
+        }
     }
 
-    /// Holds (u_d, u_q) in V for `dt` seconds: `ceil(dt/h_max)` equal RK4 substeps.
+    /// The same plant integrated by `integrator`: `rk4` (the default) or `exponential`
+    /// ([`DqExp`], steps of at most `h_max` too), which needs `Friction::None` and no
+    /// cogging. `exact` is refused (it is the ideal current mode's integrator). The error
+    /// names `integrator`.
+    pub fn with_integrator(mut self, integrator: Integrator) -> Result<Self, SimError> {
+        crate::config::check_dq_integrator(
+            "integrator",
+            integrator,
+            &self.params.friction,
+            self.params.cogging.is_some(),
+        )?;
+        self.integrator = integrator;
+        Ok(self)
+    }
+
+    /// Holds (u_d, u_q) in V for `dt` seconds: `ceil(dt/h_max)` equal steps (RK4, or
+    /// exponential, see [`DqPlant::with_integrator`]).
     pub fn apply(&mut self, u: Dq<f64>, dt: f64) {
         if !(dt > 0.0) {
             return;
         }
         let n = (dt / self.h_max - 1e-9).ceil().max(1.0) as u32;
-        self.params.step_dq(&mut self.x, u, dt / n as f64, n);
+        let h = dt / n as f64;
+        if self.integrator == Integrator::Exponential {
+            if self.exp.as_ref().map(DqExp::h) != Some(h) {
+                self.exp = Some(self.params.dq_exp(h));
+            }
+            if let Some(e) = &self.exp {
+                self.params.step_dq_exp(e, &mut self.x, u, n);
+            }
+        } else {
+            self.params.step_dq(&mut self.x, u, h, n);
+        }
         self.t += dt;
     }
 
@@ -433,6 +731,7 @@ impl DqPlant {
 
     /// The true parameters (mutable: change the load or a parameter between `apply` calls).
     pub fn params_mut(&mut self) -> &mut PlantParams {
+        self.exp = None; // rebuilt from the changed parameters at the next `apply`
         &mut self.params
     }
 

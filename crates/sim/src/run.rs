@@ -133,6 +133,7 @@ impl Simulation {
                     pending: Dq::default(),
                     m,
                     sub: t.substeps / m,
+                    exp: (t.integrator == Integrator::Exponential).then(|| plant.dq_exp(h)),
                     vmax: dq.v_dc / 3f64.sqrt(),
                     delay: dq.delay,
                 };

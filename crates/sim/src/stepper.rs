@@ -22,7 +22,8 @@
 //!    * ideal mode: `substeps` RK4 steps with i_q = i_q* held (or the exact ZOH step);
 //!    * dq mode: `rate_multiple` current-loop samples, each computing (u_d, u_q) from the
 //!      measured currents (applied at once, or one current sample later with `delay`),
-//!      limited to the inverter's `v_dc/√3`, then `substeps/rate_multiple` RK4 steps;
+//!      limited to the inverter's `v_dc/√3`, then `substeps/rate_multiple` RK4 steps (or
+//!      exponential steps, [`crate::plant::DqExp`]);
 //! 7. check for divergence (non-finite state or a runaway bound) → [`SimError::Diverged`]
 //!    with t = (k + 1)·T_s.
 //!
@@ -30,7 +31,7 @@
 
 use crate::config::{RunawayLimits, ANTICOGGING_POINTS};
 use crate::error::SimError;
-use crate::plant::{DqState, PlantParams, Zoh};
+use crate::plant::{DqExp, DqState, PlantParams, Zoh};
 use crate::run::{ReferenceSource, Simulation};
 use crate::sensors::SensorState;
 use crate::sink::{Row, RunInfo, Sink};
@@ -90,8 +91,10 @@ pub(crate) enum ModeState {
         pending: Dq<f64>,
         /// Current-loop samples per position sample.
         m: u32,
-        /// RK4 substeps per current-loop sample.
+        /// Plant steps (RK4 or exponential) per current-loop sample.
         sub: u32,
+        /// The exponential step's constants, if the integrator is `exponential`.
+        exp: Option<DqExp>,
         /// Inverter limit V_dc/√3, V.
         vmax: f64,
         /// One-current-sample computation delay.
@@ -337,7 +340,10 @@ where
                 }
                 diverged(lim, (k + 1) as f64 * ts, x[0], x[1], 0.0, 0.0)
             }
-            ModeState::Dq { x, cl, pending, m, sub, vmax, delay } => {
+            ModeState::Dq { x, cl, pending, m, sub, exp, vmax, delay } => {
+                if let (Some(e), true) = (exp.as_mut(), event) {
+                    *e = p.dq_exp(self.h); // R, L, J may have changed
+                }
                 let (theta_m, omega_m, fresh) = self.sensors.position(k, x[0], x[1]);
                 let mut i_m = self.sensors.currents(x[2], x[3]);
                 let r = match input.reference {
@@ -366,7 +372,10 @@ where
                             return Err(faulted(t, sent.fault));
                         }
                     }
-                    p.step_dq(x, u, self.h, *sub);
+                    match exp {
+                        Some(e) => p.step_dq_exp(e, x, u, *sub),
+                        None => p.step_dq(x, u, self.h, *sub),
+                    }
                 }
                 diverged(lim, (k + 1) as f64 * ts, x[0], x[1], x[2], x[3])
             }
@@ -402,9 +411,12 @@ where
                     *z = p.zoh(self.ts);
                 }
             }
-            ModeState::Dq { x, cl, pending, .. } => {
+            ModeState::Dq { x, cl, pending, exp, .. } => {
                 for (name, x) in ["theta", "omega", "i_d", "i_q"].into_iter().zip(x.iter_mut()) {
                     v.real(name, x);
+                }
+                if let Some(e) = exp {
+                    *e = p.dq_exp(self.h);
                 }
                 cl.visit_state(v);
                 v.real("pending.u_d", &mut pending.d);
