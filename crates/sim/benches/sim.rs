@@ -1,5 +1,5 @@
 //! Simulated seconds per wall second for the paper-mode Fig. 3 adaptive run and a dq-drive
-//! run (4 s each), against the project's fused floor (`shared/perf/fused_fig3.rs`, see
+//! run (4 s each; the drive with RK4 at 10 µs and with the exponential dq step), against the project's fused floor (`shared/perf/fused_fig3.rs`, see
 //! `common/mod.rs`) as the in-run baseline. The ratios themselves are measured more robustly
 //! (thread CPU time, interleaved rounds) by the `ratio` bench. Throughput is reported in
 //! "elements" = simulated seconds (4 per iteration), so criterion's `elem/s` reads directly
@@ -90,6 +90,18 @@ fn bench(c: &mut Criterion) {
 
     let sim = Simulation::new(drive()).unwrap();
     g.bench_function("dq_drive_adaptive_null_sink", |b| {
+        b.iter(|| {
+            let mut ctl = sim.controller(0).unwrap();
+            black_box(sim.run(&mut ctl, &mut NullSink).unwrap())
+        })
+    });
+    // The same drive with the exponential dq step (pmsm_sim::DqExp), one step per
+    // current-loop sample (substeps = rate_multiple = 2) instead of RK4 at 10 µs.
+    let mut exp = drive();
+    exp.timing.integrator = pmsm_sim::Integrator::Exponential;
+    exp.timing.substeps = 2;
+    let sim = Simulation::new(exp).unwrap();
+    g.bench_function("dq_drive_adaptive_exponential_null_sink", |b| {
         b.iter(|| {
             let mut ctl = sim.controller(0).unwrap();
             black_box(sim.run(&mut ctl, &mut NullSink).unwrap())
