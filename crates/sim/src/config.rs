@@ -107,8 +107,9 @@ pub struct Timing {
     /// Position-controller sample period T_s, s, in (0, 1]. Default 100 µs **\[assumed\]**
     /// (SPEC §3).
     pub ts: f64,
-    /// RK4 substeps per T_s (≥ 1). Default 10, i.e. a 10 µs step **\[assumed\]** (SPEC §3).
-    /// In dq mode it must be a multiple of `current.rate_multiple`.
+    /// RK4 (or `exponential`) steps per T_s (≥ 1). Default 10, i.e. a 10 µs step
+    /// **\[assumed\]** (SPEC §3). In dq mode it must be a multiple of
+    /// `current.rate_multiple`.
     pub substeps: u32,
     /// Run length T, s (> 0); the run has `round(T/T_s)` samples. Default 4 s (SPEC §3).
     pub duration: f64,

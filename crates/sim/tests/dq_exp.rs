@@ -236,3 +236,31 @@ fn closed_loop_drive_with_events_matches_fine_rk4() {
     assert!(th <= th_rk4, "exponential {th:e} vs rk4 ×10 {th_rk4:e}");
     assert!((fine.theta.last().unwrap() - 1.0).abs() < 0.05, "anti-test: the drive moved");
 }
+
+#[test]
+fn a_parameter_change_between_applies_is_used() {
+    // DqPlant caches the step's constants; params_mut must invalidate them.
+    let m = MotorParams::table1();
+    let u = Dq { d: 1.0, q: 15.0 };
+    let plant = |r: f64| {
+        let mut p = DqPlant::new(&MotorParams { r, ..m }, Friction::None, 0.0, 1e-4)
+            .with_integrator(Integrator::Exponential)
+            .unwrap();
+        p.set_state(pmsm_sim::DqState { theta: 0.0, omega: 20.0, id: 0.5, iq: 3.0 });
+        p
+    };
+    let mut a = plant(m.r);
+    a.apply(u, 1e-4);
+    a.params_mut().r = 3.0;
+    a.apply(u, 1e-4);
+    let mut b = plant(3.0);
+    let mut first = plant(m.r);
+    first.apply(u, 1e-4);
+    b.set_state(first.state());
+    b.apply(u, 1e-4);
+    assert_eq!(a.state(), b.state());
+    let mut c = plant(m.r);
+    c.apply(u, 1e-4);
+    c.apply(u, 1e-4);
+    assert_ne!(a.state(), c.state(), "anti-test: R matters");
+}
