@@ -148,8 +148,8 @@ pub enum Integrator {
     /// and adds the effect of the speed's change over the step, with ω and θ, as a Taylor
     /// series of order [`crate::plant::DQ_EXP_ORDER`] (eqs. 6, 7, 9); see
     /// [`crate::plant::DqExp`]. Exact up to rounding at constant speed; in the free case
-    /// global error O(h⁶). At T_s = 100 µs one step per sample is as accurate as RK4 with
-    /// 8 substeps, at the cost of ≈ 1.4 RK4 steps (bench/gem/README.md).
+    /// global error O(h⁶). At T_s = 100 µs one step per sample is about as accurate as RK4
+    /// with 8 substeps (1.4e-11 A), at the cost of ≈ 1.4 RK4 steps (bench/gem/README.md).
     Exponential,
 }
 
