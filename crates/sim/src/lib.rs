@@ -63,6 +63,7 @@
 // for NaN, which `x <= 0.0` is not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod columns;
 pub mod config;
 pub mod controller;
 pub mod error;
@@ -81,6 +82,7 @@ pub mod sink;
 pub mod stepper;
 pub mod trace;
 
+pub use columns::{Column, ColumnValues, Columns};
 pub use config::{
     Anticogging, Cogging, CurrentMode, DqCurrent, EncoderSensor, IdealCurrent, Initial, Integrator,
     Load, Noise, Output, RunawayLimits, Sensors, SimConfig, Timing, ANTICOGGING_POINTS,

@@ -31,6 +31,7 @@
 //! * **Quiet rows** (for the "steady" chattering figures): rows at least `quiet_after`
 //!   seconds after the last step, event or the start of the run.
 
+use crate::columns::{Column, ColumnValues, Columns};
 use crate::error::{check, SimError};
 use crate::sink::{Row, RunInfo, Sink};
 use crate::trace::Trace;
@@ -262,6 +263,9 @@ struct StepAcc {
     last_outside_end: Option<f64>,
     last_inside: bool,
     last_e: f64,
+    /// `to − from`, and the settling band `band·|to − from|` (constant over the window).
+    span: f64,
+    tol: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -287,12 +291,37 @@ struct MoveAcc {
     last_inside: bool,
 }
 
+/// Which accumulators a [`MetricsSink`] runs, from its [`Columns`] (the others' work is
+/// skipped where it is a window of its own: steps, events, moves).
+#[derive(Clone, Copy, Debug)]
+struct Wanted {
+    steps: bool,
+    events: bool,
+    moves: bool,
+}
+
+impl Wanted {
+    fn of(c: Columns) -> Self {
+        use Column::*;
+        Self {
+            steps: c.any(&[SettlingTime, RiseTime, Overshoot]),
+            events: c.any(&[PeakDeviation, RecoveryTime]),
+            moves: c.any(&[MovePeakError, MoveSettlingTime]),
+        }
+    }
+}
+
 /// Streaming metrics: a [`Sink`] that keeps only running sums (flat memory apart from one
 /// entry per step and per event). Call [`MetricsSink::finish`] after the run.
 #[derive(Clone, Debug)]
 pub struct MetricsSink {
     cfg: MetricsConfig,
+    columns: Columns,
+    wanted: Wanted,
     ts: f64,
+    /// Rows after the last step or event from which a row is quiet: the least `d` with
+    /// `d·T_s ≥ quiet_after` (a row is quiet when `k − last_disturb ≥ quiet_rows`).
+    quiet_rows: u64,
     final_start: u64,
     hp_a: f64,
     rows: u64,
@@ -318,12 +347,20 @@ pub struct MetricsSink {
     hp_sum2_steady: f64,
     steady_rows: u64,
     last_disturb: u64,
-    prev: Option<(f64, f64, f64)>, // (u, theta_ref, omega_ref) of the previous row
-    prev_e: Option<f64>,           // e of the previous row
-    e_hat_end: Option<f64>,
-    e_hat_max: Option<f64>,
-    e_hat_half: u64,                    // first row of the second half, n/2
-    e_hat_max_halves: [Option<f64>; 2], // max Ê over rows k < n/2 and k ≥ n/2
+    /// A previous row exists: `prev_u`, `prev_th`, `prev_om`, `prev_e` are its i_q*, θ_d,
+    /// θ̇_d and e.
+    has_prev: bool,
+    prev_u: f64,
+    prev_th: f64,
+    prev_om: f64,
+    prev_e: f64,
+    /// Ê of the last row with a finite Ê (NaN before one).
+    e_hat_end: f64,
+    /// max Ê so far, and over rows k < n/2 and k ≥ n/2; −∞ before a finite Ê (Ê is
+    /// finite where it is counted, so −∞ never survives a row that has one).
+    e_hat_max: f64,
+    e_hat_half: u64, // first row of the second half, n/2
+    e_hat_max_halves: [f64; 2],
     saturated: u64,
     fault_rows: u64,
 }
@@ -331,9 +368,19 @@ pub struct MetricsSink {
 impl MetricsSink {
     /// A fresh accumulator with the given definitions.
     pub fn new(cfg: MetricsConfig) -> Self {
+        Self::for_columns(cfg, Columns::ALL)
+    }
+
+    /// An accumulator that needs to give only the `columns` ([`MetricsSink::finish_columns`]):
+    /// the step, event and move windows of columns not selected are not tracked, so the
+    /// [`Metrics`] of [`MetricsSink::finish`] then lack those entries.
+    pub fn for_columns(cfg: MetricsConfig, columns: Columns) -> Self {
         Self {
             cfg,
+            columns,
+            wanted: Wanted::of(columns),
             ts: f64::NAN,
+            quiet_rows: 0,
             final_start: 0,
             hp_a: 0.0,
             rows: 0,
@@ -359,12 +406,15 @@ impl MetricsSink {
             hp_sum2_steady: 0.0,
             steady_rows: 0,
             last_disturb: 0,
-            prev: None,
-            prev_e: None,
-            e_hat_end: None,
-            e_hat_max: None,
+            has_prev: false,
+            prev_u: 0.0,
+            prev_th: 0.0,
+            prev_om: 0.0,
+            prev_e: 0.0,
+            e_hat_end: f64::NAN,
+            e_hat_max: f64::NEG_INFINITY,
             e_hat_half: 0,
-            e_hat_max_halves: [None; 2],
+            e_hat_max_halves: [f64::NEG_INFINITY; 2],
             saturated: 0,
             fault_rows: 0,
         }
@@ -423,10 +473,10 @@ impl MetricsSink {
             self.close_move();
         }
         let moving = r.omega_ref != 0.0;
-        let was_moving = self.prev.is_some_and(|(_, _, om)| om != 0.0);
+        let was_moving = self.has_prev && self.prev_om != 0.0;
         if moving && !was_moving {
             self.close_move();
-            let from = self.prev.map_or(r.theta_ref, |(_, th, _)| th);
+            let from = if self.has_prev { self.prev_th } else { r.theta_ref };
             self.mv = Some(MoveAcc {
                 start: r.t,
                 from,
@@ -482,7 +532,9 @@ impl MetricsSink {
         let n = self.rows.max(1) as f64;
         let duration = self.rows as f64 * self.ts;
         let steady_time = self.steady_rows as f64 * self.ts;
-        let e_hat_drift = match self.e_hat_max_halves {
+        let seen = |m: f64| (m != f64::NEG_INFINITY).then_some(m);
+        let e_hat_max = seen(self.e_hat_max);
+        let e_hat_drift = match self.e_hat_max_halves.map(seen) {
             [Some(m0), Some(m1)] if self.rows > self.e_hat_half => {
                 Some((m1 - m0) / ((self.rows - self.e_hat_half) as f64 * self.ts))
             }
@@ -511,21 +563,30 @@ impl MetricsSink {
             hf_rms_steady: (self.steady_rows > 0)
                 .then(|| (self.hp_sum2_steady / self.steady_rows as f64).sqrt()),
             steady_time,
-            e_hat_end: self.e_hat_end,
-            e_hat_max: self.e_hat_max,
+            e_hat_end: e_hat_max.map(|_| self.e_hat_end),
+            e_hat_max,
             e_hat_drift,
-            e_hat_settled: e_hat_settled(e_hat_drift, self.e_hat_max, duration),
+            e_hat_settled: e_hat_settled(e_hat_drift, e_hat_max, duration),
             saturated_fraction: self.saturated as f64 / n,
             fault_rows: self.fault_rows,
         }
+    }
+
+    /// The values of the columns this sink was made for ([`MetricsSink::for_columns`]; all
+    /// of them for [`MetricsSink::new`]), the others `None`: equal to
+    /// `columns.values(&full_metrics)` of the same rows.
+    pub fn finish_columns(self) -> ColumnValues {
+        let columns = self.columns;
+        columns.values(&self.finish())
     }
 }
 
 impl Sink for MetricsSink {
     fn begin(&mut self, info: &RunInfo) {
         let cfg = self.cfg.clone();
-        *self = MetricsSink::new(cfg);
+        *self = MetricsSink::for_columns(cfg, self.columns);
         self.ts = info.ts;
+        self.quiet_rows = quiet_rows(self.cfg.quiet_after, info.ts);
         let w = (self.cfg.final_window / info.ts).round() as u64;
         self.final_start = info.n_ticks.saturating_sub(w.max(1));
         self.e_hat_half = info.n_ticks / 2;
@@ -554,18 +615,22 @@ impl Sink for MetricsSink {
         }
 
         // Steps and events open/close windows.
-        let is_step = match self.prev {
-            None => (r.theta_ref - r.theta).abs() > self.cfg.step_threshold,
-            Some((_, th, om)) => (r.theta_ref - th - om * ts).abs() > self.cfg.step_threshold,
+        let is_step = if self.has_prev {
+            (r.theta_ref - self.prev_th - self.prev_om * ts).abs() > self.cfg.step_threshold
+        } else {
+            (r.theta_ref - r.theta).abs() > self.cfg.step_threshold
         };
         if is_step || r.event {
             self.close_step();
             self.close_event();
             self.last_disturb = r.k;
         }
-        self.track_move(r, ae, is_step || r.event);
-        if is_step {
-            let from = self.prev.map_or(r.theta, |(_, th, _)| th);
+        if self.wanted.moves {
+            self.track_move(r, ae, is_step || r.event);
+        }
+        if is_step && self.wanted.steps {
+            let from = if self.has_prev { self.prev_th } else { r.theta };
+            let span = r.theta_ref - from;
             self.step = Some(StepAcc {
                 t0: r.t,
                 from,
@@ -576,12 +641,14 @@ impl Sink for MetricsSink {
                 last_outside_end: None,
                 last_inside: false,
                 last_e: e,
+                span,
+                tol: self.cfg.band * span.abs(),
             });
         }
-        if r.event {
+        if r.event && self.wanted.events {
             self.event = Some(EventAcc {
                 t0: r.t,
-                e_before: self.prev_e.unwrap_or(e),
+                e_before: if self.has_prev { self.prev_e } else { e },
                 peak_dev: 0.0,
                 peak_abs: 0.0,
                 last_outside_end: None,
@@ -590,8 +657,7 @@ impl Sink for MetricsSink {
             });
         }
         if let Some(s) = self.step.as_mut() {
-            let span = s.to - s.from;
-            let p = (r.theta - s.from) / span;
+            let p = (r.theta - s.from) / s.span;
             if s.t10.is_none() && p >= 0.1 {
                 s.t10 = Some(r.t);
             }
@@ -601,7 +667,7 @@ impl Sink for MetricsSink {
             if p > s.max_progress {
                 s.max_progress = p;
             }
-            s.last_inside = (r.theta - s.to).abs() <= self.cfg.band * span.abs();
+            s.last_inside = (r.theta - s.to).abs() <= s.tol;
             if !s.last_inside {
                 s.last_outside_end = Some(r.t + ts);
             }
@@ -623,14 +689,14 @@ impl Sink for MetricsSink {
         }
 
         // Effort and chattering.
-        let quiet = (r.k - self.last_disturb) as f64 * ts >= self.cfg.quiet_after;
+        let quiet = r.k - self.last_disturb >= self.quiet_rows;
         if u.abs() > self.peak_u {
             self.peak_u = u.abs();
         }
         self.sum_u2 += u * u;
         self.copper += r.p_copper * ts;
-        if let Some((u_prev, _, _)) = self.prev {
-            let du = u - u_prev;
+        if self.has_prev {
+            let du = u - self.prev_u;
             self.tv += du.abs();
             self.hp_y = self.hp_a * (self.hp_y + du);
             if quiet {
@@ -645,10 +711,10 @@ impl Sink for MetricsSink {
 
         // Adaptation.
         if r.e_hat.is_finite() {
-            self.e_hat_end = Some(r.e_hat);
-            self.e_hat_max = Some(self.e_hat_max.map_or(r.e_hat, |m: f64| m.max(r.e_hat)));
+            self.e_hat_end = r.e_hat;
+            self.e_hat_max = self.e_hat_max.max(r.e_hat);
             let half = &mut self.e_hat_max_halves[usize::from(r.k >= self.e_hat_half)];
-            *half = Some(half.map_or(r.e_hat, |m: f64| m.max(r.e_hat)));
+            *half = half.max(r.e_hat);
         }
         if r.saturated {
             self.saturated += 1;
@@ -656,9 +722,30 @@ impl Sink for MetricsSink {
         if !r.fault.is_none() {
             self.fault_rows += 1;
         }
-        self.prev = Some((u, r.theta_ref, r.omega_ref));
-        self.prev_e = Some(e);
+        self.has_prev = true;
+        self.prev_u = u;
+        self.prev_th = r.theta_ref;
+        self.prev_om = r.omega_ref;
+        self.prev_e = e;
     }
+}
+
+/// The least row count `d` with `d·ts ≥ quiet_after` (`fl(d·ts)` grows with `d`, so
+/// `(k − k₀)·ts ≥ quiet_after ⇔ k − k₀ ≥ d`, the same test with one integer compare).
+fn quiet_rows(quiet_after: f64, ts: f64) -> u64 {
+    let reached = |d: u64| d as f64 * ts >= quiet_after;
+    if !reached(u64::MAX) {
+        return u64::MAX; // never quiet (a NaN or zero `ts`)
+    }
+    // An estimate within a few rows, then the exact boundary.
+    let mut d = (quiet_after / ts).floor().max(0.0) as u64;
+    while d > 0 && reached(d - 1) {
+        d -= 1;
+    }
+    while !reached(d) && d < u64::MAX {
+        d += 1;
+    }
+    d
 }
 
 impl Metrics {
@@ -697,6 +784,93 @@ mod tests {
 
     fn row() -> Row {
         Row { s: f64::NAN, e_hat: f64::NAN, ud: f64::NAN, uq: f64::NAN, ..Row::default() }
+    }
+
+    /// Rows with steps, a planned move, events, saturation, a chattering command and an
+    /// adaptive gain: every accumulator has work.
+    fn busy_row(k: u64, t: f64) -> Row {
+        let theta_ref = match k {
+            0..=499 => 1.0,
+            500..=599 => 1.0 + 0.01 * (k - 500) as f64, // a planned ramp at 10 rad/s
+            600..=1199 => 2.0,
+            _ => -0.5,
+        };
+        let omega_ref = if (500..600).contains(&k) { 10.0 } else { 0.0 };
+        // A decaying 5 mrad kick after each event (recovers within the 1 mrad band).
+        let kick = |k0: u64| if k >= k0 { 0.005 * (-((k - k0) as f64) / 20.0).exp() } else { 0.0 };
+        let theta =
+            theta_ref * (1.0 - (-t / 0.02).exp()) + 3e-4 * (40.0 * t).sin() - kick(300) - kick(900);
+        Row {
+            theta_ref,
+            omega_ref,
+            theta,
+            iq_ref: if k % 3 == 0 { 2.0 } else { -1.5 } + t,
+            p_copper: 0.5 + 0.1 * t,
+            e_hat: if k > 100 { 3.0 + (7.0 * t).sin() } else { f64::NAN },
+            saturated: k % 17 == 0,
+            event: k == 300 || k == 900,
+            ..row()
+        }
+    }
+
+    #[test]
+    fn a_sink_for_some_columns_gives_the_full_sinks_values_for_them() {
+        let (ts, n) = (1e-3, 1600);
+        let feed = |mut m: MetricsSink| {
+            m.begin(&RunInfo { ts, n_ticks: n });
+            for k in 0..n {
+                let t = k as f64 * ts;
+                m.record(&Row { k, t, ..busy_row(k, t) });
+            }
+            m
+        };
+        let full = feed(MetricsSink::new(MetricsConfig::default())).finish();
+        assert!(!full.steps.is_empty() && !full.events.is_empty() && !full.moves.is_empty());
+        let want = Columns::ALL.values(&full);
+        assert!(want.iter().all(Option::is_some), "every column has a value: {want:?}");
+        let bits = |v: &ColumnValues| v.map(|x| x.map(f64::to_bits));
+        // Every single column, each window group alone, and all of them.
+        let mut sets: Vec<Columns> =
+            Column::ALL.into_iter().map(|c| Columns::NONE.with(c)).collect();
+        use Column::*;
+        for group in [
+            &[SettlingTime, RiseTime, Overshoot][..],
+            &[PeakDeviation, RecoveryTime],
+            &[MovePeakError, MoveSettlingTime, TvPerSSteady],
+            &[Iae, EHatDrift, HfRmsSteady],
+        ] {
+            sets.push(group.iter().copied().collect());
+        }
+        sets.push(Columns::ALL);
+        for set in sets {
+            let got =
+                feed(MetricsSink::for_columns(MetricsConfig::default(), set)).finish_columns();
+            for c in Column::ALL {
+                let expect = if set.contains(c) { want[c.index()] } else { None };
+                assert_eq!(
+                    got[c.index()].map(f64::to_bits),
+                    expect.map(f64::to_bits),
+                    "{c:?} of {set:?}"
+                );
+            }
+        }
+        assert_eq!(
+            bits(&feed(MetricsSink::new(MetricsConfig::default())).finish_columns()),
+            bits(&want)
+        );
+    }
+
+    #[test]
+    fn quiet_rows_is_the_float_test_as_a_count() {
+        for (qa, ts) in
+            [(0.3, 1e-4), (0.3, 1e-3), (0.0, 1e-4), (0.25, 0.05), (1.0, 0.1), (0.3, 0.1)]
+        {
+            let d = quiet_rows(qa, ts);
+            assert!(d as f64 * ts >= qa, "{qa} {ts} {d}");
+            assert!(d == 0 || !((d - 1) as f64 * ts >= qa), "{qa} {ts} {d}");
+        }
+        assert_eq!(quiet_rows(0.3, f64::NAN), u64::MAX);
+        assert_eq!(quiet_rows(f64::INFINITY, 1e-4), u64::MAX);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! [`Stepper::step`](crate::Stepper::step) (what one position sample does is documented in
 //! [`crate::stepper`]).
 
+use crate::columns::{ColumnValues, Columns};
 use crate::config::{CurrentMode, Integrator, SimConfig, ANTICOGGING_POINTS};
 use crate::controller::AnyController;
 use crate::error::SimError;
@@ -248,6 +249,16 @@ impl Simulation {
             (Trace::new(self.cfg.output.decimation), MetricsSink::new(self.cfg.metrics.clone()));
         self.run_with_reference(reference, &mut c, &mut sink)?;
         Ok((sink.0, sink.1.finish()))
+    }
+
+    /// Runs controller `i` and returns only the metric `columns` (the others `None`), with a
+    /// sink that computes no more than they need ([`MetricsSink::for_columns`]): the values
+    /// of [`Columns::values`] of [`Simulation::run_metrics`], bit for bit.
+    pub fn run_columns(&self, i: usize, columns: Columns) -> Result<ColumnValues, SimError> {
+        let mut c = self.controller(i)?;
+        let mut sink = MetricsSink::for_columns(self.cfg.metrics.clone(), columns);
+        self.run(&mut c, &mut sink)?;
+        Ok(sink.finish_columns())
     }
 
     /// Like [`Simulation::run_metrics`] with another reference.

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::error::SweepError;
 use crate::plot;
-use crate::record::{header, metric_index, metric_values, Record, Status, METRICS, NM};
+use crate::record::{header, metric_index, Record, Status, COLUMNS, METRICS, NM};
 use crate::sample::{Dist, Stream};
 use crate::spec::{self, Mode, Plan};
 use crate::summary::{sig, Accumulator, Meta, ParamInfo, PassBound, Summary, SHOWN};
@@ -185,7 +185,7 @@ pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) ->
         params.push(v.value(0, x));
     }
     // The run's one build (validating it: a sampled plant may be invalid).
-    let status_metrics = match Simulation::new(cfg).and_then(|sim| sim.run_metrics(0)) {
+    let status_metrics = match Simulation::new(cfg).and_then(|sim| sim.run_columns(0, COLUMNS)) {
         Ok(m) => Ok(m),
         Err(SimError::Diverged { time, message }) => Err(Status::Diverged { time, message }),
         // A controller fault stops the run like a divergence: recorded, not dropped.
@@ -197,8 +197,7 @@ pub(crate) fn simulate(plan: &Plan, run: u64, grid: usize, controller: usize) ->
         }
     };
     match status_metrics {
-        Ok(m) => {
-            let metrics = metric_values(&m);
+        Ok(metrics) => {
             let pass = plan
                 .pass
                 .iter()

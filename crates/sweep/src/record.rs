@@ -2,7 +2,7 @@
 //! form. Floats are written with `ryu` (shortest representation that parses back to the
 //! same `f64`), so a merge that parses shard files recomputes exactly the same summary.
 
-use pmsm_sim::Metrics;
+use pmsm_sim::{Column, Columns, Metrics};
 
 /// The per-run metrics in `runs.csv`, in column order (definitions: `pmsm_sim::metrics`).
 /// Per-step and per-event metrics are reduced to their worst case over the run:
@@ -29,83 +29,31 @@ use pmsm_sim::Metrics;
 /// | `e_hat_settled` | 1 if the adaptive gain stopped growing, 0 if it still grows ([`Metrics::e_hat_settled`]: its running maximum grew by at most 1 % over the second half); empty without adaptation | – |
 ///
 /// New columns are appended, so a column keeps its position across versions.
-pub const METRICS: [&str; 24] = [
-    "iae",
-    "ise",
-    "itae",
-    "max_abs_error",
-    "final_error",
-    "settling_time",
-    "rise_time",
-    "overshoot",
-    "peak_deviation",
-    "recovery_time",
-    "move_peak_error",
-    "move_settling_time",
-    "peak_command",
-    "rms_command",
-    "copper_loss",
-    "tv_per_s",
-    "tv_per_s_steady",
-    "hf_rms",
-    "hf_rms_steady",
-    "e_hat_end",
-    "e_hat_max",
-    "e_hat_drift",
-    "saturated_fraction",
-    "e_hat_settled",
-];
+pub const METRICS: [&str; NM] = {
+    let mut names = [""; NM];
+    let mut i = 0;
+    while i < NM {
+        names[i] = Column::ALL[i].name();
+        i += 1;
+    }
+    names
+};
 
 /// Number of metric columns.
-pub const NM: usize = METRICS.len();
+pub const NM: usize = Column::COUNT;
+
+/// The metric columns a sweep writes (to `runs.csv` and the summaries), chosen once per
+/// sweep: its simulations compute only these ([`pmsm_sim::MetricsSink::for_columns`]).
+pub const COLUMNS: Columns = Columns::ALL;
 
 /// Index of metric `name` in [`METRICS`].
 pub fn metric_index(name: &str) -> Option<usize> {
-    METRICS.iter().position(|m| *m == name)
-}
-
-/// Max of an iterator of options: `None` if empty or if any element is `None`.
-fn worst(it: impl Iterator<Item = Option<f64>>) -> Option<f64> {
-    let mut out: Option<f64> = None;
-    for x in it {
-        let x = x?;
-        out = Some(out.map_or(x, |o| o.max(x)));
-    }
-    out
+    Column::from_name(name).map(Column::index)
 }
 
 /// The metric columns of one run.
 pub fn metric_values(m: &Metrics) -> [Option<f64>; NM] {
-    let max_or_none = |it: &mut dyn Iterator<Item = f64>| {
-        it.fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.max(x))))
-    };
-    [
-        Some(m.iae),
-        Some(m.ise),
-        Some(m.itae),
-        Some(m.max_abs_error),
-        Some(m.final_error),
-        worst(m.steps.iter().map(|s| s.settling_time)),
-        worst(m.steps.iter().map(|s| s.rise_time)),
-        Some(m.steps.iter().map(|s| s.overshoot).fold(0.0, f64::max)),
-        max_or_none(&mut m.events.iter().map(|e| e.peak_deviation)),
-        worst(m.events.iter().map(|e| e.recovery_time)),
-        max_or_none(&mut m.moves.iter().map(|v| v.peak_error)),
-        worst(m.moves.iter().map(|v| v.settling_after_end)),
-        Some(m.peak_command),
-        Some(m.rms_command),
-        Some(m.copper_loss),
-        Some(m.tv_per_s),
-        m.tv_per_s_steady,
-        Some(m.hf_rms),
-        m.hf_rms_steady,
-        m.e_hat_end,
-        m.e_hat_max,
-        m.e_hat_drift,
-        Some(m.saturated_fraction),
-        m.e_hat_settled.map(|b| if b { 1.0 } else { 0.0 }),
-    ]
-    .map(|v| v.filter(|x| x.is_finite()))
+    COLUMNS.values(m)
 }
 
 /// How a simulation ended.

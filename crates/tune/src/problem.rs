@@ -6,7 +6,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use pmsm_sim::rng::Rng;
-use pmsm_sim::{MetricsSink, SimConfig, SimError, Simulation, Trace};
+use pmsm_sim::{
+    ControllerConfig, ControllerLaw, MetricsSink, SimConfig, SimError, Simulation, Trace,
+};
 use rayon::prelude::*;
 
 use crate::de::DeSettings;
@@ -112,6 +114,10 @@ pub struct Problem {
     /// Some plant sample writes a value of the tuned controller itself: a run then reads
     /// its scenario from the document with both the gains and the sample written.
     sample_in_controller: bool,
+    /// The tuned controller with the start gains, typed: every gain has a real-valued
+    /// field in it ([`gain_value_mut`]; not an integer), so a candidate is this with its
+    /// gains written in. `None` otherwise: candidates are read through the scenario text.
+    typed: Option<ControllerConfig>,
 }
 
 fn seg_path(s: &str) -> Vec<Seg> {
@@ -139,6 +145,110 @@ fn number_value(x: f64, int: bool) -> Value {
 /// `tuned.toml` holds.
 pub fn scenario_config(doc: &Document) -> Result<SimConfig, String> {
     toml::from_str(&doc.to_toml()).map_err(|e| e.message().trim_end().to_string())
+}
+
+/// The real-valued gain of controller law `law` at key path `p` (below
+/// `controllers[i].`: `c`, `k`, `switching.gamma`, `model.j`, `limit.max`, …), or `None`
+/// if the law has no such real number (an integer, a flag, a table the scenario does not
+/// have). The typed counterpart of the key path, as `pmsm_sweep::spec::plant_value_mut` is
+/// for plant values: a candidate's gains are written into its typed controller with no
+/// TOML in between. An optional gain the law does not set yet (`switching.e_hat_max`) is
+/// set, as writing it into the scenario text would.
+pub fn gain_value_mut<'a>(law: &'a mut ControllerLaw, p: &[Seg]) -> Option<&'a mut f64> {
+    use pmsm_control::{AccelFeedforward, InputBounds, NominalModel, OutputLimit, Switching};
+    fn k(s: &Seg) -> Option<&str> {
+        match s {
+            Seg::Key(k) => Some(k.as_str()),
+            Seg::Index(_) => None,
+        }
+    }
+    let keys: Vec<&str> = p.iter().map(k).collect::<Option<_>>()?;
+    fn model<'a>(m: &'a mut NominalModel<f64>, f: &str) -> Option<&'a mut f64> {
+        Some(match f {
+            "j" => &mut m.j,
+            "b" => &mut m.b,
+            "kt" => &mut m.kt,
+            "tl" => &mut m.tl,
+            _ => return None,
+        })
+    }
+    fn bounds<'a>(b: &'a mut InputBounds<f64>, f: &str) -> Option<&'a mut f64> {
+        Some(match f {
+            "angle" => &mut b.angle,
+            "speed" => &mut b.speed,
+            "accel" => &mut b.accel,
+            "current" => &mut b.current,
+            _ => return None,
+        })
+    }
+    /// The fields every law has (`limit.max`, `bounds.*`) and the acceleration
+    /// feed-forward of the cascade and the PID (`ff`), if the law sets it.
+    fn shared<'a>(
+        limit: &'a mut OutputLimit<f64>,
+        b: &'a mut InputBounds<f64>,
+        ff: Option<&'a mut AccelFeedforward<f64>>,
+        keys: &[&str],
+    ) -> Option<&'a mut f64> {
+        match keys {
+            ["limit", "max"] => Some(&mut limit.max),
+            ["bounds", f] => bounds(b, f),
+            ["accel_feedforward", "j"] => ff.map(|a| &mut a.j),
+            ["accel_feedforward", "kt"] => ff.map(|a| &mut a.kt),
+            _ => None,
+        }
+    }
+    match (law, keys.as_slice()) {
+        (ControllerLaw::SlidingMode(c), keys) => match keys {
+            ["c"] => Some(&mut c.c),
+            ["k"] => Some(&mut c.k),
+            ["model", f] => model(&mut c.model, f),
+            ["switching", f] => match (&mut c.switching, *f) {
+                (
+                    Switching::Sign { q }
+                    | Switching::Saturation { q, .. }
+                    | Switching::PowerRate { q, .. }
+                    | Switching::Implicit { q },
+                    "q",
+                ) => Some(q),
+                (Switching::Saturation { phi, .. }, "phi") => Some(phi),
+                (Switching::PowerRate { alpha, .. }, "alpha") => Some(alpha),
+                (Switching::Adaptive(a), f) => match f {
+                    "gamma" => Some(&mut a.gamma),
+                    "e_hat0" => Some(&mut a.e_hat0),
+                    "dead_zone" => Some(a.dead_zone.get_or_insert(0.0)),
+                    "leakage" => Some(a.leakage.get_or_insert(0.0)),
+                    "e_hat_min" => Some(a.e_hat_min.get_or_insert(0.0)),
+                    "e_hat_max" => Some(a.e_hat_max.get_or_insert(0.0)),
+                    _ => None,
+                },
+                _ => None,
+            },
+            keys => shared(&mut c.limit, &mut c.bounds, None, keys),
+        },
+        (ControllerLaw::SuperTwisting(c), keys) => match keys {
+            ["c"] => Some(&mut c.c),
+            ["k1"] => Some(&mut c.k1),
+            ["k2"] => Some(&mut c.k2),
+            ["model", f] => model(&mut c.model, f),
+            keys => shared(&mut c.limit, &mut c.bounds, None, keys),
+        },
+        (ControllerLaw::Cascade(c), keys) => match keys {
+            ["kp_pos"] => Some(&mut c.kp_pos),
+            ["kp_speed"] => Some(&mut c.kp_speed),
+            ["ki_speed"] => Some(&mut c.ki_speed),
+            ["speed_limit"] => Some(&mut c.speed_limit),
+            ["deadband"] => Some(&mut c.deadband),
+            keys => shared(&mut c.limit, &mut c.bounds, c.accel_feedforward.as_mut(), keys),
+        },
+        (ControllerLaw::Pid(c), keys) => match keys {
+            ["kp"] => Some(&mut c.kp),
+            ["ki"] => Some(&mut c.ki),
+            ["kd"] => Some(&mut c.kd),
+            ["tf"] => Some(&mut c.tf),
+            ["deadband"] => Some(&mut c.deadband),
+            keys => shared(&mut c.limit, &mut c.bounds, c.accel_feedforward.as_mut(), keys),
+        },
+    }
 }
 
 impl Problem {
@@ -193,8 +303,10 @@ impl Problem {
             aggregate,
             plants: Vec::new(),
             sample_in_controller,
+            typed: None,
         };
         problem.plants = problem.check_start()?;
+        problem.typed = problem.typed_start();
         Ok(problem)
     }
 
@@ -234,9 +346,33 @@ impl Problem {
         Ok(plants)
     }
 
-    /// The tuned controller's configuration with `gains`, read through the scenario text
-    /// (once per candidate; every plant sample then reuses it).
-    pub fn candidate(&self, gains: &[f64]) -> Result<pmsm_sim::ControllerConfig, String> {
+    /// The tuned controller of the nominal plant with the start gains, if every gain is a
+    /// real-valued field of it (then [`Problem::candidate`] writes gains into a copy).
+    fn typed_start(&self) -> Option<ControllerConfig> {
+        let mut c = self.plants.last()?.controllers.get(self.controller)?.clone();
+        for g in &self.gains {
+            let rest = g.path.get(2..)?;
+            if g.int || gain_value_mut(&mut c.law, rest).is_none() {
+                return None;
+            }
+        }
+        Some(c)
+    }
+
+    /// The tuned controller's configuration with `gains` (once per candidate; every plant
+    /// sample then reuses it): the typed start controller with the gains written in
+    /// ([`gain_value_mut`]), or, for a gain that has no typed field, read through the
+    /// scenario text. Both give the same values (a float written into TOML reads back
+    /// exactly).
+    pub fn candidate(&self, gains: &[f64]) -> Result<ControllerConfig, String> {
+        if let Some(start) = &self.typed {
+            let mut c = start.clone();
+            for (g, &x) in self.gains.iter().zip(gains) {
+                let slot = g.path.get(2..).and_then(|rest| gain_value_mut(&mut c.law, rest));
+                *slot.ok_or_else(|| format!("`{}` is not a gain of the controller", g.label))? = x;
+            }
+            return Ok(c);
+        }
         let cfg = scenario_config(&self.document(gains, None)?)?;
         cfg.controllers.get(self.controller).cloned().ok_or_else(|| "no tuned controller".into())
     }
@@ -284,7 +420,7 @@ impl Problem {
     fn sample_simulation(
         &self,
         gains: &[f64],
-        candidate: &Result<pmsm_sim::ControllerConfig, String>,
+        candidate: &Result<ControllerConfig, String>,
         sample: Option<usize>,
     ) -> Result<Simulation, Outcome> {
         if self.sample_in_controller {
@@ -309,7 +445,7 @@ impl Problem {
     fn run_candidate(
         &self,
         gains: &[f64],
-        candidate: &Result<pmsm_sim::ControllerConfig, String>,
+        candidate: &Result<ControllerConfig, String>,
         sample: usize,
     ) -> Outcome {
         let sim = match self.sample_simulation(gains, candidate, Some(sample)) {
@@ -672,6 +808,47 @@ mod tests {
         assert_eq!((s.population, s.mutation, s.crossover, s.seed), (10, 0.7, 0.9, 3));
         assert_eq!((s.max_evals, s.max_time), (Some(200), None));
         assert_eq!(p.samples, vec![Vec::new()], "one nominal sample without [robust]");
+    }
+
+    /// The candidate read through the scenario text, as before typed gains.
+    fn text_candidate(p: &Problem, gains: &[f64]) -> Result<ControllerConfig, String> {
+        let cfg = scenario_config(&p.document(gains, None)?)?;
+        Ok(cfg.controllers[p.controller].clone())
+    }
+
+    #[test]
+    fn typed_gains_equal_the_scenario_texts_and_a_bad_gain_names_its_key() {
+        // Fig. 3's adaptive law: K₃, C, γ and Ê_max (absent from fig3, so optional: set).
+        let spec = format!(
+            "{HEAD}{GAIN}[[gains]]\npath = \"controllers[3].c\"\nmin = 20.0\nmax = 400.0\n\
+             [[gains]]\npath = \"controllers[3].switching.gamma\"\nmin = 10.0\nmax = 1e5\n\
+             [[gains]]\npath = \"controllers[3].switching.e_hat_max\"\nmin = 0.5\nmax = 11.1\n\
+             start = 3.0\n"
+        );
+        let p = load(&spec, &TuneOptions::default()).unwrap();
+        assert!(p.typed.is_some(), "every gain has a typed field");
+        for gains in [vec![5.0, 100.0, 2000.0, 3.0], vec![19.3, 20.000001, 1e5, 0.1 + 0.2]] {
+            let typed = p.candidate(&gains).unwrap();
+            assert_eq!(typed, text_candidate(&p, &gains).unwrap(), "{gains:?}");
+            assert!(matches!(
+                &typed.law,
+                ControllerLaw::SlidingMode(c) if c.k == gains[0] && c.c == gains[1]
+            ));
+        }
+        // A gain the controller rejects fails at the build, naming its key: (K̂t/Ĵ)·k·ts < 2
+        // needs k < 39.2 for Fig. 3 (C = 100 and the sample period 100 µs).
+        let spec_k = spec.replace("max = 20.0", "max = 60.0");
+        let p = load(&spec_k, &TuneOptions::default()).unwrap();
+        match p.run(&[50.0, 100.0, 2000.0, 3.0], 0) {
+            Outcome::Invalid { message } => {
+                assert!(message.contains("controllers[3].k"), "{message}")
+            }
+            other => panic!("expected an invalid outcome, got {other:?}"),
+        }
+        // An integer gain has no typed f64 field: read through the text, as before.
+        let mut law = p.typed.clone().unwrap().law;
+        assert!(gain_value_mut(&mut law, &seg_path("switching.freeze_on_saturation")).is_none());
+        assert!(gain_value_mut(&mut law, &seg_path("nope")).is_none());
     }
 
     #[test]
