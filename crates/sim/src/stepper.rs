@@ -617,6 +617,14 @@ fn diverged(
     {
         return Ok(());
     }
+    Err(divergence(lim, t, theta, omega, id, iq))
+}
+
+/// The error of a state [`diverged`] found outside the limits (off the hot path, so the
+/// per-sample check keeps no formatting code around).
+#[cold]
+#[inline(never)]
+fn divergence(lim: &RunawayLimits, t: f64, theta: f64, omega: f64, id: f64, iq: f64) -> SimError {
     let message = if !(theta.is_finite() && omega.is_finite() && id.is_finite() && iq.is_finite()) {
         format!("non-finite state (theta = {theta}, omega = {omega}, id = {id}, iq = {iq})")
     } else if !(omega.abs() <= lim.omega) {
@@ -626,5 +634,5 @@ fn diverged(
     } else {
         format!("|i| = {:.3e} A > limits.current = {:.3e}", id.abs().max(iq.abs()), lim.current)
     };
-    Err(SimError::Diverged { time: t, message })
+    SimError::Diverged { time: t, message }
 }

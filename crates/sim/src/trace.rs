@@ -242,8 +242,11 @@ impl Sink for Trace {
             v.reserve(n);
         }
         self.saturated.clear();
+        self.saturated.reserve(n);
         self.fault.clear();
+        self.fault.reserve(n);
         self.event.clear();
+        self.event.reserve(n);
     }
 
     #[inline]
