@@ -363,17 +363,36 @@ impl PlantParams {
         let we = pp * omega0;
         // A(ω₀) = [[a, b], [c, d]] (eqs. 1–2 at frozen ω), A − mI = [[q, b], [c, −q]].
         let (b, c) = (we * e.lq_ld, -we * e.ld_lq);
-        // 1/det, det = R²/(L_d L_q) + ω_e² > 0 (R > 0 is validated), early: the division
-        // then overlaps the series below.
-        let inv_det = 1.0 / (e.a * e.d - b * c);
+        // det = R²/(L_d L_q) + ω_e² ≥ 0; 1/det early: the division then overlaps the series
+        // below.
+        let det = e.a * e.d - b * c;
+        let inv_det = 1.0 / det;
         let z = h * h * (e.q * e.q + b * c); // (hδ)², δ² = q² + bc: eigenvalues m ± δ
-        let (cm1, s) = cosh_sinhc(z); // cosh(hδ) − 1, sinh(hδ)/(hδ)
-        let em = 1.0 + e.em1; // e^{hm}
-        let alpha = e.em1 * (1.0 + cm1) + cm1; // e^{hm} cosh(hδ) − 1
-        let beta = em * h * s; // e^{hm} sinh(hδ)/δ
-                               // Φ = A⁻¹(e^{hA} − I) = β I + (α − β m) A⁻¹, A⁻¹ = [[d, −b], [−c, a]]/det.
-        let g = (alpha - beta * e.m) * inv_det;
-        let phi = [[beta + g * e.d, -g * b], [-g * c, beta + g * e.a]];
+        let (alpha, beta) = if z > 0.01 {
+            // Real eigenvalues λ± = m ± δ far apart (a stiff salient motor): from e^{hλ±}
+            // directly, since e^{hm}·cosh(hδ) would lose e^{hλ₋} to rounding.
+            let dl = z.sqrt() / h;
+            let (ep, en) = ((h * (e.m + dl)).exp_m1(), (h * (e.m - dl)).exp_m1());
+            (0.5 * (ep + en), (ep - en) / (2.0 * dl))
+        } else {
+            let (cm1, s) = cosh_sinhc(z); // cosh(hδ) − 1, sinh(hδ)/(hδ)
+            let em = 1.0 + e.em1; // e^{hm}
+            (e.em1 * (1.0 + cm1) + cm1, em * h * s) // e^{hm} cosh(hδ) − 1, e^{hm} sinh(hδ)/δ
+        };
+        let phi = if h * h * det > 1e-12 {
+            // Φ = A⁻¹(e^{hA} − I) = β I + (α − β m) A⁻¹, A⁻¹ = [[d, −b], [−c, a]]/det.
+            let g = (alpha - beta * e.m) * inv_det;
+            [[beta + g * e.d, -g * b], [-g * c, beta + g * e.a]]
+        } else {
+            // A nearly singular (R and ω_e both ≈ 0; det may be 0): the series
+            // Φ = h (I + hA/2 + h²A²/6), whose next term is below (h|A|)³/24 ≲ 1e-18.
+            let (h2, h3) = (0.5 * h * h, h * h * h / 6.0);
+            let a2 = [[e.a * e.a + b * c, b * (e.a + e.d)], [c * (e.a + e.d), e.d * e.d + b * c]];
+            [
+                [h + h2 * e.a + h3 * a2[0][0], h2 * b + h3 * a2[0][1]],
+                [h2 * c + h3 * a2[1][0], h + h2 * e.d + h3 * a2[1][1]],
+            ]
+        };
         // f₀ = A x₀ + b₀, the derivative at the start (eqs. 1–2).
         let f0 = [
             (u.d - self.r * id0 + we * self.lq * iq0) * e.inv_ld,
@@ -701,7 +720,9 @@ impl DqPlant {
         }
         let n = (dt / self.h_max - 1e-9).ceil().max(1.0) as u32;
         let h = dt / n as f64;
-        if self.integrator == Integrator::Exponential {
+        // A friction law or cogging set through `params_mut` after `with_integrator` falls
+        // back to RK4: the exponential step does not model them.
+        if self.integrator == Integrator::Exponential && self.params.is_linear() {
             if self.exp.as_ref().map(DqExp::h) != Some(h) {
                 self.exp = Some(self.params.dq_exp(h));
             }
@@ -729,7 +750,9 @@ impl DqPlant {
         self.t
     }
 
-    /// The true parameters (mutable: change the load or a parameter between `apply` calls).
+    /// The true parameters (mutable: change the load or a parameter between `apply` calls;
+    /// with the exponential integrator, a friction law or cogging set here makes `apply` use
+    /// RK4, which models them).
     pub fn params_mut(&mut self) -> &mut PlantParams {
         self.exp = None; // rebuilt from the changed parameters at the next `apply`
         &mut self.params

@@ -9,10 +9,10 @@
 mod common;
 
 use common::{base, hold, Pd};
-use pmsm_control::Dq;
+use pmsm_control::{Dq, StateVisitor, Stateful};
 use pmsm_sim::{
-    Action, CurrentMode, DqCurrent, DqPlant, Event, Friction, Integrator, MotorParams, Param,
-    PlantParams, SimError, StickSlip, Trace,
+    Action, CurrentMode, DqCurrent, DqPlant, Event, Friction, Integrator, MotorParams, NullSink,
+    Param, PlantParams, SimError, StepInput, Stepper, StickSlip, Trace,
 };
 
 /// A salient motor with round numbers: R = 2 Ω, L_d = 4 mH, L_q = 8 mH, λ = 0.1 Wb, P = 3,
@@ -75,6 +75,9 @@ fn constant_speed_step_is_the_matrix_exponential() {
         (salient(), 10.0, 1e-4),
         (salient(), 10.0, 2e-3),
         (salient(), salient_real / 3.0, 1e-3),
+        // Either side of the series / sin-cos switch at |hδ| = 0.1 (ω_e h = 0.0998, 0.1001).
+        (MotorParams::table1(), 499.0, 1e-4),
+        (MotorParams::table1(), 500.5, 1e-4),
     ];
     for (m, omega, h) in cases {
         let want = expm_reference(&m, omega, u, x0, h);
@@ -122,6 +125,57 @@ fn zero_speed_is_the_rl_decay() {
     assert!((got[3] - decay(u.q, x0[1], m.lq)).abs() < 1e-15, "{got:?}");
 }
 
+#[test]
+fn stiff_salient_motor_at_rest_is_the_rl_decay() {
+    // Real eigenvalues −R/L_d, −R/L_q far apart (h R/L_d up to 735): e^{hm} cosh(hδ) would
+    // lose e^{−hR/L_q} to rounding; the step must still be each axis's R–L decay.
+    let decay = |u: f64, i0: f64, r: f64, l: f64, h: f64| u / r + (i0 - u / r) * (-r * h / l).exp();
+    let (u, x0) = (Dq { d: 3.0, q: -8.0 }, [1.0, 2.0]);
+    for (ld, h) in [(2e-6, 1e-4), (2e-5, 1e-3), (1e-4, 1e-2)] {
+        let m = MotorParams { ld, lq: 5e-3, ..MotorParams::table1() };
+        let got = exp_const(&m, 0.0, u, x0, h);
+        let want = [decay(u.d, x0[0], m.r, m.ld, h), decay(u.q, x0[1], m.r, m.lq, h)];
+        for i in 0..2 {
+            let err = (got[2 + i] - want[i]).abs();
+            assert!(err <= 1e-14 * want[i].abs().max(1.0), "L_d={ld} h={h}: {got:?} vs {want:?}");
+        }
+    }
+}
+
+#[test]
+fn no_resistance_at_rest_is_the_pure_inductance() {
+    // R = 0 (or so small that det = R²/(L_d L_q) underflows) and ω = 0: A = 0, the currents
+    // ramp at u/L (di/dt = u/L exactly), with no 0·∞ on the way.
+    let (u, x0, h) = (Dq { d: 3.0, q: -8.0 }, [1.0, 2.0], 1e-4);
+    for r in [0.0, 1e-170] {
+        let m = MotorParams { r, ..salient() };
+        let got = exp_const(&m, 0.0, u, x0, h);
+        let want = [x0[0] + u.d / m.ld * h, x0[1] + u.q / m.lq * h];
+        for i in 0..2 {
+            assert!((got[2 + i] - want[i]).abs() <= 1e-14 * want[i].abs(), "R={r}: {got:?}");
+        }
+    }
+}
+
+#[test]
+fn friction_set_after_choosing_the_exponential_step_is_integrated_by_rk4() {
+    // The exponential step does not model friction: a friction law set through params_mut
+    // afterwards must still act (stiction f_e = 2 N·m holds the rotor against ≈ 0.1 N·m).
+    let m = MotorParams::table1();
+    let stick = Friction::StickSlip(StickSlip::default());
+    let mut exp = DqPlant::new(&m, Friction::None, 0.0, 1e-5)
+        .with_integrator(Integrator::Exponential)
+        .unwrap();
+    exp.params_mut().friction = stick.clone();
+    let mut rk4 = DqPlant::new(&m, stick, 0.0, 1e-5);
+    for p in [&mut exp, &mut rk4] {
+        p.apply(Dq { d: 0.0, q: 1.0 }, 1e-3);
+    }
+    assert_eq!(exp.state(), rk4.state());
+    assert!(exp.state().iq > 0.1, "anti-test: the current rose ({:?})", exp.state());
+    assert_eq!(exp.state().omega, 0.0, "stiction holds the rotor");
+}
+
 /// The free plant (J, B, load) from a moving state over `t_end` with u held: exponential
 /// with `n` steps, or RK4 with `n` steps.
 fn free_run(m: &MotorParams, integrator: Integrator, n: u32, t_end: f64) -> [f64; 4] {
@@ -155,8 +209,8 @@ fn free_rotor_converges_at_order_six() {
         }
         // At the bench's 100 µs the error is near rounding.
         let fine = max_diff(&free_run(&m, Integrator::Exponential, 80, t_end), &reference);
-        assert!(fine < 1e-11, "{fine:e}");
-        // RK4 at the same 100 µs is far less accurate (the point of the integrator).
+        assert!(fine < 3e-12, "{fine:e}"); // measured 2e-13 / 4e-13
+                                           // RK4 at the same 100 µs is far less accurate (the point of the integrator).
         let rk4 = max_diff(&free_run(&m, Integrator::Rk4, 80, t_end), &reference);
         eprintln!("100 µs: exponential {fine:e}, rk4 {rk4:e}");
         assert!(rk4 > 100.0 * fine, "rk4 {rk4:e} vs exponential {fine:e}");
@@ -230,7 +284,8 @@ fn closed_loop_drive_with_events_matches_fine_rk4() {
         (th, iq)
     };
     let (th, iq) = dev(&exp);
-    assert!(th < 1e-10 && iq < 1e-8, "exponential: θ {th:e} rad, i_q {iq:e} A");
+    // Measured θ 6e-15 rad, i_q 1.2e-12 A.
+    assert!(th < 6e-14 && iq < 1.2e-11, "exponential: θ {th:e} rad, i_q {iq:e} A");
     let (th_rk4, iq_rk4) = dev(&rk4);
     eprintln!("vs RK4 ×100: exponential θ {th:e} i_q {iq:e}; RK4 ×10 θ {th_rk4:e} i_q {iq_rk4:e}");
     assert!(th <= th_rk4, "exponential {th:e} vs rk4 ×10 {th_rk4:e}");
@@ -263,4 +318,67 @@ fn a_parameter_change_between_applies_is_used() {
     c.apply(u, 1e-4);
     c.apply(u, 1e-4);
     assert_ne!(a.state(), c.state(), "anti-test: R matters");
+}
+
+/// Saves a visited state as numbers (flags and words as f64: exact below 2^53 here).
+struct Save(Vec<f64>);
+impl StateVisitor for Save {
+    fn real(&mut self, _: &'static str, x: &mut f64) {
+        self.0.push(*x);
+    }
+    fn signal(&mut self, _: &'static str, x: &mut f64) {
+        self.0.push(*x);
+    }
+    fn flag(&mut self, _: &'static str, b: &mut bool) {
+        self.0.push(f64::from(u8::from(*b)));
+    }
+    fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
+        self.0.push(*w as f64);
+    }
+}
+
+/// Writes a [`Save`]d state back.
+struct Load<'a>(std::slice::Iter<'a, f64>);
+impl StateVisitor for Load<'_> {
+    fn real(&mut self, _: &'static str, x: &mut f64) {
+        *x = *self.0.next().unwrap();
+    }
+    fn signal(&mut self, n: &'static str, x: &mut f64) {
+        self.real(n, x);
+    }
+    fn flag(&mut self, _: &'static str, b: &mut bool) {
+        *b = *self.0.next().unwrap() != 0.0;
+    }
+    fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
+        *w = *self.0.next().unwrap() as u64;
+    }
+}
+
+#[test]
+fn a_restore_to_before_an_event_rebuilds_the_step_constants() {
+    // Save at 40 ms, run past R × 1.5 at 50 ms to 70 ms, restore the 40 ms state and run to
+    // 70 ms again: the second pass must repeat the first bit for bit (with the constants of
+    // the 70 ms parameters kept, it would integrate 40–50 ms with R × 1.5).
+    let mut cfg = dq(base(), Integrator::Exponential);
+    cfg.timing.substeps = 2;
+    cfg.events = vec![Event { time: 0.05, action: Action::Scale { param: Param::R, factor: 1.5 } }];
+    let sim = pmsm_sim::Simulation::new(cfg).unwrap();
+    let mut s = Stepper::new(&sim, sim.controller(0).unwrap(), sim.reference().unwrap()).unwrap();
+    let input = StepInput::default();
+    let run_to = |s: &mut Stepper<_, _>, k: u64| {
+        let mut rows = Vec::new();
+        while s.tick() < k {
+            rows.push(*s.step(&input, &mut NullSink).unwrap());
+        }
+        rows
+    };
+    run_to(&mut s, 400);
+    let mut saved = Save(Vec::new());
+    s.visit_state(&mut saved);
+    let first = run_to(&mut s, 700);
+    s.visit_state(&mut Load(saved.0.iter()));
+    assert_eq!(s.tick(), 400);
+    let second = run_to(&mut s, 700);
+    assert_eq!(first, second);
+    assert!(first.iter().any(|r| r.event), "anti-test: the event is in the replayed stretch");
 }
