@@ -116,7 +116,8 @@ impl Rng {
 
     /// Standard normal N(0, 1) (ziggurat). One word `w`: bits 0–7 pick the layer `i`, bit 8
     /// the sign, bits 11–63 the abscissa `x = u·x[i]` with `u ∈ [0, 1)`; `x < x[i+1]` lies
-    /// under the density (accepted at once), otherwise a rejection step decides (the layer's wedge, or the tail beyond r).
+    /// under the density (accepted at once), otherwise a rejection step decides (the
+    /// layer's wedge, or the tail beyond r).
     #[inline]
     pub fn normal(&mut self) -> f64 {
         let w = self.next_u64();

@@ -80,7 +80,7 @@ impl SensorState {
         match &mut self.encoder {
             None => (th, omega + self.gauss(self.noise.omega)),
             Some((enc, est, counts_per_rad)) => {
-                let count = (th * *counts_per_rad).floor() as i64;
+                let count = floor_i64(th * *counts_per_rad);
                 // Two's-complement truncation is how a hardware up/down counter wraps.
                 let raw = count as u32;
                 let theta_m: f64 = enc.update(raw);
@@ -97,6 +97,20 @@ impl SensorState {
     }
 }
 
+/// `x.floor() as i64` (saturating; NaN → 0) without the call to libm's `floor` that
+/// `f64::floor` is on x86-64 without SSE4.1: the truncation toward zero, one less where it
+/// rounded a negative non-integer up. The same value as `x.floor() as i64` for every `x`
+/// (tested).
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 impl Stateful for SensorState {
     /// The noise generator, and the encoder's counter and speed estimator (if any).
     fn visit_state(&mut self, v: &mut dyn pmsm_control::StateVisitor) {
@@ -107,6 +121,47 @@ impl Stateful for SensorState {
         }
         if let Some(f) = &mut self.faults {
             f.visit_state(v);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i64;
+
+    #[test]
+    fn floor_i64_is_floor_then_cast() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.5,
+            -1.5,
+            2.0 - 1e-16,
+            -2.0 + 1e-16,
+            4095.999,
+            -4096.001,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            i64::MAX as f64,
+            i64::MIN as f64,
+        ];
+        // And a sweep over counts near integers, as the encoder sees them.
+        xs.extend((-3000..3000).map(|k| k as f64 * 0.3717 + 1e-9 * k as f64));
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "x = {x}");
         }
     }
 }
