@@ -380,7 +380,7 @@ impl MetricsSink {
             columns,
             wanted: Wanted::of(columns),
             ts: f64::NAN,
-            quiet_rows: 0,
+            quiet_rows: u64::MAX, // no row is quiet before `begin` gives T_s (as with T_s = NaN)
             final_start: 0,
             hp_a: 0.0,
             rows: 0,

@@ -1,7 +1,10 @@
 //! A small, seeded, reproducible random source for sensor noise.
 //!
 //! Why not the `rand` crates: a scenario file names a `seed`, and the same seed must give
-//! the same trace on every machine and with every future version of this project. `rand`'s
+//! the same trace on every machine and with every later version of this project (the one
+//! break so far: session 6, 2026-12-18, replaced the Box–Muller normals with the ziggurat
+//! below, so noisy traces of earlier versions differ from today's; the uniform stream did not
+//! change). `rand`'s
 //! `StdRng` explicitly does not promise a stable stream across versions, and its normal
 //! sampler lives in a separate crate with its own version churn. A hundred lines of three
 //! published, fully specified algorithms make the stream part of this crate's contract:
@@ -269,6 +272,44 @@ mod tests {
         let mut d: f64 = 0.0;
         for (k, &x) in z.iter().enumerate() {
             let p = phi(x);
+            d = d.max((p - k as f64 / n as f64).abs()).max(((k + 1) as f64 / n as f64 - p).abs());
+        }
+        assert!(d < 1.628 / (n as f64).sqrt(), "KS D = {d}");
+    }
+
+    #[test]
+    fn the_base_layers_tail_is_the_normal_tail_beyond_r() {
+        // Marsaglia's 1964 tail method alone (≈ 1 in 8,000 normals take it, too few for the
+        // χ² test below): 100,000 draws, Kolmogorov–Smirnov against the normal distribution
+        // conditioned on x > r, F(x) = ∫_r^x e^{−t²/2} dt / ∫_r^∞ e^{−t²/2} dt, the integrals
+        // by Simpson's rule here (between consecutive sorted samples, and 10 beyond the last).
+        // Critical value at 1 %: 1.628/√n = 0.0051; accepting on b > a² instead of 2b > a²
+        // gives D ≈ 0.03.
+        let mut rng = Rng::new(13);
+        let n = 100_000;
+        let mut z: Vec<f64> = (0..n).map(|_| rng.normal_edge(0, ZIG_R)).collect();
+        z.sort_by(f64::total_cmp);
+        assert!(z[0] > ZIG_R, "{}", z[0]);
+        let g = |t: f64| (-0.5 * t * t).exp();
+        let simpson = |a: f64, b: f64, m: usize| {
+            let h = (b - a) / m as f64;
+            let inner: f64 =
+                (1..m).map(|j| g(a + j as f64 * h) * if j % 2 == 1 { 4.0 } else { 2.0 }).sum();
+            h / 3.0 * (g(a) + inner + g(b))
+        };
+        let (mut acc, mut prev) = (0.0, ZIG_R);
+        let cum: Vec<f64> = z
+            .iter()
+            .map(|&x| {
+                acc += simpson(prev, x, 4);
+                prev = x;
+                acc
+            })
+            .collect();
+        let total = acc + simpson(prev, prev + 10.0, 2000);
+        let mut d: f64 = 0.0;
+        for (k, c) in cum.iter().enumerate() {
+            let p = c / total;
             d = d.max((p - k as f64 / n as f64).abs()).max(((k + 1) as f64 / n as f64 - p).abs());
         }
         assert!(d < 1.628 / (n as f64).sqrt(), "KS D = {d}");
