@@ -388,8 +388,8 @@ where
 /// and the delayed voltage), the sensors (noise generator, encoder, speed estimator), the
 /// supervisor, the controller and the last row. Not visited, because they follow from the
 /// scenario and k: the events applied so far (those due before k, re-applied in order to the
-/// scenario's plant parameters, and the exact ZOH step recomputed from them), and everything
-/// else the scenario fixes. The reference generator is a function of time. A halted
+/// scenario's plant parameters, and the exact ZOH or exponential step recomputed from them),
+/// and everything else the scenario fixes. The reference generator is a function of time. A halted
 /// stepper's error is not part of the state (a restored stepper runs).
 impl<C> Stateful for Stepper<'_, C, ReferenceGenerator<f64>>
 where
