@@ -19,12 +19,15 @@
 //!   rounding of S, so the law is linear, `J ω̇ = F − σ f_c − B ω`, and is solved in closed
 //!   form ([`crate::Zoh`]); the time the speed reaches the band edge 6 ω_s is solved in
 //!   closed form too (the solution is monotone);
-//! * **Stribeck band** (`σω < 6 ω_s`): classical RK4 steps sized to the Stribeck curve
-//!   (the rule is documented on the private `band` in the source); a step that would cross
+//! * **Stribeck band** (`σω < 6 ω_s`): a piece that ends on an event inside the sample (ω
+//!   reaches 0, or the band edge) is, since the speed is monotone on a branch, the pair of
+//!   quadratures t = ∫ dω/ω̇(ω), Δθ = ∫ ω dω/ω̇(ω) from its start to that end (Gauss–Legendre,
+//!   the private `crossing` in the source). Otherwise classical RK4 steps sized to the
+//!   Stribeck curve (the rule is documented on the private `band`); a step that would cross
 //!   ω = 0 is shortened to end on it (secant iteration on the step length), where the rotor
 //!   sticks (|F| ≤ f_e) or reverses.
 //!
-//! Only the band steps are not exact; `tests/stick_slip.rs` measures the whole sampled-data
+//! Only the band pieces are not exact; `tests/stick_slip.rs` measures the whole sampled-data
 //! loop against an independent event-located adaptive (Dormand–Prince) integration.
 
 use crate::friction::StickSlip;
@@ -152,6 +155,82 @@ pub(crate) fn step(p: &PlantParams, f: &StickSlip, zoh: &Zoh, x: &mut [f64; 2], 
     }
 }
 
+/// Gauss–Legendre 8-point nodes (positive half) and weights on [−1, 1] (Abramowitz & Stegun,
+/// *Handbook of Mathematical Functions*, Table 25.4, there to 15 digits; here to 25, rounded
+/// by the compiler).
+#[allow(clippy::excessive_precision)]
+const GL8: [(f64, f64); 4] = [
+    (0.183_434_642_495_649_804_939_476_1, 0.362_683_783_378_361_982_965_150_4),
+    (0.525_532_409_916_328_985_817_739_0, 0.313_706_645_877_887_287_337_962_2),
+    (0.796_666_477_413_626_739_591_553_9, 0.222_381_034_453_374_470_544_356_0),
+    (0.960_289_856_497_536_231_683_560_9, 0.101_228_536_290_376_259_152_531_4),
+];
+
+/// Panel edges of the band quadrature, in units of ω_s: the Stribeck term e^{−(ω/ω_s)²}
+/// changes fastest below 2 ω_s (8 nodes per panel: relative error below 1e-12 for the
+/// paper's friction at |ω̇| ≥ 3000 rad/s², 7e-11 at 1500, measured against an adaptive
+/// quadrature).
+const PANELS: [f64; 5] = [0.0, 1.0, 2.0, 3.5, BAND];
+
+/// A whole band piece in closed form, if it ends on an event inside the sample: on the
+/// branch σ the speed obeys the autonomous ω̇ = g(ω), monotone between its start and its
+/// end (ω = 0 if it slows towards it, the band edge σ·6ω_s if it speeds away), so the time
+/// and the angle of the piece are the quadratures t = ∫ dω/g(ω) and Δθ = ∫ ω dω/g(ω) from
+/// the start to that end ([`GL8`] on [`PANELS`]; one `exp` per node). Used only when g
+/// keeps its sign and varies by at most a factor 2 over the piece (g = A₀ − C·e^{−x²} − βω
+/// with A₀ = (F − σf_c)/J, C = σ(f_e − f_c)/J, and e^{−x²} ∈ (0, 1] bound it), and when the
+/// piece ends within `left`; otherwise `None`, and the RK4 steps of [`band`] take it. On
+/// success `x` is the state at the event.
+fn crossing(held: &Held, sigma: f64, x: &mut [f64; 2], left: f64) -> Option<BandEnd> {
+    let f = held.f;
+    let w0 = x[1];
+    let a = held.accel(sigma, w0);
+    let target = if sigma * a < 0.0 {
+        0.0
+    } else if sigma * a > 0.0 {
+        sigma * held.edge
+    } else {
+        return None;
+    };
+    let a0 = (held.f0 - sigma * f.fc) * held.inv_j;
+    let c = sigma * (f.fe - f.fc) * held.inv_j;
+    let (b_lo, b_hi) = {
+        let (p, q) = (held.beta * w0, held.beta * target);
+        (p.min(q), p.max(q))
+    };
+    let (g_lo, g_hi) = (a0 - c.max(0.0) - b_hi, a0 - c.min(0.0) - b_lo);
+    let (small, big) = (g_lo.abs().min(g_hi.abs()), g_lo.abs().max(g_hi.abs()));
+    if !(g_lo * g_hi > 0.0 && 2.0 * small >= big) || (target - w0).abs() > big * left {
+        return None;
+    }
+    let (u0, u1) = ((w0 / f.omega_s).abs(), (target / f.omega_s).abs());
+    let (u_lo, u_hi) = (u0.min(u1), u0.max(u1));
+    let (mut t, mut th) = (0.0, 0.0);
+    for k in 0..PANELS.len() - 1 {
+        let (pa, pb) = (PANELS[k].max(u_lo), PANELS[k + 1].min(u_hi));
+        if !(pb > pa) {
+            continue;
+        }
+        let (mid, half) = (0.5 * (pa + pb), 0.5 * (pb - pa));
+        for (node, weight) in GL8 {
+            for u in [mid - half * node, mid + half * node] {
+                let w = sigma * u * f.omega_s;
+                let inv_g = weight * half / held.accel(sigma, w);
+                t += inv_g;
+                th += w * inv_g;
+            }
+        }
+    }
+    // ω = σ u ω_s, dω = σ ω_s du, u from u0 to u1.
+    let scale = if u1 >= u0 { sigma * f.omega_s } else { -sigma * f.omega_s };
+    let (t, th) = (scale * t, scale * th);
+    if !(t >= 0.0 && t <= left && th.is_finite()) {
+        return None;
+    }
+    *x = [x[0] + th, target];
+    Some(if target == 0.0 { BandEnd::Zero(t) } else { BandEnd::Left(t) })
+}
+
 /// RK4 steps in the Stribeck band on the branch σ, for at most `left` seconds.
 ///
 /// Step length `h = min(STEP·τ, STIFF/L)·e^{x²/4}`, x = ω/ω_s taken at the slower end of
@@ -163,6 +242,9 @@ pub(crate) fn step(p: &PlantParams, f: &StickSlip, zoh: &Zoh, x: &mut [f64; 2], 
 /// steps. STEP and STIFF were chosen against the reference of `tests/stick_slip.rs`
 /// (STIFF = 0.05 left 8e-8 relative error in a reversal, 0.01 leaves 2e-9).
 fn band(held: &Held, sigma: f64, x: &mut [f64; 2], left: f64) -> BandEnd {
+    if let Some(end) = crossing(held, sigma, x, left) {
+        return end;
+    }
     let f = held.f;
     let stiff = held.beta
         + (f.fe - f.fc) * std::f64::consts::SQRT_2 * (-0.5f64).exp() / f.omega_s * held.inv_j;
@@ -239,4 +321,23 @@ fn to_zero(x: &[f64; 2], h: f64, w_h: f64, speed: impl Fn(f64) -> f64) -> f64 {
         }
     }
     0.5 * (a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_legendre_8_is_exact_to_degree_15() {
+        // An n-point Gauss rule integrates polynomials up to degree 2n − 1 exactly:
+        // ∫_{−1}^{1} x^k dx = 2/(k + 1) for even k, 0 for odd k (by symmetry here).
+        for k in (0..=14).step_by(2) {
+            let q: f64 = GL8.iter().map(|&(x, w)| 2.0 * w * x.powi(k)).sum();
+            let exact = 2.0 / (k + 1) as f64;
+            assert!((q - exact).abs() < 4e-16, "x^{k}: {q} vs {exact}");
+        }
+        // Degree 16 is not exact (the rule has 8 points, not more).
+        let q16: f64 = GL8.iter().map(|&(x, w)| 2.0 * w * x.powi(16)).sum();
+        assert!((q16 - 2.0 / 17.0).abs() > 1e-6);
+    }
 }
