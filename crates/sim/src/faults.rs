@@ -336,44 +336,6 @@ mod tests {
     /// last sample are all in the state (a fault state missing one of them would diverge).
     #[test]
     fn the_visited_state_restores_the_same_continuation() {
-        #[derive(Default)]
-        struct Tape {
-            vals: Vec<f64>,
-            flags: Vec<bool>,
-            words: Vec<u64>,
-            restore: bool,
-            at: (usize, usize, usize),
-        }
-        impl pmsm_control::StateVisitor for Tape {
-            fn real(&mut self, _: &'static str, x: &mut f64) {
-                self.signal("", x);
-            }
-            fn signal(&mut self, _: &'static str, x: &mut f64) {
-                if self.restore {
-                    *x = self.vals[self.at.0];
-                    self.at.0 += 1;
-                } else {
-                    self.vals.push(*x);
-                }
-            }
-            fn flag(&mut self, _: &'static str, b: &mut bool) {
-                if self.restore {
-                    *b = self.flags[self.at.1];
-                    self.at.1 += 1;
-                } else {
-                    self.flags.push(*b);
-                }
-            }
-            fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
-                if self.restore {
-                    *w = self.words[self.at.2];
-                    self.at.2 += 1;
-                } else {
-                    self.words.push(*w);
-                }
-            }
-        }
-        use pmsm_control::Stateful as _;
         let faults = [
             SensorFault::Drop(DropFault { probability: 0.5, seed: 7, start: 0.0, duration: None }),
             SensorFault::Delay(DelayFault { samples: 3, start: 0.0, duration: None }),
@@ -383,11 +345,9 @@ mod tests {
             ks.map(|k| s.deliver(k, (k as f64, 2.0 * k as f64))).collect()
         };
         feed(&mut s, 0..5);
-        let mut tape = Tape::default();
-        s.visit_state(&mut tape);
+        let saved = crate::Snapshot::of(&mut s);
         let first = feed(&mut s, 5..25);
-        tape.restore = true;
-        s.visit_state(&mut tape);
+        saved.restore(&mut s).unwrap();
         let again = feed(&mut s, 5..25);
         assert_eq!(first, again);
         assert!(first.iter().any(|d| !d.1) && first.iter().any(|d| d.1), "{first:?}");

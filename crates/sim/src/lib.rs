@@ -79,6 +79,7 @@ pub mod rng;
 pub mod run;
 mod sensors;
 pub mod sink;
+pub mod snapshot;
 pub mod stepper;
 pub mod trace;
 
@@ -98,5 +99,6 @@ pub use plant::{rk4, CoggingModel, DqExp, DqPlant, DqState, PlantParams, Zoh, DQ
 pub use results::{ControllerRun, ScenarioRun};
 pub use run::{run, ReferenceSource, RunEnd, Simulation};
 pub use sink::{NullSink, Row, RunInfo, Sink};
+pub use snapshot::Snapshot;
 pub use stepper::{CommandOverride, StepInput, Stepper};
 pub use trace::Trace;

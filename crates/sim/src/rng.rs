@@ -234,6 +234,15 @@ mod tests {
         }
     }
 
+    /// Kolmogorov–Smirnov D = sup |F_n − F| of a sample, given the model CDF F at its
+    /// sorted values.
+    fn ks_distance(cdf_at_sorted: impl ExactSizeIterator<Item = f64>) -> f64 {
+        let n = cdf_at_sorted.len() as f64;
+        cdf_at_sorted.enumerate().fold(0.0, |d: f64, (k, p)| {
+            d.max((p - k as f64 / n).abs()).max(((k + 1) as f64 / n - p).abs())
+        })
+    }
+
     /// The standard normal CDF Φ(x) = erfc(−x/√2)/2.
     fn phi(x: f64) -> f64 {
         0.5 * erfc(-x / std::f64::consts::SQRT_2)
@@ -269,11 +278,7 @@ mod tests {
         let n = 100_000;
         let mut z: Vec<f64> = (0..n).map(|_| r.normal()).collect();
         z.sort_by(f64::total_cmp);
-        let mut d: f64 = 0.0;
-        for (k, &x) in z.iter().enumerate() {
-            let p = phi(x);
-            d = d.max((p - k as f64 / n as f64).abs()).max(((k + 1) as f64 / n as f64 - p).abs());
-        }
+        let d = ks_distance(z.iter().map(|&x| phi(x)));
         assert!(d < 1.628 / (n as f64).sqrt(), "KS D = {d}");
     }
 
@@ -307,11 +312,7 @@ mod tests {
             })
             .collect();
         let total = acc + simpson(prev, prev + 10.0, 2000);
-        let mut d: f64 = 0.0;
-        for (k, c) in cum.iter().enumerate() {
-            let p = c / total;
-            d = d.max((p - k as f64 / n as f64).abs()).max(((k + 1) as f64 / n as f64 - p).abs());
-        }
+        let d = ks_distance(cum.iter().map(|c| c / total));
         assert!(d < 1.628 / (n as f64).sqrt(), "KS D = {d}");
     }
 

@@ -9,10 +9,10 @@
 mod common;
 
 use common::{base, hold, Pd};
-use pmsm_control::{Dq, StateVisitor, Stateful};
+use pmsm_control::Dq;
 use pmsm_sim::{
     Action, CurrentMode, DqCurrent, DqPlant, Event, Friction, Integrator, MotorParams, NullSink,
-    Param, PlantParams, SimError, StepInput, Stepper, StickSlip, Trace,
+    Param, PlantParams, SimError, Snapshot, StepInput, Stepper, StickSlip, Trace,
 };
 
 /// A salient motor with round numbers: R = 2 Ω, L_d = 4 mH, L_q = 8 mH, λ = 0.1 Wb, P = 3,
@@ -320,40 +320,6 @@ fn a_parameter_change_between_applies_is_used() {
     assert_ne!(a.state(), c.state(), "anti-test: R matters");
 }
 
-/// Saves a visited state as numbers (flags and words as f64: exact below 2^53 here).
-struct Save(Vec<f64>);
-impl StateVisitor for Save {
-    fn real(&mut self, _: &'static str, x: &mut f64) {
-        self.0.push(*x);
-    }
-    fn signal(&mut self, _: &'static str, x: &mut f64) {
-        self.0.push(*x);
-    }
-    fn flag(&mut self, _: &'static str, b: &mut bool) {
-        self.0.push(f64::from(u8::from(*b)));
-    }
-    fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
-        self.0.push(*w as f64);
-    }
-}
-
-/// Writes a [`Save`]d state back.
-struct Load<'a>(std::slice::Iter<'a, f64>);
-impl StateVisitor for Load<'_> {
-    fn real(&mut self, _: &'static str, x: &mut f64) {
-        *x = *self.0.next().unwrap();
-    }
-    fn signal(&mut self, n: &'static str, x: &mut f64) {
-        self.real(n, x);
-    }
-    fn flag(&mut self, _: &'static str, b: &mut bool) {
-        *b = *self.0.next().unwrap() != 0.0;
-    }
-    fn word(&mut self, _: &'static str, w: &mut u64, _: u64) {
-        *w = *self.0.next().unwrap() as u64;
-    }
-}
-
 #[test]
 fn a_restore_to_before_an_event_rebuilds_the_step_constants() {
     // Save at 40 ms, run past R × 1.5 at 50 ms to 70 ms, restore the 40 ms state and run to
@@ -373,10 +339,9 @@ fn a_restore_to_before_an_event_rebuilds_the_step_constants() {
         rows
     };
     run_to(&mut s, 400);
-    let mut saved = Save(Vec::new());
-    s.visit_state(&mut saved);
+    let saved = Snapshot::of(&mut s);
     let first = run_to(&mut s, 700);
-    s.visit_state(&mut Load(saved.0.iter()));
+    saved.restore(&mut s).unwrap();
     assert_eq!(s.tick(), 400);
     let second = run_to(&mut s, 700);
     assert_eq!(first, second);
