@@ -24,8 +24,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::crew::Crew;
 use crate::scenario::Scenario;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// I_max when the scenario has no current limit: 3× the rated current of the paper's
 /// motor (2.5 N·m / 0.6732 N·m/A = 3.71 A), as in the fig3-drive scenario.
@@ -70,14 +70,18 @@ pub struct PositionCore {
     config: SimConfig,
     controller: Option<ControllerConfig>,
     p: Params,
-    plants: Vec<Plant>,
+    /// The plants, boxed so that a chunk of them moves to a worker's job as pointers.
+    plants: Vec<Box<Plant>>,
     /// Threads of a vector step: 0 = automatic ([`PositionCore::threads_for`]).
     threads: usize,
+    /// The workers of a parallel step (made at the first one): chunk j ≥ 1 of the plants
+    /// is stepped by worker j − 1, chunk 0 by the calling thread.
+    crew: Option<Crew<Chunk>>,
 }
 
 impl PositionCore {
     /// A fresh plant for episode seed `seed` (the scenario's noise seed).
-    fn plant(&self, seed: u64) -> PyResult<Plant> {
+    fn plant(&self, seed: u64) -> PyResult<Box<Plant>> {
         let mut cfg = self.config.clone();
         cfg.noise.seed = seed;
         let bad = |e: pmsm_sim::SimError| PyValueError::new_err(e.to_string());
@@ -96,7 +100,7 @@ impl PositionCore {
         let next = reference.at(0.0);
         let stepper =
             Stepper::owned(sim.clone(), ctl, sim.reference().map_err(bad)?).map_err(bad)?;
-        Ok(Plant { stepper, reference, next, done: false, seed })
+        Ok(Box::new(Plant { stepper, reference, next, done: false, seed }))
     }
 
     fn obs_dim(&self) -> usize {
@@ -179,69 +183,40 @@ struct Buffers<'a> {
     trunc: &'a mut [bool],
 }
 
-impl<'a> Buffers<'a> {
-    /// No plant's buffers.
-    fn empty() -> Self {
-        Buffers { a: &[], obs: &mut [], rewards: &mut [], term: &mut [], trunc: &mut [] }
-    }
-
-    /// The first `k` plants' buffers and the rest's.
-    fn split_at(self, k: usize, d: usize) -> (Buffers<'a>, Buffers<'a>) {
-        let (a0, a1) = self.a.split_at(k);
-        let (o0, o1) = self.obs.split_at_mut(k * d);
-        let (r0, r1) = self.rewards.split_at_mut(k);
-        let (te0, te1) = self.term.split_at_mut(k);
-        let (tr0, tr1) = self.trunc.split_at_mut(k);
-        (
-            Buffers { a: a0, obs: o0, rewards: r0, term: te0, trunc: tr0 },
-            Buffers { a: a1, obs: o1, rewards: r1, term: te1, trunc: tr1 },
-        )
-    }
+/// A worker's share of a parallel vector step: the constants, its plants (moved in for the
+/// step and back after it) and its own buffers, copied from and to the caller's.
+#[derive(Default)]
+struct Chunk {
+    p: Option<Params>,
+    d: usize,
+    plants: Vec<Box<Plant>>,
+    a: Vec<f32>,
+    obs: Vec<f32>,
+    rewards: Vec<f64>,
+    term: Vec<bool>,
+    trunc: Vec<bool>,
+    any_done: bool,
 }
 
-/// One vector step of `plants` on `threads` threads: the plants are cut into `threads`
-/// contiguous chunks (sizes differing by at most one); the calling thread steps the first
-/// with [`step_chunk`] while rayon's pool steps the others (`rayon::in_place_scope`, one
-/// job each). Each plant's step reads and writes only its own state and buffer slots, so
-/// the result does not depend on the split (tested bit for bit against `threads = 1`).
-/// Returns whether some plant's episode had already ended (it is to be reset).
-fn step_split(p: &Params, d: usize, threads: usize, plants: &mut [Plant], b: Buffers<'_>) -> bool {
-    let n = plants.len();
-    if threads <= 1 || n <= 1 {
-        return step_chunk(p, d, plants, b);
+impl Chunk {
+    /// The job of a [`Crew`] worker: [`step_chunk`] on this chunk.
+    fn run(&mut self) {
+        let Some(p) = self.p else { return };
+        let b = Buffers {
+            a: &self.a,
+            obs: &mut self.obs,
+            rewards: &mut self.rewards,
+            term: &mut self.term,
+            trunc: &mut self.trunc,
+        };
+        self.any_done = step_chunk(&p, self.d, &mut self.plants, b);
     }
-    // Chunk j holds plants [n·j/t, n·(j+1)/t); the calling thread steps chunk 0.
-    let first = n / threads;
-    let (mine, mut rest) = plants.split_at_mut(first);
-    let (my_b, mut rest_b) = b.split_at(first, d);
-    let any_done = AtomicBool::new(false);
-    rayon::in_place_scope(|s| {
-        let mut start = first;
-        for j in 1..threads {
-            let len = n * (j + 1) / threads - start;
-            let (chunk, tail) = std::mem::take(&mut rest).split_at_mut(len);
-            let (chunk_b, tail_b) =
-                std::mem::replace(&mut rest_b, Buffers::empty()).split_at(len, d);
-            (rest, rest_b) = (tail, tail_b);
-            let any_done = &any_done;
-            s.spawn(move |_| {
-                if step_chunk(p, d, chunk, chunk_b) {
-                    any_done.store(true, Ordering::Relaxed);
-                }
-            });
-            start += len;
-        }
-        if step_chunk(p, d, mine, my_b) {
-            any_done.store(true, Ordering::Relaxed);
-        }
-    });
-    any_done.into_inner()
 }
 
 /// Steps every plant of a chunk whose episode runs, writing its observation, reward and
 /// flags; a plant whose episode ended at the previous step gets reward 0 and both flags
 /// false (it is reset by the caller). Returns whether there was such a plant.
-fn step_chunk(p: &Params, d: usize, plants: &mut [Plant], b: Buffers<'_>) -> bool {
+fn step_chunk(p: &Params, d: usize, plants: &mut [Box<Plant>], b: Buffers<'_>) -> bool {
     let mut any_done = false;
     for (i, plant) in plants.iter_mut().enumerate() {
         if plant.done {
@@ -253,6 +228,67 @@ fn step_chunk(p: &Params, d: usize, plants: &mut [Plant], b: Buffers<'_>) -> boo
         PositionCore::observe(p, plant, &mut b.obs[i * d..(i + 1) * d]);
     }
     any_done
+}
+
+impl PositionCore {
+    /// One vector step of every plant on `threads` threads: the plants are cut into
+    /// `threads` contiguous chunks (chunk j holds plants [n·j/t, n·(j+1)/t)); the calling
+    /// thread steps chunk 0 with [`step_chunk`] while the crew's worker j − 1 steps chunk j.
+    /// Each plant's step reads and writes only its own state and buffer slots, so the result
+    /// does not depend on the split (tested bit for bit against `threads = 1`). Returns
+    /// whether some plant's episode had already ended (it is to be reset).
+    fn step_split(&mut self, threads: usize, b: Buffers<'_>) -> PyResult<bool> {
+        let (p, d, n) = (self.p, self.obs_dim(), self.plants.len());
+        if threads <= 1 || n <= 1 {
+            return Ok(step_chunk(&p, d, &mut self.plants, b));
+        }
+        if self.crew.as_ref().is_none_or(|c| c.len() != threads - 1) {
+            let jobs = (1..threads).map(|_| Chunk::default()).collect();
+            let crew = Crew::new(jobs, Chunk::run).map_err(|e| {
+                PyValueError::new_err(format!("cannot start {threads} step threads: {e}"))
+            })?;
+            self.crew = Some(crew);
+        }
+        let Some(crew) = self.crew.as_ref() else { return Ok(false) };
+        let range = |j: usize| n * j / threads..n * (j + 1) / threads;
+        // Chunks from the last: each takes the tail of `plants`, which ends as chunk 0.
+        for j in (1..threads).rev() {
+            let r = range(j);
+            let mut c = crew.job(j - 1);
+            (c.p, c.d) = (Some(p), d);
+            c.plants.extend(self.plants.drain(r.start..));
+            c.a.clear();
+            c.a.extend_from_slice(&b.a[r.clone()]);
+            c.obs.resize(r.len() * d, 0.0);
+            c.rewards.resize(r.len(), 0.0);
+            c.term.resize(r.len(), false);
+            c.trunc.resize(r.len(), false);
+        }
+        crew.start();
+        let k = self.plants.len();
+        let mine = Buffers {
+            a: &b.a[..k],
+            obs: &mut b.obs[..k * d],
+            rewards: &mut b.rewards[..k],
+            term: &mut b.term[..k],
+            trunc: &mut b.trunc[..k],
+        };
+        let mut any_done = step_chunk(&p, d, &mut self.plants, mine);
+        let finished = crew.finish();
+        // Every chunk's plants come back, in order, whatever happened.
+        for j in 1..threads {
+            let r = range(j);
+            let mut c = crew.job(j - 1);
+            b.obs[r.start * d..r.end * d].copy_from_slice(&c.obs);
+            b.rewards[r.clone()].copy_from_slice(&c.rewards);
+            b.term[r.clone()].copy_from_slice(&c.term);
+            b.trunc[r].copy_from_slice(&c.trunc);
+            any_done |= c.any_done;
+            self.plants.append(&mut c.plants);
+        }
+        finished.map_err(pyo3::exceptions::PyRuntimeError::new_err)?;
+        Ok(any_done)
+    }
 }
 
 #[pymethods]
@@ -320,6 +356,7 @@ impl PositionCore {
             p,
             plants: Vec::new(),
             threads: threads.unwrap_or(0),
+            crew: None,
         };
         let seed = core.config.noise.seed;
         core.plants = (0..num_envs).map(|_| core.plant(seed)).collect::<PyResult<_>>()?;
@@ -463,7 +500,7 @@ impl PositionCore {
         py.detach(|| {
             let p = self.p;
             let bufs = Buffers { a, obs: &mut *obs, rewards, term, trunc };
-            let any_done = step_split(&p, d, threads, &mut self.plants, bufs);
+            let any_done = self.step_split(threads, bufs)?;
             if any_done {
                 for i in 0..n {
                     if self.plants[i].done {

@@ -2,6 +2,9 @@
 controller-in-the-loop rollouts (the latter equal to the scenario's own run), the vector
 environment equal to N single ones."""
 
+import gc
+import os
+import time
 import warnings
 
 import gymnasium
@@ -149,6 +152,40 @@ def test_parallel_vector_step_is_bit_identical_to_the_serial_one():
     assert ended >= n  # every copy ended an episode at least once (autoresets exercised)
     with pytest.raises(ValueError, match="`threads` must be >= 1"):
         PositionVectorEnv(2, "fig3", threads=0)
+
+
+def _os_threads():
+    """Threads of this process, as the OS counts them (Linux)."""
+    return len(os.listdir("/proc/self/task"))
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux's /proc")
+def test_parallel_step_after_idle_pauses_and_its_threads_end_with_the_env():
+    """The step threads sleep when the environment is idle (pauses far longer than their
+    200 µs spin) and wake for the next step with the same results as a serial step; they
+    are started at the first parallel step (threads - 1 of them) and joined when the
+    environment is dropped, so making and dropping environments leaks no thread."""
+    n, sets = 6, {"timing.duration": 0.002}  # 20 steps per episode: autoresets included
+    warm = PositionVectorEnv(n, "fig3-drive", set=sets)  # starts rayon's pool, if not yet
+    warm.reset(seed=1)
+    warm.step(np.zeros((n, 1), np.float32))
+    before = _os_threads()
+    for _ in range(3):
+        par = PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive", threads=3)
+        ser = PositionVectorEnv(n, "fig3-drive", set=sets, controller="adaptive", threads=1)
+        assert par.reset(seed=7)[0].tobytes() == ser.reset(seed=7)[0].tobytes()
+        rng = np.random.default_rng(3)
+        for step in range(30):
+            a = rng.uniform(-1, 1, size=(n, 1)).astype(np.float32)
+            for x, y in zip(par.step(a)[:4], ser.step(a)[:4]):
+                assert x.tobytes() == y.tobytes()
+            if step == 0:
+                assert _os_threads() >= before + 2  # the two workers of threads=3
+            if step % 10 == 0:
+                time.sleep(0.02)  # the workers park; the next step wakes them
+        del par, ser
+        gc.collect()
+    assert _os_threads() == before
 
 
 def test_vector_env_without_copies_returns_its_buffers_with_the_same_values():
