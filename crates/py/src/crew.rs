@@ -1,172 +1,248 @@
-//! A crew of persistent worker threads for the vector environment's step: each worker owns a
-//! job slot and runs one job per [`Crew::start`], and between jobs it spins for a short
-//! while before it sleeps, so that a step that follows the previous one within
-//! [`SPIN_IDLE`] hands its work over without waking a sleeping thread.
+//! A parallel loop over pieces of work with persistent helper threads, for the vector
+//! environment's step: [`Crew::run`] runs `work` on every piece once, the calling thread
+//! and the crew's workers each claiming the next unclaimed piece until none is left.
 //!
 //! Why not rayon's pool: a vector step of 64 drive plants is ≈ 20 µs of work, and handing
 //! half of it to a pool thread that has gone to sleep costs a futex wake-up of several µs
 //! (tens on an oversubscribed host), which is why `threads = 2` lost to the serial step at
-//! N = 64 (README, "Speed against gym-electric-motor"). A worker of this crew that is
-//! still spinning sees the start flag within ≈ 100 ns.
+//! N = 64 (README, "Speed against gym-electric-motor"). Here
+//! * a worker spins for [`SPIN_IDLE`] after a run before it sleeps, so the next step of a
+//!   rollout finds it awake and it starts within ≈ 100 ns;
+//! * the pieces are claimed, not assigned: thread j (the caller is 0, worker j is j) first
+//!   claims the pieces of its own block j, front to back, then those left in the other
+//!   blocks. When all threads run, each steps its own block every run, so its plants stay
+//!   in that core's cache; when a worker is not running (asleep, or descheduled on a loaded
+//!   host) the others take its pieces, so a run costs at worst about the serial time plus
+//!   the wait for a piece a worker had already claimed. Which thread runs a piece never
+//!   changes its result.
 //!
-//! No `unsafe`: a job's data moves into the worker's slot through a [`Mutex`] (the worker
-//! holds the lock only while it runs the job; the caller locks it only while the worker is
-//! idle, so the lock is never contended), and an atomic flag per worker says whose turn it
-//! is. A job that panics is caught in the worker ([`std::panic::catch_unwind`]) and
-//! reported by [`Crew::finish`] as an error; the worker keeps serving.
+//! No `unsafe`: each piece sits in its own [`Mutex`], locked only by the thread that claimed
+//! it (or by the caller between runs), so no lock is ever contended; atomics count the
+//! claimed and finished pieces. A piece whose work panics is caught
+//! ([`std::panic::catch_unwind`]), counted as finished and reported by [`Crew::run`].
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::*};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-/// How long an idle worker, and a caller waiting for a worker, spin before they sleep. A
-/// spinning thread occupies its core: long enough to bridge the Python between two steps
-/// of a rollout (a few µs, tens with a small policy), short enough that an idle
-/// environment gives its cores back at once.
-pub const SPIN_IDLE: Duration = Duration::from_micros(200);
+/// How long an idle worker spins for the next run before it sleeps, and how long the caller
+/// spins for the last piece before it sleeps. A spinning thread occupies its core: long
+/// enough to bridge the Python between two steps of a rollout (a few µs), short enough to
+/// give the core back while a policy network thinks.
+pub const SPIN_IDLE: Duration = Duration::from_micros(50);
 
-/// Slot states (`Slot::state`).
-const IDLE: u8 = 0;
-const GO: u8 = 1;
-const DONE: u8 = 2;
-const PANICKED: u8 = 3;
-const QUIT: u8 = 4;
+/// A value alone on its cache lines (two 64-byte lines: adjacent-line prefetch), so that a
+/// thread spinning on one counter does not slow down the writers of another.
+#[repr(align(128))]
+struct Padded<T>(T);
 
-/// One worker's job, its turn flag, and who waits for it.
-struct Slot<J> {
-    job: Mutex<J>,
-    state: AtomicU8,
-    /// The thread to wake when the job is done (the caller of [`Crew::start`]).
+/// A block of pieces, claimed from `next` up to `end`.
+struct Block {
+    next: Padded<AtomicUsize>,
+    end: usize,
+}
+
+/// The state the caller and the workers share.
+struct Shared<P> {
+    pieces: Vec<Mutex<P>>,
+    work: fn(&mut P),
+    /// Block j: the pieces thread j claims first (the caller is thread 0).
+    blocks: Vec<Block>,
+    /// Pieces of the current run finished.
+    done: Padded<AtomicUsize>,
+    /// Runs started; a worker that sees it change joins the run.
+    epoch: Padded<AtomicU64>,
+    quit: AtomicBool,
+    panicked: AtomicBool,
+    /// The thread waiting in [`Crew::run`] for the last piece.
     waiter: Mutex<Option<Thread>>,
 }
 
-/// `lock` that ignores poisoning: a job's data stays consistent whatever a panicking job
-/// left in it (the panic is reported by [`Crew::finish`]).
+/// `lock` that ignores poisoning: a panic is reported by [`Crew::run`] itself.
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-/// Persistent worker threads, each with a job of type `J` run by `work`.
-pub struct Crew<J: Send + 'static> {
-    slots: Vec<Arc<Slot<J>>>,
-    handles: Vec<JoinHandle<()>>,
+impl<P> Shared<P> {
+    /// The next unclaimed piece for thread `j`: from its own block, else from the others.
+    fn claim(&self, j: usize) -> Option<usize> {
+        let k = self.blocks.len();
+        (0..k).map(|o| &self.blocks[(j + o) % k]).find_map(|b| {
+            // A block's counter only grows during a run: once past `end` it stays there.
+            if b.next.0.load(Relaxed) >= b.end {
+                return None;
+            }
+            let i = b.next.0.fetch_add(1, AcqRel);
+            (i < b.end).then_some(i)
+        })
+    }
+
+    /// Thread `j` claims and runs pieces until none is left.
+    fn claim_all(&self, j: usize) {
+        while let Some(i) = self.claim(j) {
+            let piece = &self.pieces[i];
+            let ok = catch_unwind(AssertUnwindSafe(|| (self.work)(&mut lock(piece)))).is_ok();
+            if !ok {
+                self.panicked.store(true, Release);
+            }
+            if self.done.0.fetch_add(1, AcqRel) + 1 == self.pieces.len() {
+                if let Some(t) = lock(&self.waiter).take() {
+                    t.unpark();
+                }
+            }
+        }
+    }
+
+    /// Every block's counter at its first piece: a run starts.
+    fn reset_blocks(&self) {
+        let m = self.pieces.len();
+        let k = self.blocks.len();
+        for (j, b) in self.blocks.iter().enumerate() {
+            b.next.0.store(m * j / k, Release);
+        }
+    }
 }
 
-/// Spins until `done()` or [`SPIN_IDLE`] has passed; true if `done()`.
-fn spin_until(mut done: impl FnMut() -> bool) -> bool {
+/// One helper thread and whether it sleeps.
+struct Worker {
+    handle: Option<JoinHandle<()>>,
+    parked: Arc<AtomicBool>,
+}
+
+/// Persistent helper threads running `work` on pieces of type `P`.
+pub struct Crew<P: Send + 'static> {
+    shared: Arc<Shared<P>>,
+    workers: Vec<Worker>,
+}
+
+/// Spins until `done()` or `limit` has passed; true if `done()`.
+fn spin_until(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
     let t0 = Instant::now();
     loop {
-        for _ in 0..64 {
+        for _ in 0..32 {
             if done() {
                 return true;
             }
             std::hint::spin_loop();
         }
-        if t0.elapsed() >= SPIN_IDLE {
+        if t0.elapsed() >= limit {
             return done();
         }
     }
 }
 
-impl<J: Send + 'static> Crew<J> {
-    /// `jobs.len()` workers, worker `j` owning job `jobs[j]`, each running `work` on its job
-    /// when started. Fails if the OS refuses a thread (the threads already made are
-    /// stopped).
-    pub fn new(jobs: Vec<J>, work: fn(&mut J)) -> std::io::Result<Self> {
-        let mut crew = Crew { slots: Vec::new(), handles: Vec::new() };
-        for (j, job) in jobs.into_iter().enumerate() {
-            let slot = Arc::new(Slot {
-                job: Mutex::new(job),
-                state: AtomicU8::new(IDLE),
-                waiter: Mutex::new(None),
-            });
-            let mine = Arc::clone(&slot);
+/// A worker's loop: wait for a new run (spinning for [`SPIN_IDLE`], then asleep), claim
+/// pieces until none is left; until the crew is dropped.
+fn serve<P>(shared: &Shared<P>, j: usize, parked: &AtomicBool) {
+    let mut seen = shared.epoch.0.load(Acquire);
+    loop {
+        let new_run = || shared.epoch.0.load(Acquire) != seen || shared.quit.load(Acquire);
+        if !spin_until(SPIN_IDLE, new_run) {
+            // Announce the sleep, then look again: a run started after this store sees
+            // `parked` and unparks (SeqCst on both sides), one started before it is seen
+            // here; the parking token keeps an unpark between the test and `park`.
+            parked.store(true, SeqCst);
+            while shared.epoch.0.load(SeqCst) == seen && !shared.quit.load(SeqCst) {
+                thread::park();
+            }
+            parked.store(false, SeqCst);
+        }
+        if shared.quit.load(Acquire) {
+            return;
+        }
+        seen = shared.epoch.0.load(Acquire);
+        shared.claim_all(j);
+    }
+}
+
+impl<P: Send + 'static> Crew<P> {
+    /// A crew of `workers` helper threads over `pieces`, each run applying `work` to every
+    /// piece. Fails if the OS refuses a thread (those already made are stopped).
+    pub fn new(pieces: Vec<P>, workers: usize, work: fn(&mut P)) -> std::io::Result<Self> {
+        let (m, k) = (pieces.len(), workers + 1);
+        let shared = Arc::new(Shared {
+            blocks: (0..k)
+                .map(|j| Block { next: Padded(AtomicUsize::new(m)), end: m * (j + 1) / k })
+                .collect(),
+            done: Padded(AtomicUsize::new(m)),
+            pieces: pieces.into_iter().map(Mutex::new).collect(),
+            work,
+            epoch: Padded(AtomicU64::new(0)),
+            quit: AtomicBool::new(false),
+            panicked: AtomicBool::new(false),
+            waiter: Mutex::new(None),
+        });
+        let mut crew = Crew { shared, workers: Vec::new() };
+        for j in 0..workers {
+            let (shared, parked) = (Arc::clone(&crew.shared), Arc::new(AtomicBool::new(false)));
+            let mine = Arc::clone(&parked);
             let handle = thread::Builder::new()
                 .name(format!("pmsm-env-{}", j + 1))
-                .spawn(move || serve(&mine, work))?;
-            crew.slots.push(slot);
-            crew.handles.push(handle);
+                .spawn(move || serve(&shared, j + 1, &mine))?;
+            crew.workers.push(Worker { handle: Some(handle), parked });
         }
         Ok(crew)
     }
 
-    /// Number of workers.
-    pub fn len(&self) -> usize {
-        self.slots.len()
+    /// Number of pieces.
+    pub fn pieces(&self) -> usize {
+        self.shared.pieces.len()
     }
 
-    /// Worker `j`'s job, to fill before [`Crew::start`] or read after [`Crew::finish`].
-    /// Between the two the worker holds it: do not call this for a started worker.
-    pub fn job(&self, j: usize) -> MutexGuard<'_, J> {
-        lock(&self.slots[j].job)
+    /// Number of helper threads.
+    pub fn workers(&self) -> usize {
+        self.workers.len()
     }
 
-    /// Starts every worker on its job; the calling thread will be woken by them.
-    pub fn start(&self) {
-        let me = thread::current();
-        for (slot, h) in self.slots.iter().zip(&self.handles) {
-            *lock(&slot.waiter) = Some(me.clone());
-            slot.state.store(GO, Ordering::Release);
-            h.thread().unpark();
-        }
+    /// Piece `i`, to fill before [`Crew::run`] or read after it.
+    pub fn piece(&self, i: usize) -> MutexGuard<'_, P> {
+        lock(&self.shared.pieces[i])
     }
 
-    /// Waits until every started worker has finished its job. Err if a job panicked (its
-    /// data is whatever the panic left).
-    pub fn finish(&self) -> Result<(), String> {
-        let mut result = Ok(());
-        for (j, slot) in self.slots.iter().enumerate() {
-            let ended = || matches!(slot.state.load(Ordering::Acquire), DONE | PANICKED);
-            if !spin_until(ended) {
-                while !ended() {
-                    thread::park_timeout(Duration::from_millis(1));
+    /// Runs `work` on every piece (on this thread and the workers) and returns when all are
+    /// finished. Err if the work of some piece panicked.
+    pub fn run(&self) -> Result<(), String> {
+        let s = &*self.shared;
+        *lock(&s.waiter) = Some(thread::current());
+        s.panicked.store(false, Relaxed);
+        s.done.0.store(0, Relaxed);
+        // Release: a thread that claims a piece of this run sees what was filled in.
+        s.reset_blocks();
+        s.epoch.0.fetch_add(1, SeqCst);
+        for w in &self.workers {
+            if w.parked.load(SeqCst) {
+                if let Some(h) = &w.handle {
+                    h.thread().unpark();
                 }
             }
-            if slot.state.swap(IDLE, Ordering::AcqRel) == PANICKED {
-                result = Err(format!("worker thread {} of the vector step panicked", j + 1));
+        }
+        s.claim_all(0);
+        let all_done = || s.done.0.load(Acquire) == s.pieces.len();
+        if !spin_until(SPIN_IDLE, all_done) {
+            while !all_done() {
+                thread::park_timeout(Duration::from_micros(500));
             }
         }
-        result
-    }
-}
-
-/// A worker's loop: wait for GO (spinning for [`SPIN_IDLE`], then parked), run the job,
-/// publish DONE (or PANICKED) and wake the waiter; until QUIT.
-fn serve<J>(slot: &Slot<J>, work: fn(&mut J)) {
-    loop {
-        let go = || matches!(slot.state.load(Ordering::Acquire), GO | QUIT);
-        if !spin_until(go) {
-            // The parking token makes an unpark between the test and `park` not lost.
-            while !go() {
-                thread::park();
-            }
-        }
-        if slot.state.load(Ordering::Acquire) == QUIT {
-            return;
-        }
-        let ok = catch_unwind(AssertUnwindSafe(|| work(&mut lock(&slot.job)))).is_ok();
-        let end = if ok { DONE } else { PANICKED };
-        // GO → DONE; if the crew was dropped meanwhile (QUIT), leave.
-        if slot.state.compare_exchange(GO, end, Ordering::AcqRel, Ordering::Acquire).is_err() {
-            return;
-        }
-        if let Some(t) = lock(&slot.waiter).take() {
-            t.unpark();
+        lock(&s.waiter).take();
+        if s.panicked.load(Acquire) {
+            Err("a piece of the parallel vector step panicked".into())
+        } else {
+            Ok(())
         }
     }
 }
 
-impl<J: Send + 'static> Drop for Crew<J> {
+impl<P: Send + 'static> Drop for Crew<P> {
     /// Stops and joins every worker.
     fn drop(&mut self) {
-        for (slot, h) in self.slots.iter().zip(&self.handles) {
-            slot.state.store(QUIT, Ordering::Release);
-            h.thread().unpark();
-        }
-        for h in self.handles.drain(..) {
-            let _ = h.join();
+        self.shared.quit.store(true, SeqCst);
+        for w in &mut self.workers {
+            if let Some(h) = w.handle.take() {
+                h.thread().unpark();
+                let _ = h.join();
+            }
         }
     }
 }

@@ -74,8 +74,7 @@ pub struct PositionCore {
     plants: Vec<Box<Plant>>,
     /// Threads of a vector step: 0 = automatic ([`PositionCore::threads_for`]).
     threads: usize,
-    /// The workers of a parallel step (made at the first one): chunk j ≥ 1 of the plants
-    /// is stepped by worker j − 1, chunk 0 by the calling thread.
+    /// The helper threads and pieces of a parallel step (made at the first one).
     crew: Option<Crew<Chunk>>,
 }
 
@@ -183,8 +182,8 @@ struct Buffers<'a> {
     trunc: &'a mut [bool],
 }
 
-/// A worker's share of a parallel vector step: the constants, its plants (moved in for the
-/// step and back after it) and its own buffers, copied from and to the caller's.
+/// A piece of a parallel vector step: the constants, its plants (moved in for the step and
+/// back after it) and its own buffers, copied from and to the caller's.
 #[derive(Default)]
 struct Chunk {
     p: Option<Params>,
@@ -199,7 +198,7 @@ struct Chunk {
 }
 
 impl Chunk {
-    /// The job of a [`Crew`] worker: [`step_chunk`] on this chunk.
+    /// The work of a [`Crew`] piece: [`step_chunk`] on its plants.
     fn run(&mut self) {
         let Some(p) = self.p else { return };
         let b = Buffers {
@@ -230,31 +229,40 @@ fn step_chunk(p: &Params, d: usize, plants: &mut [Box<Plant>], b: Buffers<'_>) -
     any_done
 }
 
+/// Plants per piece of a parallel vector step (≈ 2–3 µs of drive-mode work): small enough
+/// that the thread waiting for the last piece waits little, large enough that claiming a
+/// piece (two atomic operations and a lock) costs nothing next to it.
+const PIECE_PLANTS: usize = 8;
+
 impl PositionCore {
-    /// One vector step of every plant on `threads` threads: the plants are cut into
-    /// `threads` contiguous chunks (chunk j holds plants [n·j/t, n·(j+1)/t)); the calling
-    /// thread steps chunk 0 with [`step_chunk`] while the crew's worker j − 1 steps chunk j.
-    /// Each plant's step reads and writes only its own state and buffer slots, so the result
-    /// does not depend on the split (tested bit for bit against `threads = 1`). Returns
-    /// whether some plant's episode had already ended (it is to be reset).
+    /// One vector step of every plant on `threads` threads: the plants are cut into m
+    /// contiguous pieces (piece i holds plants [n·i/m, n·(i+1)/m), about [`PIECE_PLANTS`]
+    /// each, at least 2 per thread), which the calling thread and the crew's
+    /// `threads − 1` workers claim one at a time and step with [`step_chunk`]. Each
+    /// plant's step reads and writes only its own state and buffer slots, so the result
+    /// does not depend on the split or on who steps a piece (tested bit for bit against
+    /// `threads = 1`). Returns whether some plant's episode had already ended (it is to be
+    /// reset).
     fn step_split(&mut self, threads: usize, b: Buffers<'_>) -> PyResult<bool> {
         let (p, d, n) = (self.p, self.obs_dim(), self.plants.len());
         if threads <= 1 || n <= 1 {
             return Ok(step_chunk(&p, d, &mut self.plants, b));
         }
-        if self.crew.as_ref().is_none_or(|c| c.len() != threads - 1) {
-            let jobs = (1..threads).map(|_| Chunk::default()).collect();
-            let crew = Crew::new(jobs, Chunk::run).map_err(|e| {
+        if self.crew.as_ref().is_none_or(|c| c.workers() != threads - 1) {
+            let m = n.div_ceil(PIECE_PLANTS).max(2 * threads).min(n);
+            let pieces = (0..m).map(|_| Chunk::default()).collect();
+            let crew = Crew::new(pieces, threads - 1, Chunk::run).map_err(|e| {
                 PyValueError::new_err(format!("cannot start {threads} step threads: {e}"))
             })?;
             self.crew = Some(crew);
         }
         let Some(crew) = self.crew.as_ref() else { return Ok(false) };
-        let range = |j: usize| n * j / threads..n * (j + 1) / threads;
-        // Chunks from the last: each takes the tail of `plants`, which ends as chunk 0.
-        for j in (1..threads).rev() {
-            let r = range(j);
-            let mut c = crew.job(j - 1);
+        let m = crew.pieces();
+        let range = |i: usize| n * i / m..n * (i + 1) / m;
+        // From the last piece: each takes the tail of `plants`.
+        for i in (0..m).rev() {
+            let r = range(i);
+            let mut c = crew.piece(i);
             (c.p, c.d) = (Some(p), d);
             c.plants.extend(self.plants.drain(r.start..));
             c.a.clear();
@@ -264,21 +272,12 @@ impl PositionCore {
             c.term.resize(r.len(), false);
             c.trunc.resize(r.len(), false);
         }
-        crew.start();
-        let k = self.plants.len();
-        let mine = Buffers {
-            a: &b.a[..k],
-            obs: &mut b.obs[..k * d],
-            rewards: &mut b.rewards[..k],
-            term: &mut b.term[..k],
-            trunc: &mut b.trunc[..k],
-        };
-        let mut any_done = step_chunk(&p, d, &mut self.plants, mine);
-        let finished = crew.finish();
-        // Every chunk's plants come back, in order, whatever happened.
-        for j in 1..threads {
-            let r = range(j);
-            let mut c = crew.job(j - 1);
+        let ran = crew.run();
+        // Every piece's plants come back, in order, whatever happened.
+        let mut any_done = false;
+        for i in 0..m {
+            let r = range(i);
+            let mut c = crew.piece(i);
             b.obs[r.start * d..r.end * d].copy_from_slice(&c.obs);
             b.rewards[r.clone()].copy_from_slice(&c.rewards);
             b.term[r.clone()].copy_from_slice(&c.term);
@@ -286,7 +285,7 @@ impl PositionCore {
             any_done |= c.any_done;
             self.plants.append(&mut c.plants);
         }
-        finished.map_err(pyo3::exceptions::PyRuntimeError::new_err)?;
+        ran.map_err(pyo3::exceptions::PyRuntimeError::new_err)?;
         Ok(any_done)
     }
 }
