@@ -56,8 +56,9 @@ struct Shared<P> {
     epoch: Padded<AtomicU64>,
     quit: AtomicBool,
     panicked: AtomicBool,
-    /// The thread waiting in [`Crew::run`] for the last piece.
+    /// The thread in [`Crew::run`], and whether it sleeps until the last piece is done.
     waiter: Mutex<Option<Thread>>,
+    waiting: AtomicBool,
 }
 
 /// `lock` that ignores poisoning: a panic is reported by [`Crew::run`] itself.
@@ -66,12 +67,18 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl<P> Shared<P> {
-    /// The next unclaimed piece for thread `j`: from its own block, else from the others.
-    fn claim(&self, j: usize) -> Option<usize> {
-        let k = self.blocks.len();
-        (0..k).map(|o| &self.blocks[(j + o) % k]).find_map(|b| {
+    /// The next unclaimed piece for thread `j`: from its own block, else from a block whose
+    /// thread has not started it (asleep or descheduled), else, if `steal`, from any block.
+    /// A busy thread's pieces are left to it: a piece that changes thread brings its plants'
+    /// state over from the other core's cache, which costs more than it saves when that
+    /// thread is merely a little behind.
+    fn claim(&self, j: usize, steal: bool) -> Option<usize> {
+        let (m, k) = (self.pieces.len(), self.blocks.len());
+        (0..k).find_map(|o| {
+            let (jb, b) = ((j + o) % k, &self.blocks[(j + o) % k]);
             // A block's counter only grows during a run: once past `end` it stays there.
-            if b.next.0.load(Relaxed) >= b.end {
+            let next = b.next.0.load(Relaxed);
+            if next >= b.end || (o > 0 && !steal && next != m * jb / k) {
                 return None;
             }
             let i = b.next.0.fetch_add(1, AcqRel);
@@ -79,16 +86,24 @@ impl<P> Shared<P> {
         })
     }
 
-    /// Thread `j` claims and runs pieces until none is left.
-    fn claim_all(&self, j: usize) {
-        while let Some(i) = self.claim(j) {
+    /// Thread `j` claims (see [`Shared::claim`]) and runs pieces until none is left, then
+    /// adds them to `done` (one write of the shared counter per thread and run, not one per
+    /// piece) and wakes the caller if it sleeps.
+    fn claim_all(&self, j: usize, steal: bool) {
+        let mut ran = 0;
+        while let Some(i) = self.claim(j, steal) {
             let piece = &self.pieces[i];
             let ok = catch_unwind(AssertUnwindSafe(|| (self.work)(&mut lock(piece)))).is_ok();
             if !ok {
                 self.panicked.store(true, Release);
             }
-            if self.done.0.fetch_add(1, AcqRel) + 1 == self.pieces.len() {
-                if let Some(t) = lock(&self.waiter).take() {
+            ran += 1;
+        }
+        if ran > 0 {
+            self.done.0.fetch_add(ran, SeqCst);
+            // Dekker with `Crew::run`: it sets `waiting`, then reads `done`.
+            if self.waiting.load(SeqCst) {
+                if let Some(t) = lock(&self.waiter).as_ref() {
                     t.unpark();
                 }
             }
@@ -136,7 +151,9 @@ fn spin_until(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
 /// A worker's loop: wait for a new run (spinning for [`SPIN_IDLE`], then asleep), claim
 /// pieces until none is left; until the crew is dropped.
 fn serve<P>(shared: &Shared<P>, j: usize, parked: &AtomicBool) {
-    let mut seen = shared.epoch.0.load(Acquire);
+    // Run 0 is the crew's creation: a run started before this thread got here is run 1,
+    // which it must still join (reading `epoch` here would skip it).
+    let mut seen = 0;
     loop {
         let new_run = || shared.epoch.0.load(Acquire) != seen || shared.quit.load(Acquire);
         if !spin_until(SPIN_IDLE, new_run) {
@@ -153,7 +170,7 @@ fn serve<P>(shared: &Shared<P>, j: usize, parked: &AtomicBool) {
             return;
         }
         seen = shared.epoch.0.load(Acquire);
-        shared.claim_all(j);
+        shared.claim_all(j, false);
     }
 }
 
@@ -173,6 +190,7 @@ impl<P: Send + 'static> Crew<P> {
             quit: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
             waiter: Mutex::new(None),
+            waiting: AtomicBool::new(false),
         });
         let mut crew = Crew { shared, workers: Vec::new() };
         for j in 0..workers {
@@ -218,14 +236,21 @@ impl<P: Send + 'static> Crew<P> {
                 }
             }
         }
-        s.claim_all(0);
-        let all_done = || s.done.0.load(Acquire) == s.pieces.len();
+        s.claim_all(0, false);
+        let all_done = || s.done.0.load(SeqCst) == s.pieces.len();
         if !spin_until(SPIN_IDLE, all_done) {
+            // A worker is stuck in its block (descheduled): take what it has not claimed.
+            s.claim_all(0, true);
+        }
+        if !all_done() && !spin_until(SPIN_IDLE, all_done) {
+            // Sleep until the last worker's `claim_all` wakes this thread: announce it, then
+            // look again (Dekker with `claim_all`; the timeout only bounds a lost race).
+            s.waiting.store(true, SeqCst);
             while !all_done() {
                 thread::park_timeout(Duration::from_micros(500));
             }
+            s.waiting.store(false, SeqCst);
         }
-        lock(&s.waiter).take();
         if s.panicked.load(Acquire) {
             Err("a piece of the parallel vector step panicked".into())
         } else {
