@@ -24,22 +24,20 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::crew::Crew;
 use crate::scenario::Scenario;
+use pmsm_crew::{AutoThreads, Crew};
 
 /// I_max when the scenario has no current limit: 3× the rated current of the paper's
 /// motor (2.5 N·m / 0.6732 N·m/A = 3.71 A), as in the fig3-drive scenario.
 const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
 
-/// With `threads = None`, a vector step runs on rayon's pool only when every thread gets at
-/// least this many plants. Handing a chunk to a pool thread and waiting for it costs a
-/// wake-up (a few µs on an idle machine, tens of µs when the cores are oversubscribed),
-/// against ≈ 0.25–0.45 µs per drive-mode plant step: 128 plants (≈ 30–55 µs) per thread
-/// pay on an idle machine. Measured at load average 15–18 on 2 cores (README, "Speed
-/// against gym-electric-motor"), 2 threads gave 0.56–1.06× the serial wall-clock rate at
-/// N = 64, 0.60–1.05× at N = 256 and 0.92–2.78× at N = 1024; at load 2.4, 1.10×, 1.41× and
-/// 1.79× (and the N = 64 benchmark lost with 2 threads at every load measured).
-const PARALLEL_MIN_ENVS_PER_THREAD: usize = 128;
+/// The parallel candidate of `threads = None` for `n` plants: every core
+/// ([`std::thread::available_parallelism`]), but at most one thread per two pieces
+/// ([`PIECE_PLANTS`]); 1 (always serial) below 2 threads.
+fn auto_parallel(n: usize) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    cores.min(n / (2 * PIECE_PLANTS)).max(1)
+}
 
 /// The constants of an environment.
 #[derive(Clone, Copy, Debug)]
@@ -74,6 +72,8 @@ pub struct PositionCore {
     plants: Vec<Box<Plant>>,
     /// Threads of a vector step: 0 = automatic ([`PositionCore::threads_for`]).
     threads: usize,
+    /// The measured choice of `threads = 0` between a serial and a parallel step.
+    auto: AutoThreads,
     /// The helper threads and pieces of a parallel step (made at the first one).
     crew: Option<Crew<Chunk>>,
 }
@@ -153,22 +153,13 @@ impl PositionCore {
         (-(en * en) - p.effort_weight * a * a, false, truncated)
     }
 
-    /// The threads a vector step of `n` plants uses: the constructor's `threads`, else
-    /// all of rayon's pool when the plants per thread pay for handing work to it
-    /// ([`PARALLEL_MIN_ENVS_PER_THREAD`]), else 1. Never more threads than plants.
+    /// The threads the next vector step of `n` plants uses: the constructor's `threads`
+    /// (never more than plants), else [`AutoThreads`]'s choice.
     fn threads_for(&self, n: usize) -> usize {
-        let t = match self.threads {
-            0 => {
-                let pool = rayon::current_num_threads();
-                if n >= PARALLEL_MIN_ENVS_PER_THREAD * pool {
-                    pool
-                } else {
-                    1
-                }
-            }
-            t => t,
-        };
-        t.clamp(1, n.max(1))
+        match self.threads {
+            0 => self.auto.threads(),
+            t => t.clamp(1, n.max(1)),
+        }
     }
 }
 
@@ -238,7 +229,8 @@ impl PositionCore {
     /// One vector step of every plant on `threads` threads: the plants are cut into m
     /// contiguous pieces (piece i holds plants [n·i/m, n·(i+1)/m), about [`PIECE_PLANTS`]
     /// each, at least 2 per thread), which the calling thread and the crew's
-    /// `threads − 1` workers claim one at a time and step with [`step_chunk`]. Each
+    /// `threads − 1` workers step with [`step_chunk`] ([`Crew::run`]: each thread its own
+    /// block of pieces, and those of a thread that is asleep or descheduled). Each
     /// plant's step reads and writes only its own state and buffer slots, so the result
     /// does not depend on the split or on who steps a piece (tested bit for bit against
     /// `threads = 1`). Returns whether some plant's episode had already ended (it is to be
@@ -355,6 +347,7 @@ impl PositionCore {
             p,
             plants: Vec::new(),
             threads: threads.unwrap_or(0),
+            auto: AutoThreads::new(auto_parallel(num_envs)),
             crew: None,
         };
         let seed = core.config.noise.seed;
@@ -374,7 +367,8 @@ impl PositionCore {
         self.plants.len()
     }
 
-    /// Threads a vector step uses (see the constructor's `threads`).
+    /// Threads the next vector step uses (the constructor's `threads`, or the automatic
+    /// choice).
     #[getter]
     fn threads(&self) -> usize {
         self.threads_for(self.plants.len())
@@ -499,7 +493,11 @@ impl PositionCore {
         py.detach(|| {
             let p = self.p;
             let bufs = Buffers { a, obs: &mut *obs, rewards, term, trunc };
+            let t0 = std::time::Instant::now();
             let any_done = self.step_split(threads, bufs)?;
+            if self.threads == 0 {
+                self.auto.record(t0.elapsed().as_secs_f64());
+            }
             if any_done {
                 for i in 0..n {
                     if self.plants[i].done {

@@ -16,7 +16,7 @@
 
 mod controllers;
 mod convert;
-mod crew;
+
 mod env;
 mod errors;
 mod scenario;

@@ -142,10 +142,11 @@ class PositionVectorEnv(VectorEnv):
     of them; with ``copy=False`` it returns the buffers themselves, which the next ``step``
     or ``reset`` overwrites (faster; copy what you keep).
 
-    ``threads``: how many threads a step uses (the plants are cut into that many contiguous
-    chunks; the calling thread steps one, rayon's pool the others, with the GIL released).
-    ``None`` (default): all of the pool's threads when each gets at least 128 plants, else
-    1; ``1``: serial. The results do not depend on it (bit for bit, tested)."""
+    ``threads``: how many threads a step uses, with the GIL released: the calling thread
+    and ``threads - 1`` helper threads of the environment (they spin for 50 µs after a step,
+    then sleep). ``None`` (default): measured, the faster of serial and parallel on all cores
+    (at least 16 plants per thread), re-checked now and then; ``1``: serial. The results do
+    not depend on it (bit for bit, tested)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
@@ -179,7 +180,7 @@ class PositionVectorEnv(VectorEnv):
 
     @property
     def threads(self) -> int:
-        """Threads a step uses (the ``threads`` argument; None: automatic)."""
+        """Threads the next step uses (the ``threads`` argument, or the automatic choice)."""
         return self._core.threads
 
     def reset(self, *, seed=None, options=None):

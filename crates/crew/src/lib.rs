@@ -1,6 +1,8 @@
-//! A parallel loop over pieces of work with persistent helper threads, for the vector
-//! environment's step: [`Crew::run`] runs `work` on every piece once, the calling thread
-//! and the crew's workers each claiming the next unclaimed piece until none is left.
+//! # pmsm-crew
+//!
+//! A parallel loop over pieces of work with persistent helper threads, made for the vector
+//! step of the Python package's Gymnasium environment (`crates/py`): [`Crew::run`] applies
+//! `work` to every piece once, on the calling thread and the crew's workers.
 //!
 //! Why not rayon's pool: a vector step of 64 drive plants is ≈ 20 µs of work, and handing
 //! half of it to a pool thread that has gone to sleep costs a futex wake-up of several µs
@@ -8,18 +10,27 @@
 //! N = 64 (README, "Speed against gym-electric-motor"). Here
 //! * a worker spins for [`SPIN_IDLE`] after a run before it sleeps, so the next step of a
 //!   rollout finds it awake and it starts within ≈ 100 ns;
-//! * the pieces are claimed, not assigned: thread j (the caller is 0, worker j is j) first
-//!   claims the pieces of its own block j, front to back, then those left in the other
-//!   blocks. When all threads run, each steps its own block every run, so its plants stay
-//!   in that core's cache; when a worker is not running (asleep, or descheduled on a loaded
-//!   host) the others take its pieces, so a run costs at worst about the serial time plus
-//!   the wait for a piece a worker had already claimed. Which thread runs a piece never
-//!   changes its result.
+//! * the pieces are cut into one block per thread (the caller is thread 0, worker j is
+//!   thread j) and each thread claims the pieces of its own block, so that when all run,
+//!   each steps the same pieces every run and their data stays in its core's cache;
+//! * a thread that has finished its block also claims the blocks no thread has started
+//!   (its thread asleep or descheduled), and the caller, after waiting [`SPIN_IDLE`] for
+//!   a block that was started but is not finished (its thread descheduled mid-block), takes
+//!   its unclaimed pieces too. A busy thread's pieces are not taken earlier: a piece that
+//!   changes thread brings its data over from the other core's cache, which costs more than
+//!   it saves when that thread is merely a little behind (measured: 1.2× against 1.6× the
+//!   serial rate for 64 drive plants on 2 threads).
+//!
+//! Which thread runs a piece never changes its result. [`AutoThreads`] picks between a
+//! serial and a parallel step by timing both.
 //!
 //! No `unsafe`: each piece sits in its own [`Mutex`], locked only by the thread that claimed
 //! it (or by the caller between runs), so no lock is ever contended; atomics count the
 //! claimed and finished pieces. A piece whose work panics is caught
 //! ([`std::panic::catch_unwind`]), counted as finished and reported by [`Crew::run`].
+
+pub mod auto;
+pub use auto::AutoThreads;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::*};

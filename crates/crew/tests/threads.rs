@@ -1,0 +1,17 @@
+//! A crew's threads end with it (alone in this test binary, so that no other test's threads
+//! change the count).
+
+#[cfg(target_os = "linux")]
+#[test]
+fn its_threads_start_with_it_and_end_with_it() {
+    use pmsm_crew::Crew;
+    let threads = || std::fs::read_dir("/proc/self/task").map(|d| d.count()).unwrap_or(0);
+    let before = threads();
+    for _ in 0..20 {
+        let crew = Crew::new(vec![0u64; 4], 3, |x| *x += 1).expect("threads");
+        crew.run().expect("no panic");
+        assert_eq!(threads(), before + 3);
+        drop(crew);
+        assert_eq!(threads(), before, "a worker outlived its crew");
+    }
+}
