@@ -20,8 +20,9 @@ Same motor on both sides: paper Table 1, P = 2 (R = 1.47 Ω, L_d = L_q = 5.33 mH
   step of the frictionless mechanics, plus the adaptive SMC.
 * The vector environment steps N = 64 plants in one call (``PositionVectorEnv``), with its
   default ``copy=True`` (fresh arrays returned every step) and with ``copy=False`` (its own
-  buffers returned), serially (its default at N = 64) and with ``threads=2`` (two chunks
-  of 32 plants, one on the calling thread and one on rayon's pool).
+  buffers returned), with its default ``threads=None`` (it times its steps and keeps the
+  faster of serial and 2 threads) and with ``threads=2`` (the calling thread and one
+  helper thread of the environment's, ``crates/crew``, each stepping its own half).
 
 Load on a shared machine distorts timings, so the environments are measured in turns: each
 of REPEATS rounds times every environment once for about BENCH_SECONDS (default 2) s, and
