@@ -166,7 +166,7 @@ def test_parallel_step_after_idle_pauses_and_its_threads_end_with_the_env():
     are started at the first parallel step (threads - 1 of them) and joined when the
     environment is dropped, so making and dropping environments leaks no thread."""
     n, sets = 6, {"timing.duration": 0.002}  # 20 steps per episode: autoresets included
-    warm = PositionVectorEnv(n, "fig3-drive", set=sets)  # starts rayon's pool, if not yet
+    warm = PositionVectorEnv(n, "fig3-drive", set=sets)  # whatever a first one starts, before counting
     warm.reset(seed=1)
     warm.step(np.zeros((n, 1), np.float32))
     before = _os_threads()
