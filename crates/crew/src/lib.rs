@@ -57,7 +57,8 @@ struct Block {
 
 /// The state the caller and the workers share.
 struct Shared<P> {
-    pieces: Vec<Mutex<P>>,
+    /// Padded: two pieces stepped by different threads share no cache line.
+    pieces: Vec<Padded<Mutex<P>>>,
     work: fn(&mut P),
     /// Block j: the pieces thread j claims first (the caller is thread 0).
     blocks: Vec<Block>,
@@ -103,7 +104,7 @@ impl<P> Shared<P> {
     fn claim_all(&self, j: usize, steal: bool) {
         let mut ran = 0;
         while let Some(i) = self.claim(j, steal) {
-            let piece = &self.pieces[i];
+            let piece = &self.pieces[i].0;
             let ok = catch_unwind(AssertUnwindSafe(|| (self.work)(&mut lock(piece)))).is_ok();
             if !ok {
                 self.panicked.store(true, Release);
@@ -195,7 +196,7 @@ impl<P: Send + 'static> Crew<P> {
                 .map(|j| Block { next: Padded(AtomicUsize::new(m)), end: m * (j + 1) / k })
                 .collect(),
             done: Padded(AtomicUsize::new(m)),
-            pieces: pieces.into_iter().map(Mutex::new).collect(),
+            pieces: pieces.into_iter().map(|p| Padded(Mutex::new(p))).collect(),
             work,
             epoch: Padded(AtomicU64::new(0)),
             quit: AtomicBool::new(false),
@@ -227,7 +228,7 @@ impl<P: Send + 'static> Crew<P> {
 
     /// Piece `i`, to fill before [`Crew::run`] or read after it.
     pub fn piece(&self, i: usize) -> MutexGuard<'_, P> {
-        lock(&self.shared.pieces[i])
+        lock(&self.shared.pieces[i].0)
     }
 
     /// Runs `work` on every piece (on this thread and the workers) and returns when all are
