@@ -9,8 +9,9 @@
 //!
 //! * it runs the chosen mode for a period of calls, then [`PROBE`] calls of the other mode
 //!   (the first of them not counted: it wakes the helper threads and warms their caches);
-//! * the probed mode is chosen if its mean time per call is at least [`MARGIN`] below the
-//!   current mode's (an exponential average of its recent calls);
+//! * the probed mode is chosen if its median time per call is at least [`MARGIN`] below the
+//!   current mode's (an exponential average of its recent calls); the median, so that one
+//!   call slowed by the host does not decide;
 //! * a probe that confirms the current mode doubles the period (up to [`MAX_PERIOD`]), so
 //!   on a machine whose state does not change, probing costs ≈ 0.1 % of the calls; a
 //!   switch resets it to [`MIN_PERIOD`].
@@ -42,8 +43,8 @@ pub struct AutoThreads {
     until_probe: u32,
     /// The current period between probes.
     period: u32,
-    /// While probing: calls made and the sum of the counted ones' seconds.
-    probe: Option<(u32, f64)>,
+    /// While probing: calls made, and the counted ones' seconds.
+    probe: Option<(u32, [f64; PROBE as usize - 1])>,
 }
 
 impl AutoThreads {
@@ -80,16 +81,19 @@ impl AutoThreads {
                 });
                 self.until_probe = self.until_probe.saturating_sub(1);
                 if self.until_probe == 0 {
-                    self.probe = Some((0, 0.0));
+                    self.probe = Some((0, [0.0; PROBE as usize - 1]));
                 }
             }
-            Some((calls, sum)) => {
-                let (calls, sum) = (calls + 1, if calls == 0 { sum } else { sum + seconds });
-                if calls < PROBE {
-                    self.probe = Some((calls, sum));
+            Some((calls, mut times)) => {
+                if calls > 0 {
+                    times[calls as usize - 1] = seconds;
+                }
+                if calls + 1 < PROBE {
+                    self.probe = Some((calls + 1, times));
                     return;
                 }
-                let probed = sum / f64::from(PROBE - 1);
+                times.sort_by(f64::total_cmp);
+                let probed = times[times.len() / 2];
                 let current = self.average.unwrap_or(f64::INFINITY);
                 if probed < current * (1.0 - MARGIN) {
                     self.current = 1 - self.current;
@@ -110,7 +114,7 @@ mod tests {
     use super::*;
 
     /// Feeds `calls` calls whose time is `time(threads)` and returns the threads of each.
-    fn drive(a: &mut AutoThreads, calls: usize, time: impl Fn(usize) -> f64) -> Vec<usize> {
+    fn drive(a: &mut AutoThreads, calls: usize, mut time: impl FnMut(usize) -> f64) -> Vec<usize> {
         (0..calls)
             .map(|_| {
                 let t = a.threads();
@@ -158,6 +162,23 @@ mod tests {
         // The first run of MIN_PERIOD serial calls (not a probe) starts within 1024 + PROBE.
         let back = used.windows(MIN_PERIOD as usize).position(|w| w.iter().all(|&t| t == 1));
         assert!(back.is_some_and(|i| i <= 1024 + PROBE as usize), "{back:?}");
+    }
+
+    #[test]
+    fn one_slow_probe_call_does_not_decide() {
+        // Parallel is faster, but one of the counted probe calls is hit by the host (1 ms):
+        // the median of the seven still picks parallel.
+        let mut a = AutoThreads::new(2);
+        let mut k = 0;
+        drive(&mut a, (MIN_PERIOD + PROBE) as usize, |t| {
+            k += 1;
+            match (t, k) {
+                (2, k) if k == (MIN_PERIOD + 3) as usize => 1e-3,
+                (2, _) => 6e-6,
+                _ => 10e-6,
+            }
+        });
+        assert_eq!(a.threads(), 2);
     }
 
     #[test]

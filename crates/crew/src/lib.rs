@@ -38,10 +38,11 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-/// How long an idle worker spins for the next run before it sleeps, and how long the caller
-/// spins for the last piece before it sleeps. A spinning thread occupies its core: long
-/// enough to bridge the Python between two steps of a rollout (a few µs), short enough to
-/// give the core back while a policy network thinks.
+/// How long an idle worker spins for the next run before it sleeps; the caller, done with
+/// its own pieces, spins this long for the others, then takes the unclaimed pieces of a
+/// started block, spins this long again and then sleeps. A spinning thread occupies its
+/// core: long enough to bridge the Python between two steps of a rollout (a few µs), short
+/// enough to give the core back while a policy network thinks.
 pub const SPIN_IDLE: Duration = Duration::from_micros(50);
 
 /// A value alone on its cache lines (two 64-byte lines: adjacent-line prefetch), so that a
@@ -57,7 +58,8 @@ struct Block {
 
 /// The state the caller and the workers share.
 struct Shared<P> {
-    /// Padded: two pieces stepped by different threads share no cache line.
+    /// Padded, so that two pieces' locks and buffer headers share no cache line (the heap
+    /// buffers a piece points to are not padded).
     pieces: Vec<Padded<Mutex<P>>>,
     work: fn(&mut P),
     /// Block j: the pieces thread j claims first (the caller is thread 0).
@@ -232,8 +234,9 @@ impl<P: Send + 'static> Crew<P> {
     }
 
     /// Runs `work` on every piece (on this thread and the workers) and returns when all are
-    /// finished. Err if the work of some piece panicked.
-    pub fn run(&self) -> Result<(), String> {
+    /// finished. Err if the work of some piece panicked. `&mut self`: one run at a time
+    /// (two callers resetting the counters at once would each wait for the other's pieces).
+    pub fn run(&mut self) -> Result<(), String> {
         let s = &*self.shared;
         *lock(&s.waiter) = Some(thread::current());
         s.panicked.store(false, Relaxed);

@@ -49,8 +49,9 @@ fn set_run(crew: &Crew<Piece>, run: u64) {
 fn every_piece_runs_exactly_once_per_run() {
     for workers in 0..4 {
         for pieces in [1usize, 2, 3, 7, 16, 17] {
-            let crew = Crew::new((0..pieces).map(|_| Piece::default()).collect(), workers, work)
-                .expect("threads");
+            let mut crew =
+                Crew::new((0..pieces).map(|_| Piece::default()).collect(), workers, work)
+                    .expect("threads");
             assert_eq!((crew.pieces(), crew.workers()), (pieces, workers));
             let runs = 500;
             for run in 1..=runs {
@@ -73,7 +74,7 @@ fn every_piece_runs_exactly_once_per_run() {
 fn workers_take_their_share_after_sleeping() {
     // 4 pieces of 2 ms each, one worker: while the caller runs its first piece, the worker
     // (asleep after the 5 ms pause) has 2 ms to wake up and claim its own block.
-    let crew = Crew::new(
+    let mut crew = Crew::new(
         (0..4).map(|_| Piece { sleep: Duration::from_millis(2), ..Piece::default() }).collect(),
         1,
         work,
@@ -91,7 +92,7 @@ fn workers_take_their_share_after_sleeping() {
 
 #[test]
 fn a_panicking_piece_is_reported_and_the_crew_goes_on() {
-    let crew = Crew::new((0..6).map(|_| Piece::default()).collect(), 2, work).expect("threads");
+    let mut crew = Crew::new((0..6).map(|_| Piece::default()).collect(), 2, work).expect("threads");
     crew.piece(4).panic_on = Some(3);
     for run in 1..=5 {
         set_run(&crew, run);

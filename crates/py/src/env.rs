@@ -220,6 +220,14 @@ fn step_chunk(p: &Params, d: usize, plants: &mut [Box<Plant>], b: Buffers<'_>) -
     any_done
 }
 
+/// What a vector step whose plant step panicked raises (a bug: the step is panic-free by
+/// design); the plants stay in order, those of the step partly stepped.
+fn step_panicked() -> PyErr {
+    pyo3::exceptions::PyRuntimeError::new_err(
+        "a plant's step panicked (a bug, please report it); reset the environment",
+    )
+}
+
 /// Plants per piece of a parallel vector step (≈ 2–3 µs of drive-mode work): small enough
 /// that the thread waiting for the last piece waits little, large enough that claiming a
 /// piece (two atomic operations and a lock) costs nothing next to it.
@@ -238,7 +246,11 @@ impl PositionCore {
     fn step_split(&mut self, threads: usize, b: Buffers<'_>) -> PyResult<bool> {
         let (p, d, n) = (self.p, self.obs_dim(), self.plants.len());
         if threads <= 1 || n <= 1 {
-            return Ok(step_chunk(&p, d, &mut self.plants, b));
+            // Caught here as on the parallel path (`Crew::run`), so a panicking step raises
+            // the same RuntimeError whatever the threads.
+            let serial = || step_chunk(&p, d, &mut self.plants, b);
+            return std::panic::catch_unwind(std::panic::AssertUnwindSafe(serial))
+                .map_err(|_| step_panicked());
         }
         if self.crew.as_ref().is_none_or(|c| c.workers() != threads - 1) {
             let m = n.div_ceil(PIECE_PLANTS).max(2 * threads).min(n);
@@ -248,7 +260,7 @@ impl PositionCore {
             })?;
             self.crew = Some(crew);
         }
-        let Some(crew) = self.crew.as_ref() else { return Ok(false) };
+        let Some(crew) = self.crew.as_mut() else { return Ok(false) };
         let m = crew.pieces();
         let range = |i: usize| n * i / m..n * (i + 1) / m;
         // From the last piece: each takes the tail of `plants`.
@@ -277,7 +289,7 @@ impl PositionCore {
             any_done |= c.any_done;
             self.plants.append(&mut c.plants);
         }
-        ran.map_err(pyo3::exceptions::PyRuntimeError::new_err)?;
+        ran.map_err(|_| step_panicked())?;
         Ok(any_done)
     }
 }

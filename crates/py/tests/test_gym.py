@@ -161,9 +161,10 @@ def _os_threads():
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux's /proc")
 def test_parallel_step_after_idle_pauses_and_its_threads_end_with_the_env():
-    """The step threads sleep when the environment is idle (pauses far longer than their
-    200 µs spin) and wake for the next step with the same results as a serial step; they
-    are started at the first parallel step (threads - 1 of them) and joined when the
+    """Through idle pauses far longer than the step threads' 50 µs spin (they sleep), a
+    parallel step keeps the results of a serial step (whichever thread steps a piece: that
+    sleeping workers wake and take their share is `crates/crew/tests/crew.rs`'s test); the
+    threads are started at the first parallel step (threads - 1 of them) and joined when the
     environment is dropped, so making and dropping environments leaks no thread."""
     n, sets = 6, {"timing.duration": 0.002}  # 20 steps per episode: autoresets included
     warm = PositionVectorEnv(n, "fig3-drive", set=sets)  # whatever a first one starts, before counting
@@ -185,7 +186,11 @@ def test_parallel_step_after_idle_pauses_and_its_threads_end_with_the_env():
                 time.sleep(0.02)  # the workers park; the next step wakes them
         del par, ser
         gc.collect()
-    assert _os_threads() == before
+        # A joined thread leaves /proc/self/task a moment after `join` returns.
+        deadline = time.monotonic() + 2.0
+        while _os_threads() != before and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert _os_threads() == before
 
 
 def test_vector_env_without_copies_returns_its_buffers_with_the_same_values():
