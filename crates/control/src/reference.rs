@@ -426,7 +426,7 @@ impl<T: Real> ReferenceGenerator<T> {
     /// `t` is absolute time. In `f32` its spacing exceeds a 100 µs sample after ≈ 1000 s
     /// (2¹⁰ s · 2⁻²³ ≈ 1.2e-4 s), so on an `f32` drive keep time as an integer tick count and
     /// pass `t` modulo the reference's period (square, sine) or relative to the move's start.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, t: T) -> Reference<T> {
         let t = if t.is_finite() { t } else { T::zero() };
         match self.gen {

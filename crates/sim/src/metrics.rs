@@ -469,6 +469,11 @@ impl MetricsSink {
     /// Planned-move bookkeeping for one row (see the module docs).
     #[inline]
     fn track_move(&mut self, r: &Row, ae: f64, disturbed: bool) {
+        // No open move and a reference at rest: nothing to close, start or update (the
+        // common row of a reference without planned moves).
+        if self.mv.is_none() && r.omega_ref == 0.0 {
+            return;
+        }
         if disturbed {
             self.close_move();
         }

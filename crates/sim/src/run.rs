@@ -226,10 +226,7 @@ impl Simulation {
         let mut st = Stepper::new(self, ByRef(controller), ByRef(reference))?;
         let n = self.cfg.n_ticks();
         sink.begin(&st.info());
-        let input = StepInput::default();
-        for _ in 0..n {
-            st.step(&input, sink)?;
-        }
+        st.run_ticks(n, sink)?;
         Ok(RunEnd { state: st.state(), params: st.params().clone(), ticks: n })
     }
 
@@ -245,10 +242,9 @@ impl Simulation {
         reference: &mut R,
         i: usize,
     ) -> Result<(Trace, Metrics), SimError> {
-        let mut c = self.controller(i)?;
         let mut sink =
             (Trace::new(self.cfg.output.decimation), MetricsSink::new(self.cfg.metrics.clone()));
-        self.run_with_reference(reference, &mut c, &mut sink)?;
+        self.run_controller(reference, i, &mut sink)?;
         Ok((sink.0, sink.1.finish()))
     }
 
@@ -256,9 +252,8 @@ impl Simulation {
     /// sink that computes no more than they need ([`MetricsSink::for_columns`]): the values
     /// of [`Columns::values`] of [`Simulation::run_metrics`], bit for bit.
     pub fn run_columns(&self, i: usize, columns: Columns) -> Result<ColumnValues, SimError> {
-        let mut c = self.controller(i)?;
         let mut sink = MetricsSink::for_columns(self.cfg.metrics.clone(), columns);
-        self.run(&mut c, &mut sink)?;
+        self.run_controller(&mut self.reference()?, i, &mut sink)?;
         Ok(sink.finish_columns())
     }
 
@@ -268,10 +263,32 @@ impl Simulation {
         reference: &mut R,
         i: usize,
     ) -> Result<Metrics, SimError> {
-        let mut c = self.controller(i)?;
         let mut sink = MetricsSink::new(self.cfg.metrics.clone());
-        self.run_with_reference(reference, &mut c, &mut sink)?;
+        self.run_controller(reference, i, &mut sink)?;
         Ok(sink.finish())
+    }
+}
+
+impl Simulation {
+    /// Runs a fresh copy of controller `i` with `reference` into `sink`, its law matched
+    /// once per run: each arm's loop calls that law directly (an [`AnyController`] would
+    /// be matched twice per sample, for the command and for the telemetry).
+    fn run_controller<R, S>(
+        &self,
+        reference: &mut R,
+        i: usize,
+        sink: &mut S,
+    ) -> Result<RunEnd, SimError>
+    where
+        R: ReferenceSource + ?Sized,
+        S: Sink + ?Sized,
+    {
+        match self.controller(i)? {
+            AnyController::Cascade(mut c) => self.run_with_reference(reference, &mut c, sink),
+            AnyController::Pid(mut c) => self.run_with_reference(reference, &mut c, sink),
+            AnyController::SlidingMode(mut c) => self.run_with_reference(reference, &mut c, sink),
+            AnyController::SuperTwisting(mut c) => self.run_with_reference(reference, &mut c, sink),
+        }
     }
 }
 

@@ -120,6 +120,8 @@ pub struct Stepper<'a, C, R = ReferenceGenerator<f64>> {
     mode: ModeState,
     /// Index of the next event of the schedule to apply.
     next_event: usize,
+    /// Its sample index (`u64::MAX` when none is left): the one per-sample event test.
+    next_event_tick: u64,
     /// The next sample index k.
     k: u64,
     ts: f64,
@@ -128,6 +130,8 @@ pub struct Stepper<'a, C, R = ReferenceGenerator<f64>> {
     nsub: u32,
     /// The drive's current limit, A (∞ without one).
     imax: f64,
+    /// The scenario's runaway bounds (a copy, read every sample).
+    lim: RunawayLimits,
     /// The row of the last step (all NaN-free defaults before the first).
     last: Row,
     /// The error that halted the stepper.
@@ -170,11 +174,13 @@ where
             anticogging: parts.anticogging,
             mode: parts.mode.clone(),
             next_event: 0,
+            next_event_tick: event_tick(sim.schedule(), 0),
             k: 0,
             ts,
             h: ts / nsub as f64,
             nsub,
             imax: parts.imax,
+            lim: sim.config().limits.clone(),
             last: Row::default(),
             halted: None,
             sim,
@@ -262,28 +268,63 @@ where
         if let Some(e) = &self.halted {
             return Err(e.clone());
         }
-        // 1. The events due at k.
-        let schedule = self.sim.schedule();
+        self.advance(input, sink, true)?;
+        Ok(&self.last)
+    }
+
+    /// [`Stepper::step`] `n` times with [`StepInput::default`], for
+    /// [`Simulation::run_with_reference`]: the same samples, without the per-sample work a
+    /// run loop does not need (the halted test, and keeping each row for [`Stepper::row`],
+    /// which is left as it was: the rows go to `sink` only).
+    pub(crate) fn run_ticks<S: Sink + ?Sized>(
+        &mut self,
+        n: u64,
+        sink: &mut S,
+    ) -> Result<(), SimError> {
+        if let Some(e) = &self.halted {
+            return Err(e.clone());
+        }
+        let input = StepInput::default();
+        for _ in 0..n {
+            self.advance(&input, sink, false)?;
+        }
+        Ok(())
+    }
+
+    /// Steps 1–7 of sample k, then k + 1 (on an error the stepper halts); `keep`: the row
+    /// is also kept as [`Stepper::row`].
+    #[inline(always)]
+    fn advance<S: Sink + ?Sized>(
+        &mut self,
+        input: &StepInput,
+        sink: &mut S,
+        keep: bool,
+    ) -> Result<(), SimError> {
+        // 1. The events due at k (the schedule is read only at the tick of the next one).
         let mut event = false;
-        while let Some(&(ke, a)) = schedule.get(self.next_event) {
-            if ke > self.k {
-                break;
+        if self.k >= self.next_event_tick {
+            let schedule = self.sim.schedule();
+            while let Some(&(ke, a)) = schedule.get(self.next_event) {
+                if ke > self.k {
+                    break;
+                }
+                a.apply(&mut self.p);
+                self.next_event += 1;
+                event = true;
             }
-            a.apply(&mut self.p);
-            self.next_event += 1;
-            event = true;
+            self.next_event_tick = event_tick(schedule, self.next_event);
         }
         // The host's extra load over this interval only (the scenario's T_L is restored).
         let base = self.p.load_torque;
         if input.load_torque != 0.0 {
             self.p.load_torque = base + input.load_torque;
         }
-        let res = self.sample_and_integrate(input, event, sink);
+        let res = self.sample_and_integrate(input, event, sink, keep);
         self.p.load_torque = base;
         match res {
             Ok(()) => {
                 self.k += 1;
-                Ok(&self.last)
+                Ok(())
             }
             Err(e) => Err(self.halt(e)),
         }
@@ -296,19 +337,21 @@ where
         e
     }
 
-    /// Steps 2–7 of sample k (without advancing k); `event`: an event took effect at k.
+    /// Steps 2–7 of sample k (without advancing k); `event`: an event took effect at k;
+    /// `keep`: the row is kept as [`Stepper::row`].
     #[inline(always)]
     fn sample_and_integrate<S: Sink + ?Sized>(
         &mut self,
         input: &StepInput,
         event: bool,
         sink: &mut S,
+        keep: bool,
     ) -> Result<(), SimError> {
         let k = self.k;
         let ts = self.ts;
-        let t = k as f64 * ts;
+        let t = tick_time(k, ts);
         let p = &mut self.p;
-        let lim = &self.sim.config().limits;
+        let lim = &self.lim;
         match &mut self.mode {
             ModeState::Ideal { x, zoh } => {
                 let (theta_m, omega_m, fresh) = self.sensors.position(k, x[0], x[1]);
@@ -324,8 +367,11 @@ where
                 let iq = sent.iq_ref;
                 let at = At { k, t, event, r: &r, m: &meas };
                 let tel = self.controller.telemetry();
-                self.last = row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, p);
-                sink.record(&self.last);
+                let row = row(&at, &sent, &tel, [x[0], x[1], 0.0, iq], NO_VOLTAGE, p);
+                sink.record(&row);
+                if keep {
+                    self.last = row;
+                }
                 if !sent.fault.is_none() {
                     return Err(faulted(t, sent.fault));
                 }
@@ -338,7 +384,7 @@ where
                     }
                     None => p.step_ideal(x, iq, self.h, self.nsub),
                 }
-                diverged(lim, (k + 1) as f64 * ts, x[0], x[1], 0.0, 0.0)
+                diverged(lim, tick_time(k + 1, ts), x[0], x[1], 0.0, 0.0)
             }
             ModeState::Dq { x, cl, pending, m, sub, exp, vmax, delay } => {
                 if let (Some(e), true) = (exp.as_mut(), event) {
@@ -366,8 +412,11 @@ where
                     if j == 0 {
                         let at = At { k, t, event, r: &r, m: &meas };
                         let tel = self.controller.telemetry();
-                        self.last = row(&at, &sent, &tel, *x, u, p);
-                        sink.record(&self.last);
+                        let row = row(&at, &sent, &tel, *x, u, p);
+                        sink.record(&row);
+                        if keep {
+                            self.last = row;
+                        }
                         if !sent.fault.is_none() {
                             return Err(faulted(t, sent.fault));
                         }
@@ -377,7 +426,7 @@ where
                         None => p.step_dq(x, u, self.h, *sub),
                     }
                 }
-                diverged(lim, (k + 1) as f64 * ts, x[0], x[1], x[2], x[3])
+                diverged(lim, tick_time(k + 1, ts), x[0], x[1], x[2], x[3])
             }
         }
     }
@@ -399,6 +448,7 @@ where
         v.word("k", &mut self.k, u64::MAX);
         let schedule = self.sim.schedule();
         self.next_event = schedule.iter().take_while(|(ke, _)| *ke < self.k).count();
+        self.next_event_tick = event_tick(schedule, self.next_event);
         let mut p = self.sim.parts().plant.clone();
         for (_, a) in schedule.iter().take(self.next_event) {
             a.apply(&mut p);
@@ -462,6 +512,21 @@ fn visit_row(v: &mut dyn StateVisitor, r: &mut Row) {
     v.flag("row.saturated", &mut r.saturated);
     v.fault("row.fault", &mut r.fault);
     v.flag("row.event", &mut r.event);
+}
+
+/// The sample index of event `i` of `schedule` (`u64::MAX` past the last one).
+fn event_tick(schedule: &[(u64, crate::events::Action)], i: usize) -> u64 {
+    schedule.get(i).map_or(u64::MAX, |&(k, _)| k)
+}
+
+/// t = k·T_s: `k as f64 * ts`, bit for bit, with the one-instruction signed conversion for
+/// every k below 2⁶³ (where `k as i64 as f64 == k as f64`: both round the same integer).
+#[inline(always)]
+fn tick_time(k: u64, ts: f64) -> f64 {
+    match i64::try_from(k) {
+        Ok(k) => k as f64 * ts,
+        Err(_) => k as f64 * ts,
+    }
 }
 
 /// The controller's command with the host's override applied.
