@@ -145,6 +145,7 @@ impl<T: Real> Cascade<T> {
 }
 
 impl<T: Real> PositionController<T> for Cascade<T> {
+    #[inline(always)]
     fn update(&mut self, r: &Reference<T>, m: &Measurement<T>) -> Command<T> {
         let fault = self.cfg.bounds.check(r, m);
         if !fault.is_none() {

@@ -508,7 +508,7 @@ impl<T: Real> PositionController<T> for SlidingMode<T> {
     ///
     /// A non-finite or out-of-bounds input, or a non-finite intermediate, returns
     /// [`Command::safe`] with the fault bit, leaving state and telemetry untouched.
-    #[inline]
+    #[inline(always)]
     fn update(&mut self, r: &Reference<T>, m: &Measurement<T>) -> Command<T> {
         let fault = self.cfg.bounds.check(r, m);
         if !fault.is_none() {
