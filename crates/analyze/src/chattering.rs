@@ -50,12 +50,12 @@ pub fn measure(sim: &Simulation, i: usize) -> Result<(Measured, Trace), AnalyzeE
     let window = longest_run(&quiet);
     let ts = cfg.timing.ts;
     let peak = |x: &[f64]| window.and_then(|(a, b)| x.get(a..b)).and_then(|w| dominant(w, ts));
-    let s = if trace.s.iter().all(|v| v.is_nan()) { None } else { peak(&trace.s) };
+    let s = if trace.s().iter().all(|v| v.is_nan()) { None } else { peak(trace.s()) };
     let m = Measured {
-        window: window.map(|(a, b)| (trace.t[a], trace.t[b - 1])),
+        window: window.map(|(a, b)| (trace.t()[a], trace.t()[b - 1])),
         s,
-        iq_ref: peak(&trace.iq_ref),
-        theta: peak(&trace.theta),
+        iq_ref: peak(trace.iq_ref()),
+        theta: peak(trace.theta()),
         e_hat_end: metrics.e_hat_end,
     };
     Ok((m, trace))
@@ -74,9 +74,9 @@ fn quiet_mask(trace: &Trace, m: &pmsm_sim::Metrics, quiet_after: f64) -> Vec<boo
     marks.push(0.0);
     marks.sort_by(f64::total_cmp);
     trace
-        .t
+        .t()
         .iter()
-        .zip(&trace.omega_ref)
+        .zip(trace.omega_ref())
         .map(|(&t, &w)| {
             let last = marks.iter().copied().filter(|&x| x <= t + 1e-12).fold(0.0, f64::max);
             w == 0.0 && t - last >= quiet_after - 1e-12

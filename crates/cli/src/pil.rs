@@ -633,7 +633,7 @@ pub fn pil(args: &PilArgs) -> Result<()> {
     // Fault injection continues both controllers from where the run left them.
     let end = cfg.timing.duration;
     let r_end = loaded.sim.reference().map_err(|e| sim_error(&loaded.doc, e))?.at(end);
-    let last = pil_run.trace.theta.last().copied().unwrap_or(0.0);
+    let last = pil_run.trace.theta().last().copied().unwrap_or(0.0);
     let (rf, mf) = to_f32(&r_end, &Measurement::new(last, 0.0));
     let (faults, faults_ok) = inject(&mut mcu, &mut sil, rf, mf)?;
     let (lock_table, lock_json) = lockstep_cost(&pil_log, &cal);

@@ -133,19 +133,19 @@ pub fn figure<'a>(run: &'a ScenarioRun) -> Figure<'a> {
     let mut panels = Vec::new();
     let letter = |i: usize| char::from(b'a' + (i % 26) as u8);
     for r in &run.runs {
-        let t = &r.trace.t;
+        let t = r.trace.t();
         panels.push(Panel {
             caption: format!("({}) Position response of {}", letter(panels.len()), r.name),
             y_label: "θ (rad)".into(),
             series: vec![
-                Series { label: "θ_d".into(), t, y: &r.trace.theta_ref, color: PALETTE[1] },
-                Series { label: "θ".into(), t, y: &r.trace.theta, color: PALETTE[0] },
+                Series { label: "θ_d".into(), t, y: r.trace.theta_ref(), color: PALETTE[1] },
+                Series { label: "θ".into(), t, y: r.trace.theta(), color: PALETTE[0] },
             ],
         });
         let mut input =
-            vec![Series { label: "i_q*".into(), t, y: &r.trace.iq_ref, color: PALETTE[0] }];
+            vec![Series { label: "i_q*".into(), t, y: r.trace.iq_ref(), color: PALETTE[0] }];
         if run.is_drive() {
-            input.push(Series { label: "i_q".into(), t, y: &r.trace.iq, color: PALETTE[2] });
+            input.push(Series { label: "i_q".into(), t, y: r.trace.iq(), color: PALETTE[2] });
         }
         panels.push(Panel {
             caption: format!("({}) Control input of {}", letter(panels.len()), r.name),

@@ -137,7 +137,7 @@ pub fn k3_load_error(r: &Results<'_>, id: &str) -> Option<f64> {
     let run = s.get("adaptive")?;
     let law = &s.config.controllers.iter().find(|c| c.name == "adaptive")?.law;
     let ControllerLaw::SlidingMode(cfg) = law else { return None };
-    let tl = run.trace.load_torque.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+    let tl = run.trace.load_torque().iter().fold(0.0f64, |m, &x| m.max(x.abs()));
     (tl > 0.0).then(|| tl / (s.config.motor.kt() * cfg.k * cfg.c))
 }
 

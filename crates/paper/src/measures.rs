@@ -16,7 +16,7 @@ pub fn quiet_rows(trace: &Trace, m: &Metrics, quiet_after: f64) -> Vec<bool> {
     let mut last = 0.0;
     let mut i = 0;
     trace
-        .t
+        .t()
         .iter()
         .map(|&t| {
             while let Some(&next) = marks.get(i) {
@@ -42,7 +42,7 @@ pub fn position_ripple(trace: &Trace, m: &Metrics, quiet_after: f64, fc: f64) ->
     let tau = 1.0 / (2.0 * std::f64::consts::PI * fc);
     let a = tau / (tau + ts);
     let (mut y, mut prev, mut sum, mut n) = (0.0, None::<f64>, 0.0, 0usize);
-    for ((&r, &x), &q) in trace.theta_ref.iter().zip(&trace.theta).zip(&quiet) {
+    for ((&r, &x), &q) in trace.theta_ref().iter().zip(trace.theta()).zip(&quiet) {
         let e = r - x;
         y = match prev {
             Some(p) => a * (y + e - p),
@@ -75,7 +75,7 @@ pub struct Shares {
 /// says so (all rows with `None`).
 pub fn shares(trace: &Trace, quiet: Option<&[bool]>) -> Option<Shares> {
     let (mut a_eq, mut a_sw, mut a_k) = (0.0, 0.0, 0.0);
-    let terms = trace.u_eq.iter().zip(&trace.u_sw).zip(&trace.u_ks);
+    let terms = trace.u_eq().iter().zip(trace.u_sw()).zip(trace.u_ks());
     for (i, ((&u_eq, &u_sw), &u_ks)) in terms.enumerate() {
         if quiet.is_some_and(|q| !q.get(i).copied().unwrap_or(false)) {
             continue;
@@ -128,11 +128,11 @@ mod tests {
     use super::*;
 
     fn trace(t: &[f64], r: &[f64], th: &[f64]) -> Trace {
-        let mut tr = Trace::new(1);
-        tr.ts = t.get(1).copied().unwrap_or(1.0) - t.first().copied().unwrap_or(0.0);
-        tr.t = t.to_vec();
-        tr.theta_ref = r.to_vec();
-        tr.theta = th.to_vec();
+        let ts = t.get(1).copied().unwrap_or(1.0) - t.first().copied().unwrap_or(0.0);
+        let mut tr = Trace::zeroed(1, ts, t.len());
+        for (name, v) in [("t", t), ("theta_ref", r), ("theta", th)] {
+            tr.column_mut(name).unwrap().copy_from_slice(v);
+        }
         tr
     }
 
@@ -206,22 +206,26 @@ mod tests {
         // command before the limit) and the drive clipped the command to 11.1 A: the shares
         // are 3/14, 1/14, 10/14, whatever the sent command (a re-derivation from the clipped
         // i_q* would give u_eq = 11.1 − 1 − 10 = 0.1 A instead).
-        let mut tr = Trace::new(1);
-        tr.t = vec![0.0, 1.0, 2.0];
-        tr.iq_ref = vec![11.1, 11.1, 11.1];
-        tr.u_eq = vec![3.0, 3.0, f64::NAN];
-        tr.u_sw = vec![1.0, 1.0, 1.0];
-        tr.u_ks = vec![10.0, 10.0, 10.0];
+        let mut tr = Trace::zeroed(1, 1.0, 3);
+        for (name, v) in [
+            ("t", [0.0, 1.0, 2.0]),
+            ("iq_ref", [11.1, 11.1, 11.1]),
+            ("u_eq", [3.0, 3.0, f64::NAN]),
+            ("u_sw", [1.0, 1.0, 1.0]),
+            ("u_ks", [10.0, 10.0, 10.0]),
+        ] {
+            tr.column_mut(name).unwrap().copy_from_slice(&v);
+        }
         let sh = shares(&tr, None).unwrap();
         assert!((sh.u_eq - 3.0 / 14.0).abs() < 1e-12);
         assert!((sh.switching - 1.0 / 14.0).abs() < 1e-12);
         assert!((sh.proportional - 10.0 / 14.0).abs() < 1e-12);
         // Only the quiet rows: the second one alone, with a negative command (|term|).
-        tr.u_eq[1] = -6.0;
+        tr.column_mut("u_eq").unwrap()[1] = -6.0;
         let sh = shares(&tr, Some(&[false, true, true])).unwrap();
         assert!((sh.u_eq - 6.0 / 17.0).abs() < 1e-12);
         // A controller that reports no terms (PID: NaN columns) has no shares.
-        tr.u_eq = vec![f64::NAN; 3];
+        tr.column_mut("u_eq").unwrap().fill(f64::NAN);
         assert!(shares(&tr, None).is_none());
     }
 }

@@ -7,8 +7,10 @@
 //! ```
 //!
 //! The argument picks the variant: `floor` (the fused loop of `shared/perf/fused_fig3.rs`),
-//! `null`, `metrics` or `trace` (default `metrics`). Compare the total instruction counts
-//! (`Ir`) of two variants for a load-independent ratio.
+//! `null`, `metrics` or `trace` (default `metrics`; `trace` makes a fresh [`Trace`] per run).
+//! Compare the total instruction counts (`Ir`) of two variants for a load-independent ratio.
+//! An optional second argument repeats the run that many times (default 1), e.g. to count
+//! the page faults of a run in steady state: `perf stat -e page-faults … trace 100`.
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -18,9 +20,19 @@ use std::hint::black_box;
 
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_else(|| "metrics".into());
+    let repeat: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     let sim = Simulation::new(common::fig3()).expect("fig3 config");
+    let mut theta = 0.0;
+    for _ in 0..repeat {
+        theta = one(&sim, &which);
+    }
+    println!("{which}: theta(4 s) = {theta:.12}");
+}
+
+/// One run of variant `which`: θ(4 s).
+fn one(sim: &Simulation, which: &str) -> f64 {
     let mut c = sim.controller(0).expect("controller 0");
-    let theta = match which.as_str() {
+    match which {
         "floor" => common::floor(black_box(10), true).theta,
         "null" => sim.run(&mut c, &mut NullSink).expect("run").state.theta,
         "metrics" => {
@@ -39,6 +51,5 @@ fn main() {
             eprintln!("unknown variant {other:?}: floor, null, metrics or trace");
             std::process::exit(2);
         }
-    };
-    println!("{which}: theta(4 s) = {theta:.12}");
+    }
 }

@@ -1,62 +1,102 @@
-//! Columnar trace of a run (struct of `Vec<f64>`), with decimation.
+//! Columnar trace of a run, with decimation: every column is a slice of one allocation.
 
 use crate::sink::{Row, RunInfo, Sink};
 use pmsm_control::Fault;
 
+/// Number of numeric columns ([`Trace::columns`]).
+const NUMERIC: usize = 19;
+
 /// Every `decimation`-th row of a run, column by column. Row `i` of the trace is run row
 /// `k = i·decimation`, at `t = k·T_s`; see [`Row`] for what each column holds and its unit.
-#[derive(Clone, Debug, Default, PartialEq)]
+///
+/// The numeric columns live in one buffer, column after column with a stride of the row
+/// count the run announced ([`Sink::begin`]), the flags and faults in two more: a row is one
+/// length check and 22 stores, and a new trace is three allocations (not 22), which the
+/// allocator can hand back whole to the next trace of the same size.
+#[derive(Clone, Default)]
 pub struct Trace {
     /// Keep every this-many rows (≥ 1).
     pub decimation: u32,
     /// Position sample period T_s of the run, s.
     pub ts: f64,
-    /// t, s.
-    pub t: Vec<f64>,
-    /// θ_d, rad.
-    pub theta_ref: Vec<f64>,
-    /// θ̇_d, rad/s.
-    pub omega_ref: Vec<f64>,
-    /// θ (true), rad.
-    pub theta: Vec<f64>,
-    /// ω (true), rad/s.
-    pub omega: Vec<f64>,
-    /// θ seen by the controller, rad.
-    pub theta_meas: Vec<f64>,
-    /// ω seen by the controller, rad/s.
-    pub omega_meas: Vec<f64>,
-    /// i_q* sent to the current source / current loop, after the controller's limit and the
-    /// drive's `current.limit`, A.
-    pub iq_ref: Vec<f64>,
-    /// i_q (true), A.
-    pub iq: Vec<f64>,
-    /// i_d (true), A.
-    pub id: Vec<f64>,
-    /// u_d applied, V (NaN in ideal mode).
-    pub ud: Vec<f64>,
-    /// u_q applied, V (NaN in ideal mode).
-    pub uq: Vec<f64>,
-    /// s, rad/s (NaN if not applicable).
-    pub s: Vec<f64>,
-    /// Ê, A (NaN if not applicable).
-    pub e_hat: Vec<f64>,
-    /// u_eq (eq. 39), A (NaN if not applicable).
-    pub u_eq: Vec<f64>,
-    /// Switching term u_sw, A (NaN if not applicable).
-    pub u_sw: Vec<f64>,
-    /// Proportional term K·s, A (NaN if not applicable).
-    pub u_ks: Vec<f64>,
-    /// T_L, N·m.
-    pub load_torque: Vec<f64>,
-    /// Copper loss power, W.
-    pub p_copper: Vec<f64>,
-    /// Command clipped by the controller's limit or the drive's current limit.
-    pub saturated: Vec<bool>,
-    /// Controller fault bits.
-    pub fault: Vec<Fault>,
-    /// An event took effect at this row.
-    pub event: Vec<bool>,
+    /// Rows held.
+    len: usize,
+    /// Rows each column has room for.
+    stride: usize,
+    /// The numeric columns in [`Trace::columns`]' order: column `c` is
+    /// `values[c·stride .. c·stride + len]`.
+    values: Vec<f64>,
+    /// `saturated` then `event`, each `stride` long.
+    flags: Vec<bool>,
+    /// Controller fault bits, `stride` long.
+    faults: Vec<Fault>,
+    /// Run row index of the next row to keep.
     next: u64,
+}
+
+/// The numeric columns, in [`Trace::columns`]' order: index, name (the [`Row`] field and the
+/// CSV column), unit for the accessor's documentation. The one list that the accessors,
+/// [`Trace::columns`], [`Trace::record`] and [`Trace::row`] are generated from.
+macro_rules! numeric_columns {
+    ($($i:literal $name:ident $doc:literal;)*) => {
+        impl Trace {
+            $(
+                #[doc = $doc]
+                pub fn $name(&self) -> &[f64] {
+                    self.column($i)
+                }
+            )*
+
+            /// The numeric columns with their CSV names, in output order
+            /// (`t, theta_ref, omega_ref, theta, omega, theta_meas, omega_meas, iq_ref, iq, id,
+            /// ud, uq, s, e_hat, load_torque, p_copper, u_eq, u_sw, u_ks`).
+            pub fn columns(&self) -> [(&'static str, &[f64]); NUMERIC] {
+                [$((stringify!($name), self.column($i))),*]
+            }
+
+            /// A row's numeric fields, in column order.
+            #[inline(always)]
+            fn numeric(r: &Row) -> [f64; NUMERIC] {
+                [$(r.$name),*]
+            }
+
+            /// Row `i` of the trace, reassembled.
+            pub fn row(&self, i: usize) -> Option<Row> {
+                if i >= self.len {
+                    return None;
+                }
+                Some(Row {
+                    k: i as u64 * self.decimation as u64,
+                    $($name: self.column($i)[i],)*
+                    saturated: self.saturated()[i],
+                    fault: self.fault()[i],
+                    event: self.event()[i],
+                })
+            }
+        }
+    };
+}
+
+numeric_columns! {
+    0 t "t, s.";
+    1 theta_ref "θ_d, rad.";
+    2 omega_ref "θ̇_d, rad/s.";
+    3 theta "θ (true), rad.";
+    4 omega "ω (true), rad/s.";
+    5 theta_meas "θ seen by the controller, rad.";
+    6 omega_meas "ω seen by the controller, rad/s.";
+    7 iq_ref "i_q* sent to the current source / current loop, after the controller's limit and the drive's `current.limit`, A.";
+    8 iq "i_q (true), A.";
+    9 id "i_d (true), A.";
+    10 ud "u_d applied, V (NaN in ideal mode).";
+    11 uq "u_q applied, V (NaN in ideal mode).";
+    12 s "s, rad/s (NaN if not applicable).";
+    13 e_hat "Ê, A (NaN if not applicable).";
+    14 load_torque "T_L, N·m.";
+    15 p_copper "Copper loss power, W.";
+    16 u_eq "u_eq (eq. 39), A (NaN if not applicable).";
+    17 u_sw "Switching term u_sw, A (NaN if not applicable).";
+    18 u_ks "Proportional term K·s, A (NaN if not applicable).";
 }
 
 impl Trace {
@@ -65,41 +105,68 @@ impl Trace {
         Self { decimation: decimation.max(1), ..Self::default() }
     }
 
+    /// A trace of `rows` rows whose numbers are all 0 and flags and faults clear, to be
+    /// filled through [`Trace::columns_mut`] and friends (a trace read back from elsewhere,
+    /// a test's hand-made one).
+    pub fn zeroed(decimation: u32, ts: f64, rows: usize) -> Self {
+        let mut t = Self::new(decimation);
+        t.ts = ts;
+        t.reserve_exact(rows);
+        t.len = rows;
+        t
+    }
+
     /// Number of rows held.
     pub fn len(&self) -> usize {
-        self.t.len()
+        self.len
     }
 
     /// True if no row is held.
     pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
+        self.len == 0
     }
 
-    /// The numeric columns with their CSV names, in output order
-    /// (`t, theta_ref, omega_ref, theta, omega, theta_meas, omega_meas, iq_ref, iq, id, ud,
-    /// uq, s, e_hat, load_torque, p_copper, u_eq, u_sw, u_ks`).
-    pub fn columns(&self) -> [(&'static str, &[f64]); 19] {
-        [
-            ("t", &self.t),
-            ("theta_ref", &self.theta_ref),
-            ("omega_ref", &self.omega_ref),
-            ("theta", &self.theta),
-            ("omega", &self.omega),
-            ("theta_meas", &self.theta_meas),
-            ("omega_meas", &self.omega_meas),
-            ("iq_ref", &self.iq_ref),
-            ("iq", &self.iq),
-            ("id", &self.id),
-            ("ud", &self.ud),
-            ("uq", &self.uq),
-            ("s", &self.s),
-            ("e_hat", &self.e_hat),
-            ("load_torque", &self.load_torque),
-            ("p_copper", &self.p_copper),
-            ("u_eq", &self.u_eq),
-            ("u_sw", &self.u_sw),
-            ("u_ks", &self.u_ks),
-        ]
+    fn column(&self, c: usize) -> &[f64] {
+        &self.values[c * self.stride..][..self.len]
+    }
+
+    /// Command clipped by the controller's limit or the drive's current limit.
+    pub fn saturated(&self) -> &[bool] {
+        &self.flags[..self.len]
+    }
+
+    /// An event took effect at this row.
+    pub fn event(&self) -> &[bool] {
+        &self.flags[self.stride..][..self.len]
+    }
+
+    /// Controller fault bits.
+    pub fn fault(&self) -> &[Fault] {
+        &self.faults[..self.len]
+    }
+
+    /// The numeric columns, writable, in [`Trace::columns`]' order.
+    pub fn columns_mut(&mut self) -> [&mut [f64]; NUMERIC] {
+        let len = self.len;
+        let mut cols = self.values.chunks_exact_mut(self.stride.max(1)).map(|c| &mut c[..len]);
+        std::array::from_fn(|_| cols.next().unwrap_or_default())
+    }
+
+    /// The numeric column named `name` (a [`Trace::columns`] name), writable.
+    pub fn column_mut(&mut self, name: &str) -> Option<&mut [f64]> {
+        let c = self.columns().iter().position(|(n, _)| *n == name)?;
+        self.columns_mut().into_iter().nth(c)
+    }
+
+    /// The `saturated` and `event` flags, writable.
+    pub fn flags_mut(&mut self) -> (&mut [bool], &mut [bool]) {
+        let (saturated, event) = self.flags.split_at_mut(self.stride);
+        (&mut saturated[..self.len], &mut event[..self.len])
+    }
+
+    /// The controller fault bits, writable.
+    pub fn fault_mut(&mut self) -> &mut [Fault] {
+        &mut self.faults[..self.len]
     }
 
     /// The columns of the CSV trace files (README "Output contract"), in file order: the
@@ -109,29 +176,29 @@ impl Trace {
     /// The one list the `pmsm` command's CSV files and the Python package's traces share.
     pub fn csv_columns(&self, drive: bool) -> Vec<(&'static str, &[f64])> {
         let mut cols: Vec<(&'static str, &[f64])> = vec![
-            ("t", &self.t),
-            ("theta_ref", &self.theta_ref),
-            ("theta", &self.theta),
-            ("omega", &self.omega),
-            ("iq_ref", &self.iq_ref),
-            ("iq", &self.iq),
-            ("s", &self.s),
-            ("e_hat", &self.e_hat),
-            ("omega_ref", &self.omega_ref),
-            ("load_torque", &self.load_torque),
+            ("t", self.t()),
+            ("theta_ref", self.theta_ref()),
+            ("theta", self.theta()),
+            ("omega", self.omega()),
+            ("iq_ref", self.iq_ref()),
+            ("iq", self.iq()),
+            ("s", self.s()),
+            ("e_hat", self.e_hat()),
+            ("omega_ref", self.omega_ref()),
+            ("load_torque", self.load_torque()),
         ];
         if drive {
             cols.extend([
-                ("id", &self.id[..]),
-                ("ud", &self.ud),
-                ("uq", &self.uq),
-                ("theta_meas", &self.theta_meas),
-                ("omega_meas", &self.omega_meas),
+                ("id", self.id()),
+                ("ud", self.ud()),
+                ("uq", self.uq()),
+                ("theta_meas", self.theta_meas()),
+                ("omega_meas", self.omega_meas()),
             ]);
         }
         // The sliding-mode terms (Telemetry u_eq, u_sw, u_ks), after the columns that existed
         // before them so that readers indexing columns by position keep working.
-        cols.extend([("u_eq", &self.u_eq[..]), ("u_sw", &self.u_sw), ("u_ks", &self.u_ks)]);
+        cols.extend([("u_eq", self.u_eq()), ("u_sw", self.u_sw()), ("u_ks", self.u_ks())]);
         cols
     }
 
@@ -144,41 +211,9 @@ impl Trace {
         self.decimation == other.decimation
             && self.ts.to_bits() == other.ts.to_bits()
             && self.columns().iter().zip(other.columns().iter()).all(|(a, b)| same(a.1, b.1))
-            && self.saturated == other.saturated
-            && self.fault == other.fault
-            && self.event == other.event
-    }
-
-    /// Row `i` of the trace, reassembled.
-    pub fn row(&self, i: usize) -> Option<Row> {
-        if i >= self.len() {
-            return None;
-        }
-        Some(Row {
-            k: i as u64 * self.decimation as u64,
-            t: self.t[i],
-            theta_ref: self.theta_ref[i],
-            omega_ref: self.omega_ref[i],
-            theta: self.theta[i],
-            omega: self.omega[i],
-            theta_meas: self.theta_meas[i],
-            omega_meas: self.omega_meas[i],
-            iq_ref: self.iq_ref[i],
-            iq: self.iq[i],
-            id: self.id[i],
-            ud: self.ud[i],
-            uq: self.uq[i],
-            s: self.s[i],
-            e_hat: self.e_hat[i],
-            load_torque: self.load_torque[i],
-            p_copper: self.p_copper[i],
-            u_eq: self.u_eq[i],
-            u_sw: self.u_sw[i],
-            u_ks: self.u_ks[i],
-            saturated: self.saturated[i],
-            fault: self.fault[i],
-            event: self.event[i],
-        })
+            && self.saturated() == other.saturated()
+            && self.fault() == other.fault()
+            && self.event() == other.event()
     }
 
     /// Iterates over the rows.
@@ -186,74 +221,298 @@ impl Trace {
         (0..self.len()).filter_map(|i| self.row(i))
     }
 
+    /// Makes room for exactly `rows` rows per column, keeping the rows held. Keeps the
+    /// buffers (and their memory) when the stride does not change.
+    fn reserve_exact(&mut self, rows: usize) {
+        let rows = rows.max(self.len);
+        if rows == self.stride {
+            return;
+        }
+        let mut values = vec![0.0; NUMERIC * rows];
+        let mut flags = vec![false; 2 * rows];
+        let mut faults = vec![Fault::default(); rows];
+        let len = self.len;
+        if len > 0 {
+            for (new, old) in
+                values.chunks_exact_mut(rows).zip(self.values.chunks_exact(self.stride))
+            {
+                new[..len].copy_from_slice(&old[..len]);
+            }
+            flags[..len].copy_from_slice(self.saturated());
+            flags[rows..rows + len].copy_from_slice(self.event());
+            faults[..len].copy_from_slice(self.fault());
+        }
+        (self.values, self.flags, self.faults, self.stride) = (values, flags, faults, rows);
+    }
+
+    /// Appends `r` (room for it made if the run produces more rows than it announced).
+    #[inline]
     fn push(&mut self, r: &Row) {
-        self.t.push(r.t);
-        self.theta_ref.push(r.theta_ref);
-        self.omega_ref.push(r.omega_ref);
-        self.theta.push(r.theta);
-        self.omega.push(r.omega);
-        self.theta_meas.push(r.theta_meas);
-        self.omega_meas.push(r.omega_meas);
-        self.iq_ref.push(r.iq_ref);
-        self.iq.push(r.iq);
-        self.id.push(r.id);
-        self.ud.push(r.ud);
-        self.uq.push(r.uq);
-        self.s.push(r.s);
-        self.e_hat.push(r.e_hat);
-        self.load_torque.push(r.load_torque);
-        self.p_copper.push(r.p_copper);
-        self.u_eq.push(r.u_eq);
-        self.u_sw.push(r.u_sw);
-        self.u_ks.push(r.u_ks);
-        self.saturated.push(r.saturated);
-        self.fault.push(r.fault);
-        self.event.push(r.event);
+        let (i, n) = (self.len, self.stride);
+        if i == n {
+            self.grow();
+        }
+        let n = self.stride;
+        for (col, x) in self.values.chunks_exact_mut(n).zip(Self::numeric(r)) {
+            col[i] = x;
+        }
+        self.flags[i] = r.saturated;
+        self.flags[n + i] = r.event;
+        self.faults[i] = r.fault;
+        self.len = i + 1;
+    }
+
+    #[cold]
+    fn grow(&mut self) {
+        self.reserve_exact((2 * self.stride).max(16));
+    }
+}
+
+/// Equal if they hold equal rows (by `==`, so a NaN makes two traces unequal; see
+/// [`Trace::identical`]) with the same decimation and sample period.
+impl PartialEq for Trace {
+    fn eq(&self, other: &Self) -> bool {
+        self.decimation == other.decimation
+            && self.ts == other.ts
+            && self.columns() == other.columns()
+            && self.flags_eq(other)
+    }
+}
+
+/// The shape of the trace, not its 22 columns of numbers.
+impl std::fmt::Debug for Trace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trace")
+            .field("decimation", &self.decimation)
+            .field("ts", &self.ts)
+            .field("len", &self.len)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Trace {
+    fn flags_eq(&self, other: &Self) -> bool {
+        self.saturated() == other.saturated()
+            && self.event() == other.event()
+            && self.fault() == other.fault()
     }
 }
 
 impl Sink for Trace {
+    /// Clears the trace and makes room for exactly the rows the run announced (keeping the
+    /// buffers of a previous run of the same length).
     fn begin(&mut self, info: &RunInfo) {
         self.ts = info.ts;
         self.next = 0;
-        let n = (info.n_ticks / self.decimation as u64 + 1) as usize;
-        for v in [
-            &mut self.t,
-            &mut self.theta_ref,
-            &mut self.omega_ref,
-            &mut self.theta,
-            &mut self.omega,
-            &mut self.theta_meas,
-            &mut self.omega_meas,
-            &mut self.iq_ref,
-            &mut self.iq,
-            &mut self.id,
-            &mut self.ud,
-            &mut self.uq,
-            &mut self.s,
-            &mut self.e_hat,
-            &mut self.load_torque,
-            &mut self.p_copper,
-            &mut self.u_eq,
-            &mut self.u_sw,
-            &mut self.u_ks,
-        ] {
-            v.clear();
-            v.reserve(n);
-        }
-        self.saturated.clear();
-        self.saturated.reserve(n);
-        self.fault.clear();
-        self.fault.reserve(n);
-        self.event.clear();
-        self.event.reserve(n);
+        self.len = 0;
+        self.reserve_exact((info.n_ticks / self.decimation.max(1) as u64 + 1) as usize);
     }
 
     #[inline]
     fn record(&mut self, row: &Row) {
         if row.k == self.next {
             self.push(row);
-            self.next += self.decimation as u64;
+            self.next += self.decimation.max(1) as u64;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ControllerConfig, SimConfig, Simulation};
+
+    /// Every row the sink was handed, as it was handed (the independent record).
+    #[derive(Default)]
+    struct Rows(Vec<Row>);
+
+    impl Sink for Rows {
+        fn record(&mut self, row: &Row) {
+            self.0.push(*row);
+        }
+    }
+
+    /// Row `k` of a made-up run: every field a different function of `k`, some NaN.
+    fn made_up(k: u64) -> Row {
+        let x = k as f64;
+        Row {
+            k,
+            t: x * 1e-3,
+            theta_ref: x + 0.25,
+            omega_ref: -x,
+            theta: x.sqrt(),
+            omega: x * x,
+            theta_meas: x + 1.5,
+            omega_meas: x - 7.0,
+            iq_ref: x / 3.0,
+            iq: (x * 0.1).sin(),
+            id: 2.0 * x,
+            ud: f64::NAN,
+            uq: x * 1e9,
+            s: -x / 7.0,
+            e_hat: x.ln_1p(),
+            load_torque: 0.5 * x,
+            p_copper: x * x * 1.5,
+            u_eq: if k % 2 == 0 { f64::NAN } else { x },
+            u_sw: -0.0,
+            u_ks: x + 1e-300,
+            saturated: k % 3 == 0,
+            fault: Fault((k % 5) as u16),
+            event: k % 7 == 0,
+        }
+    }
+
+    /// Bitwise equality of two rows (NaN equal to NaN of the same bits).
+    fn same(a: &Row, b: &Row) -> bool {
+        let bits = |r: &Row| Trace::numeric(r).map(f64::to_bits);
+        a.k == b.k
+            && bits(a) == bits(b)
+            && (a.saturated, a.fault, a.event) == (b.saturated, b.fault, b.event)
+    }
+
+    /// Feeds rows 0 … n − 1 of `made_up` after announcing `announced` of them.
+    fn feed(trace: &mut Trace, announced: u64, n: u64) {
+        trace.begin(&RunInfo { ts: 1e-3, n_ticks: announced });
+        for k in 0..n {
+            trace.record(&made_up(k));
+        }
+    }
+
+    #[test]
+    fn columns_hold_the_rows_received_at_every_decimation_and_past_the_announced_length() {
+        // Announced exactly, announced too few (the columns grow, keeping the rows held),
+        // announced none (record without room), and decimated.
+        for (decimation, announced, n) in
+            [(1, 1000, 1000), (1, 10, 1000), (1, 0, 37), (3, 1000, 1000)]
+        {
+            let mut tr = Trace::new(decimation);
+            feed(&mut tr, announced, n);
+            let kept: Vec<Row> = (0..n).step_by(decimation as usize).map(made_up).collect();
+            assert_eq!(tr.len(), kept.len(), "decimation {decimation}, announced {announced}");
+            for (i, want) in kept.iter().enumerate() {
+                assert!(same(&tr.row(i).unwrap(), want), "row {i}: {:?} vs {want:?}", tr.row(i));
+                assert_eq!(tr.t()[i], want.t);
+                assert_eq!(tr.p_copper()[i], want.p_copper);
+                assert_eq!(tr.ud()[i].to_bits(), want.ud.to_bits());
+                assert_eq!(tr.u_ks()[i], want.u_ks);
+                assert_eq!(tr.saturated()[i], want.saturated);
+                assert_eq!(tr.event()[i], want.event);
+                assert_eq!(tr.fault()[i], want.fault);
+            }
+            assert!(tr.row(kept.len()).is_none());
+            // Every column by name is the field of that name.
+            let i = kept.len() - 1;
+            let by_name: Vec<(&str, f64)> = tr.columns().iter().map(|(n, c)| (*n, c[i])).collect();
+            let r = &kept[i];
+            let fields = [
+                ("t", r.t),
+                ("theta_ref", r.theta_ref),
+                ("omega_ref", r.omega_ref),
+                ("theta", r.theta),
+                ("omega", r.omega),
+                ("theta_meas", r.theta_meas),
+                ("omega_meas", r.omega_meas),
+                ("iq_ref", r.iq_ref),
+                ("iq", r.iq),
+                ("id", r.id),
+                ("ud", r.ud),
+                ("uq", r.uq),
+                ("s", r.s),
+                ("e_hat", r.e_hat),
+                ("load_torque", r.load_torque),
+                ("p_copper", r.p_copper),
+                ("u_eq", r.u_eq),
+                ("u_sw", r.u_sw),
+                ("u_ks", r.u_ks),
+            ];
+            for ((name, got), (want_name, want)) in by_name.iter().zip(fields) {
+                assert_eq!((*name, got.to_bits()), (want_name, want.to_bits()));
+            }
+        }
+    }
+
+    #[test]
+    fn a_kept_trace_holds_only_the_latest_run() {
+        let mut tr = Trace::new(1);
+        feed(&mut tr, 500, 500);
+        let first = tr.clone();
+        // A shorter run into the same buffers, then one of the first length again.
+        tr.begin(&RunInfo { ts: 2e-3, n_ticks: 500 });
+        for k in 0..3 {
+            tr.record(&Row { k, t: -1.0, ..made_up(k) });
+        }
+        assert_eq!((tr.len(), tr.ts), (3, 2e-3));
+        assert_eq!(tr.t(), [-1.0; 3]);
+        assert_eq!(tr.theta(), &first.theta()[..3]);
+        assert!(!tr.identical(&first));
+        feed(&mut tr, 500, 500);
+        assert!(tr.identical(&first));
+    }
+
+    #[test]
+    fn equal_traces_are_equal_whatever_room_they_have() {
+        // The same rows, once with room announced for them and once grown row by row.
+        let rows =
+            |n: u64| (0..n).map(|k| Row { k, t: k as f64, iq: -(k as f64), ..Row::default() });
+        let mut a = Trace::new(1);
+        a.begin(&RunInfo { ts: 0.1, n_ticks: 100 });
+        let mut b = Trace::new(1);
+        b.begin(&RunInfo { ts: 0.1, n_ticks: 0 });
+        for r in rows(40) {
+            a.record(&r);
+            b.record(&r);
+        }
+        assert_eq!(a, b);
+        assert!(a.identical(&b));
+        b.column_mut("iq").unwrap()[39] = 1.0;
+        assert_ne!(a, b);
+        assert!(!a.identical(&b));
+        assert_eq!(format!("{a:?}"), "Trace { decimation: 1, ts: 0.1, len: 40, .. }");
+    }
+
+    #[test]
+    fn a_real_run_traces_every_row_its_sink_received_bit_for_bit() {
+        // The Fig. 3 adaptive law (NaN u_d, u_q in ideal mode; s, Ê, terms reported) and a
+        // dq-drive PD run, each fed to a trace and to a plain list of rows at once.
+        let drive = SimConfig {
+            current: crate::CurrentMode::Dq(crate::DqCurrent::default()),
+            ..SimConfig::default()
+        };
+        for cfg in [SimConfig::default(), drive] {
+            let cfg = SimConfig {
+                controllers: vec![ControllerConfig::paper_adaptive()],
+                timing: crate::Timing { duration: 0.3, ..cfg.timing.clone() },
+                ..cfg
+            };
+            let sim = Simulation::new(cfg).unwrap();
+            let mut c = sim.controller(0).unwrap();
+            let mut both = (Trace::new(1), Rows::default());
+            sim.run(&mut c, &mut both).unwrap();
+            let (tr, rows) = both;
+            assert_eq!(rows.0.len(), 3000);
+            assert_eq!(tr.len(), rows.0.len());
+            for (i, want) in rows.0.iter().enumerate() {
+                assert!(same(&tr.row(i).unwrap(), want), "row {i}");
+            }
+            assert!(tr.rows().zip(&rows.0).all(|(a, b)| same(&a, b)));
+        }
+    }
+
+    #[test]
+    fn written_columns_read_back() {
+        let mut tr = Trace::zeroed(2, 0.5, 4);
+        assert_eq!((tr.len(), tr.decimation, tr.ts), (4, 2, 0.5));
+        assert!(tr.columns().iter().all(|(_, c)| c == &[0.0; 4]));
+        tr.column_mut("iq").unwrap().copy_from_slice(&[1.0, 2.0, 3.0, 4.0]);
+        tr.flags_mut().1[2] = true;
+        tr.fault_mut()[3] = Fault::ABSURD_INPUT;
+        assert!(tr.column_mut("no such column").is_none());
+        assert_eq!(tr.iq(), [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(tr.id(), [0.0; 4]);
+        assert_eq!(tr.event(), [false, false, true, false]);
+        assert_eq!(tr.saturated(), [false; 4]);
+        let r = tr.row(3).unwrap();
+        assert_eq!((r.k, r.iq, r.fault), (6, 4.0, Fault::ABSURD_INPUT));
+        assert!(Trace::zeroed(1, 1.0, 0).columns_mut().iter().all(|c| c.is_empty()));
     }
 }

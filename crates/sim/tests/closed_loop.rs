@@ -26,16 +26,16 @@ fn events_land_on_the_first_sample_at_or_after_their_time() {
     let sim = Simulation::new(cfg.clone()).unwrap();
     let mut tr = Trace::new(1);
     sim.run_with_reference(&mut hold(0.0), &mut Constant(1.0), &mut tr).unwrap();
-    assert_eq!(tr.load_torque[499], 0.0);
-    assert_eq!(tr.load_torque[500], 0.5);
-    assert_eq!(tr.load_torque[501], 0.2);
-    assert!(tr.event[500] && tr.event[501] && tr.event.iter().filter(|&&e| e).count() == 2);
+    assert_eq!(tr.load_torque()[499], 0.0);
+    assert_eq!(tr.load_torque()[500], 0.5);
+    assert_eq!(tr.load_torque()[501], 0.2);
+    assert!(tr.event()[500] && tr.event()[501] && tr.event().iter().filter(|&&e| e).count() == 2);
     // The plant feels it from that tick on: ω is piecewise linear with slopes
     // (K_t − T_L)/J, so ω(501·Ts) − ω(500·Ts) = (K_t − 0.5)/J·Ts exactly (to rounding).
     let (kt, j, ts) = (cfg.motor.kt(), cfg.motor.j, 1e-4);
-    let d1 = tr.omega[500] - tr.omega[499];
-    let d2 = tr.omega[501] - tr.omega[500];
-    let d3 = tr.omega[502] - tr.omega[501];
+    let d1 = tr.omega()[500] - tr.omega()[499];
+    let d2 = tr.omega()[501] - tr.omega()[500];
+    let d3 = tr.omega()[502] - tr.omega()[501];
     assert!((d1 - kt / j * ts).abs() < 1e-9);
     assert!((d2 - (kt - 0.5) / j * ts).abs() < 1e-9);
     assert!((d3 - (kt - 0.2) / j * ts).abs() < 1e-9);
@@ -102,7 +102,7 @@ fn a_controller_fault_stops_the_run_at_that_sample() {
         assert!(err.to_string().contains("controller fault at t = 0.000000 s"), "{err}");
         assert_eq!(err.path(), None);
         assert_eq!(tr.len(), 1);
-        assert_eq!((tr.iq_ref[0], tr.fault[0]), (0.0, Fault::ABSURD_INPUT));
+        assert_eq!((tr.iq_ref()[0], tr.fault()[0]), (0.0, Fault::ABSURD_INPUT));
     }
     // A fault later in the run stops it at that sample: a controller faulting at sample 250.
     struct NanAt(u64);
@@ -146,7 +146,8 @@ fn noisy_drive(seed: u64) -> pmsm_sim::SimConfig {
 
 fn c_of(a: &Trace) -> Trace {
     let mut c = a.clone();
-    c.theta[17] = f64::from_bits(c.theta[17].to_bits() ^ 1);
+    let theta = c.column_mut("theta").unwrap();
+    theta[17] = f64::from_bits(theta[17].to_bits() ^ 1);
     c
 }
 
@@ -164,11 +165,11 @@ fn same_seed_same_trace_different_seed_different_trace() {
     assert!(a.identical(&b), "same seed must reproduce the trace bit for bit");
     assert!(!a.identical(&c_of(&a)), "identical() must see a one-bit change");
     let c = pd_trace(noisy_drive(8));
-    assert_ne!(a.theta_meas, c.theta_meas, "anti-test: another seed must give another trace");
-    assert_ne!(a.iq, c.iq);
+    assert_ne!(a.theta_meas(), c.theta_meas(), "anti-test: another seed must give another trace");
+    assert_ne!(a.iq(), c.iq());
     // The drive still does its job with either seed: the 1 rad step is reached.
     for tr in [&a, &c] {
-        let e = tr.theta_ref.last().unwrap() - tr.theta.last().unwrap();
+        let e = tr.theta_ref().last().unwrap() - tr.theta().last().unwrap();
         assert!(e.abs() < 0.02, "final error {e}");
     }
 }
@@ -180,25 +181,31 @@ fn dq_drive_current_follows_its_command_and_respects_the_limits() {
     // The current limit clips i_q* at 11.1 A; the true current follows it within the
     // current-loop bandwidth (1 kHz): a few samples after the command settles.
     // PD asks kp·1 rad = 30 A at t = 0: the row records the clipped command and the clip.
-    assert_eq!(tr.iq_ref[0], 11.1, "the row records the command sent to the current loop");
-    assert!(tr.saturated[0]);
+    assert_eq!(tr.iq_ref()[0], 11.1, "the row records the command sent to the current loop");
+    assert!(tr.saturated()[0]);
     assert!(
-        tr.iq.iter().all(|&i| i.abs() < 11.1 * 1.2),
+        tr.iq().iter().all(|&i| i.abs() < 11.1 * 1.2),
         "max {}",
-        tr.iq.iter().fold(0.0f64, |m, &i| m.max(i.abs()))
+        tr.iq().iter().fold(0.0f64, |m, &i| m.max(i.abs()))
     );
     // 2 ms into the step: θ ≈ 0.01 rad, ω ≈ 11 rad/s, PD asks ≈ 19 A, clipped to 11.1 A since
     // t = 0; the current loop (1 kHz bandwidth, τ = 0.16 ms) has followed it.
     let k = 20;
-    assert!(tr.iq_ref[..=k].iter().all(|&i| i == 11.1) && tr.saturated[..=k].iter().all(|&s| s));
-    assert!((tr.iq[k] - 11.1).abs() < 0.5, "iq {} at {}", tr.iq[k], tr.t[k]);
+    assert!(
+        tr.iq_ref()[..=k].iter().all(|&i| i == 11.1) && tr.saturated()[..=k].iter().all(|&s| s)
+    );
+    assert!((tr.iq()[k] - 11.1).abs() < 0.5, "iq {} at {}", tr.iq()[k], tr.t()[k]);
     // Voltage vector within V_dc/√3; with the one-sample delay the first applied voltage is 0.
     let vmax = 300.0 / 3f64.sqrt();
-    assert!(tr.ud.iter().zip(&tr.uq).all(|(d, q)| (d * d + q * q).sqrt() <= vmax * (1.0 + 1e-12)));
-    assert_eq!((tr.ud[0], tr.uq[0]), (0.0, 0.0));
+    assert!(tr
+        .ud()
+        .iter()
+        .zip(tr.uq())
+        .all(|(d, q)| (d * d + q * q).sqrt() <= vmax * (1.0 + 1e-12)));
+    assert_eq!((tr.ud()[0], tr.uq()[0]), (0.0, 0.0));
     // The encoder quantises θ: 4096 counts/rev.
     let lsb = std::f64::consts::TAU / 4096.0;
-    assert!(tr.theta_meas.iter().all(|&x| ((x / lsb) - (x / lsb).round()).abs() < 1e-6));
+    assert!(tr.theta_meas().iter().all(|&x| ((x / lsb) - (x / lsb).round()).abs() < 1e-6));
 }
 
 /// Commands `amp·sin(2π k/100)` at sample k and reports its own limit as active at every
@@ -251,10 +258,10 @@ fn the_row_records_the_command_after_the_drive_current_limit() {
         for k in 0..1000u64 {
             let want = c.at(k);
             let i = k as usize;
-            assert_eq!(tr.iq_ref[i], want.clamp(-5.0, 5.0), "row {k}");
-            assert!(tr.iq_ref[i].abs() <= 5.0);
+            assert_eq!(tr.iq_ref()[i], want.clamp(-5.0, 5.0), "row {k}");
+            assert!(tr.iq_ref()[i].abs() <= 5.0);
             let sat = want.abs() > 5.0 || k % 100 == 0;
-            assert_eq!(tr.saturated[i], sat, "row {k}");
+            assert_eq!(tr.saturated()[i], sat, "row {k}");
             clipped += sat as u64;
         }
         // |sin| > 1/2 on 2/3 of a period: rows 9…41 and 59…91 of each 100 (66 rows) plus row 0.
@@ -262,7 +269,7 @@ fn the_row_records_the_command_after_the_drive_current_limit() {
         assert_eq!(m.peak_command, 5.0);
         assert!((m.saturated_fraction - 0.67).abs() < 1e-12);
         if matches!(cfg.current, CurrentMode::Ideal(_)) {
-            assert_eq!(tr.iq, tr.iq_ref, "ideal mode: the current is the command sent");
+            assert_eq!(tr.iq(), tr.iq_ref(), "ideal mode: the current is the command sent");
         }
     }
 }
@@ -286,8 +293,8 @@ fn streaming_metrics_equal_the_metrics_of_the_full_trace() {
     let mut tr = Trace::new(10);
     sim.run(&mut Pd { kp: 30.0, kd: 1.0 }, &mut tr).unwrap();
     assert_eq!(tr.len(), 300);
-    assert_eq!(tr.t[7], 70.0 * 1e-4);
-    assert_eq!(tr.theta[7], sink.0.theta[70]);
+    assert_eq!(tr.t()[7], 70.0 * 1e-4);
+    assert_eq!(tr.theta()[7], sink.0.theta()[70]);
 }
 
 #[test]
@@ -303,7 +310,7 @@ fn paper_fig3_adaptive_run_stays_finite_and_tracks() {
     let sim = Simulation::new(cfg).unwrap();
     let (tr, m) = sim.run_trace(0).unwrap();
     assert_eq!(tr.len(), 40_000);
-    assert!(tr.theta.iter().chain(&tr.iq_ref).chain(&tr.e_hat).all(|x| x.is_finite()));
+    assert!(tr.theta().iter().chain(tr.iq_ref()).chain(tr.e_hat()).all(|x| x.is_finite()));
     // Four steps (0, 1, 2, 3 s), each settled to 2 % within 0.2 s (on s = 0, e decays with
     // 1/C = 10 ms). Under the 2 N·m load the K₃s term carries it: i_q ≈ T_L/K_t = 2.97 A
     // needs s ≈ 2.97/K₃ ≈ 0.6 rad/s, e ≈ s/C ≈ 6 mrad, less what Ê (≈ 0.255·|s| A/s) has
@@ -316,7 +323,7 @@ fn paper_fig3_adaptive_run_stays_finite_and_tracks() {
     let e_ss = 2.0 / cfg_kt() / (5.0 * 100.0);
     assert!(m.final_error < e_ss && m.final_error > 0.2 * e_ss, "{} vs {e_ss}", m.final_error);
     // Ê starts at 0 and only grows (no safeguards).
-    assert!(tr.e_hat.windows(2).all(|w| w[1] >= w[0]));
+    assert!(tr.e_hat().windows(2).all(|w| w[1] >= w[0]));
     assert!(m.e_hat_end.unwrap() > 0.0);
     // The 2 N·m load step is rejected: peak deviation below 0.05 rad and recovered.
     assert_eq!(m.events.len(), 2);
@@ -364,5 +371,5 @@ fn trace_rows_carry_the_sliding_mode_terms_whose_sum_is_the_command_before_the_l
         pmsm_sim::ControllerLaw::Pid(pmsm_control::PidConfig::default()),
     )];
     let (tr, _) = Simulation::new(cfg).unwrap().run_trace(0).unwrap();
-    assert!(tr.u_eq.iter().chain(&tr.u_sw).chain(&tr.u_ks).all(|x| x.is_nan()));
+    assert!(tr.u_eq().iter().chain(tr.u_sw()).chain(tr.u_ks()).all(|x| x.is_nan()));
 }

@@ -279,8 +279,8 @@ fn closed_loop_drive_with_events_matches_fine_rk4() {
     let exp = drive_trace(Integrator::Exponential, 2);
     let rk4 = drive_trace(Integrator::Rk4, 10);
     let dev = |t: &Trace| {
-        let th = t.theta.iter().zip(&fine.theta).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        let iq = t.iq.iter().zip(&fine.iq).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let th = t.theta().iter().zip(fine.theta()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let iq = t.iq().iter().zip(fine.iq()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         (th, iq)
     };
     let (th, iq) = dev(&exp);
@@ -289,7 +289,7 @@ fn closed_loop_drive_with_events_matches_fine_rk4() {
     let (th_rk4, iq_rk4) = dev(&rk4);
     eprintln!("vs RK4 ×100: exponential θ {th:e} i_q {iq:e}; RK4 ×10 θ {th_rk4:e} i_q {iq_rk4:e}");
     assert!(th <= th_rk4, "exponential {th:e} vs rk4 ×10 {th_rk4:e}");
-    assert!((fine.theta.last().unwrap() - 1.0).abs() < 0.05, "anti-test: the drive moved");
+    assert!((fine.theta().last().unwrap() - 1.0).abs() < 0.05, "anti-test: the drive moved");
 }
 
 #[test]

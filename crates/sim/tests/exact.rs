@@ -64,7 +64,7 @@ fn fig3(integrator: Integrator, substeps: u32) -> SimConfig {
 fn paper_run_with_exact_matches_fine_rk4() {
     let (te, me) = Simulation::new(fig3(Integrator::Exact, 1)).unwrap().run_trace(0).unwrap();
     let (tr, mr) = Simulation::new(fig3(Integrator::Rk4, 100)).unwrap().run_trace(0).unwrap();
-    let worst = te.theta.iter().zip(&tr.theta).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let worst = te.theta().iter().zip(tr.theta()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-6, "max |Δθ| = {worst}");
     assert!((me.iae - mr.iae).abs() < 1e-6 * mr.iae, "{} vs {}", me.iae, mr.iae);
     assert!((me.peak_command - mr.peak_command).abs() < 1e-3 * mr.peak_command);

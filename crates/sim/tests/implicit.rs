@@ -41,7 +41,7 @@ fn fig3_implicit_tracks_and_chatters_far_less_than_cvsc() {
     let sim = Simulation::new(cfg).unwrap();
     let (tr, imp) = sim.run_trace(0).unwrap();
     let (_, cvsc) = sim.run_trace(1).unwrap();
-    assert!(tr.iq_ref.iter().all(|u| u.is_finite()));
+    assert!(tr.iq_ref().iter().all(|u| u.is_finite()));
     // Tracks: the four steps settle (2 %) within 0.1 s (reaching takes s₀/(b̂hQ) ≈
     // 400/(510·1.005e-4·40) ≈ 195 samples ≈ 20 ms, then e decays with 1/C = 10 ms).
     assert_eq!(imp.steps.len(), 4, "{:?}", imp.steps);

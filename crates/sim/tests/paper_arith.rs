@@ -67,8 +67,8 @@ fn rearranged_rhs_moves_theta_far_less_than_the_rk4_error() {
     let (exact, _) = Simulation::new(fig3(Integrator::Exact, 1)).unwrap().run_trace(0).unwrap();
     let old = per_stage_form(&sim);
 
-    let rounding = max_diff(&now.theta, &old);
-    let rk4_error = max_diff(&now.theta, &exact.theta);
+    let rounding = max_diff(now.theta(), &old);
+    let rk4_error = max_diff(now.theta(), exact.theta());
     eprintln!(
         "max |Δθ| rearranged vs per-stage: {rounding:.3e} rad; RK4 vs exact: {rk4_error:.3e} rad"
     );

@@ -29,18 +29,18 @@ fn constant_torque_without_damping_is_a_parabola() {
     cfg.timing.duration = 0.5;
     let tr = run_constant(cfg.clone(), 2.0);
     let alpha = (cfg.motor.kt() * 2.0 - 0.5) / cfg.motor.j;
-    for (i, &t) in tr.t.iter().enumerate() {
+    for (i, &t) in tr.t().iter().enumerate() {
         let theta = 0.3 - t + 0.5 * alpha * t * t;
         let omega = -1.0 + alpha * t;
         assert!(
-            (tr.theta[i] - theta).abs() < 1e-9 * (1.0 + theta.abs()),
+            (tr.theta()[i] - theta).abs() < 1e-9 * (1.0 + theta.abs()),
             "t = {t}: {} vs {theta}",
-            tr.theta[i]
+            tr.theta()[i]
         );
-        assert!((tr.omega[i] - omega).abs() < 1e-9 * (1.0 + omega.abs()));
+        assert!((tr.omega()[i] - omega).abs() < 1e-9 * (1.0 + omega.abs()));
     }
     // Row k is at t = k·Ts exactly (integer ticks).
-    assert_eq!(tr.t[4321], 4321.0 * 1e-4);
+    assert_eq!(tr.t()[4321], 4321.0 * 1e-4);
 }
 
 #[test]
@@ -57,12 +57,12 @@ fn constant_torque_with_damping_gives_the_exponential_velocity() {
     let torque = cfg.motor.kt() - 0.2;
     let (tau, w_inf) = (j / b, torque / b);
     for i in (0..tr.len()).step_by(97) {
-        let t = tr.t[i];
+        let t = tr.t()[i];
         let e = (-t / tau).exp();
         let omega = w_inf + (5.0 - w_inf) * e;
         let theta = w_inf * t + (5.0 - w_inf) * tau * (1.0 - e);
-        assert!((tr.omega[i] - omega).abs() < 1e-9 * omega.abs(), "{} vs {omega}", tr.omega[i]);
-        assert!((tr.theta[i] - theta).abs() < 1e-9 * (1.0 + theta.abs()));
+        assert!((tr.omega()[i] - omega).abs() < 1e-9 * omega.abs(), "{} vs {omega}", tr.omega()[i]);
+        assert!((tr.theta()[i] - theta).abs() < 1e-9 * (1.0 + theta.abs()));
     }
 }
 
@@ -194,10 +194,10 @@ fn stick_slip_holds_the_rotor_below_break_away_torque() {
     cfg.timing.duration = 0.2;
     // K_t·2.5 A = 1.68 N·m < f_e = 2 N·m: the rotor does not move at all.
     let tr = run_constant(cfg.clone(), 2.5);
-    assert!(tr.theta.iter().all(|&x| x == 0.0) && tr.omega.iter().all(|&x| x == 0.0));
+    assert!(tr.theta().iter().all(|&x| x == 0.0) && tr.omega().iter().all(|&x| x == 0.0));
     // 4 A → 2.69 N·m > f_e: breaks away, then slides against Coulomb 0.95 N·m.
     let tr = run_constant(cfg.clone(), 4.0);
-    let w_end = *tr.omega.last().unwrap();
+    let w_end = *tr.omega().last().unwrap();
     // After break-away the net torque is ≈ 2.69 − 0.95 (Stribeck part decays within
     // ω_s = 0.1 rad/s): ω(0.2 s) ≈ 1.74/J·0.2 = 264 rad/s, within a few per cent.
     let expect = (cfg.motor.kt() * 4.0 - 0.95) / cfg.motor.j * 0.2;
@@ -208,9 +208,9 @@ fn stick_slip_holds_the_rotor_below_break_away_torque() {
     let tr = run_constant(cfg, 0.0);
     let stop = 0.95_f64.min(2.0); // decelerates at ≥ f_c/J: stopped after ≤ 3·J/0.95 ≈ 4.2 ms
     let k_stop = (3.0 * 1.32e-3 / stop / 1e-4) as usize + 2;
-    assert!(tr.omega[k_stop..].iter().all(|&w| w == 0.0), "{:?}", &tr.omega[..k_stop + 5]);
-    let th = tr.theta[k_stop];
-    assert!(tr.theta[k_stop..].iter().all(|&x| x == th));
+    assert!(tr.omega()[k_stop..].iter().all(|&w| w == 0.0), "{:?}", &tr.omega()[..k_stop + 5]);
+    let th = tr.theta()[k_stop];
+    assert!(tr.theta()[k_stop..].iter().all(|&x| x == th));
 }
 
 #[test]

@@ -30,7 +30,7 @@ const FF: Option<AccelFeedforward<f64>> = Some(AccelFeedforward { j: 1.32e-3, kt
 
 /// Position error e = θ_d − θ at sample k.
 fn err(tr: &Trace, k: usize) -> f64 {
-    tr.theta_ref[k] - tr.theta[k]
+    tr.theta_ref()[k] - tr.theta()[k]
 }
 
 #[test]
@@ -68,8 +68,8 @@ fn acceleration_feedforward_cuts_the_tracking_error_of_an_s_curve_move() {
             cfg.reference = reference;
             let tr = run(&cfg);
             // The planner's limits hold in the trace (independent of its unit tests).
-            assert!(tr.omega_ref.iter().all(|w| (0.0..=40.0).contains(w)));
-            assert_eq!(*tr.theta_ref.last().unwrap(), 4.0);
+            assert!(tr.omega_ref().iter().all(|w| (0.0..=40.0).contains(w)));
+            assert_eq!(*tr.theta_ref().last().unwrap(), 4.0);
             (0..tr.len()).map(|k| err(&tr, k).abs()).sum::<f64>() * cfg.timing.ts
         };
         let (a, b) = (iae(without.clone()), iae(with_ff));
@@ -85,8 +85,8 @@ fn without_kind(law: &ControllerLaw) -> &'static str {
 /// Stick→slip transitions (ω leaves exactly 0) at or after sample `from`, and the time of
 /// the last sample with ω ≠ 0.
 fn slips(tr: &Trace, from: usize) -> (usize, f64) {
-    let starts = (from..tr.len()).filter(|&k| tr.omega[k] != 0.0 && tr.omega[k - 1] == 0.0);
-    let last = (0..tr.len()).rev().find(|&k| tr.omega[k] != 0.0).map_or(0.0, |k| tr.t[k]);
+    let starts = (from..tr.len()).filter(|&k| tr.omega()[k] != 0.0 && tr.omega()[k - 1] == 0.0);
+    let last = (0..tr.len()).rev().find(|&k| tr.omega()[k] != 0.0).map_or(0.0, |k| tr.t()[k]);
     (starts.count(), last)
 }
 
@@ -133,11 +133,11 @@ fn deadband_stops_integrator_hunting_with_stick_slip_friction() {
         let (n, last) = slips(&calm, after);
         println!("{name}: deadband {band} rad: {n} slips after 2 s, at rest from {last:.3} s");
         assert_eq!(n, 0, "{name}: hunting with the deadband");
-        let iq = calm.iq_ref[after];
+        let iq = calm.iq_ref()[after];
         for k in after..calm.len() {
-            assert_eq!(calm.omega[k], 0.0);
+            assert_eq!(calm.omega()[k], 0.0);
             assert!(err(&calm, k).abs() <= band, "{name}: e = {} outside ±{band}", err(&calm, k));
-            assert_eq!(calm.iq_ref[k], iq, "{name}: the integrator moved at rest");
+            assert_eq!(calm.iq_ref()[k], iq, "{name}: the integrator moved at rest");
         }
     }
 }
@@ -229,11 +229,11 @@ fn anticogging_cuts_the_position_ripple_at_constant_speed() {
     // over whole cogging periods of the cruise (t ≥ 0.5 s), then the table from a file.
     let tr = run(&constant_speed(false, None));
     let period = TAU / 12.0;
-    let start = tr.theta_meas[5_000];
+    let start = tr.theta_meas()[5_000];
     let mut id = AnticoggingIdentifier::<f64, ANTICOGGING_POINTS>::new(12).unwrap();
     for k in 5_000..tr.len() {
-        if tr.theta_meas[k] < start + 2.0 * period {
-            id.add(tr.theta_meas[k], tr.iq_ref[k]);
+        if tr.theta_meas()[k] < start + 2.0 * period {
+            id.add(tr.theta_meas()[k], tr.iq_ref()[k]);
         }
     }
     let table = id.finish().unwrap();

@@ -53,8 +53,8 @@ fn overspeed_trips_when_the_speed_crosses_the_bound() {
         other => panic!("expected a controller fault, got {other}"),
     }
     // The tripped sample is the last row: safe command, fault bit set.
-    assert_eq!(trace.iq_ref.last(), Some(&0.0));
-    assert!(!trace.fault.last().unwrap().is_none());
+    assert_eq!(trace.iq_ref().last(), Some(&0.0));
+    assert!(!trace.fault().last().unwrap().is_none());
 }
 
 #[test]

@@ -237,17 +237,17 @@ pub fn tune(
             series: vec![
                 Series {
                     label: "θ_d".into(),
-                    points: pts(&tb.t, &tb.theta_ref),
+                    points: pts(tb.t(), tb.theta_ref()),
                     color: PALETTE[6],
                 },
                 Series {
                     label: format!("θ, start{}", tag(&ea)),
-                    points: pts(&ta.t, &ta.theta),
+                    points: pts(ta.t(), ta.theta()),
                     color: PALETTE[1],
                 },
                 Series {
                     label: format!("θ, tuned{}", tag(&eb)),
-                    points: pts(&tb.t, &tb.theta),
+                    points: pts(tb.t(), tb.theta()),
                     color: PALETTE[0],
                 },
             ],
@@ -258,8 +258,16 @@ pub fn tune(
             y_label: "i_q* (A)".into(),
             log_y: false,
             series: vec![
-                Series { label: "start".into(), points: pts(&ta.t, &ta.iq_ref), color: PALETTE[1] },
-                Series { label: "tuned".into(), points: pts(&tb.t, &tb.iq_ref), color: PALETTE[0] },
+                Series {
+                    label: "start".into(),
+                    points: pts(ta.t(), ta.iq_ref()),
+                    color: PALETTE[1],
+                },
+                Series {
+                    label: "tuned".into(),
+                    points: pts(tb.t(), tb.iq_ref()),
+                    color: PALETTE[0],
+                },
             ],
         },
     ];

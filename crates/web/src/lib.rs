@@ -348,31 +348,6 @@ pub struct Import {
 /// The numbers before the columns of a packed trace: `ts, decimation, rows`.
 const PACK_HEAD: usize = 3;
 
-/// The trace's columns in [`Trace::columns`]'s order, to fill them.
-fn columns_mut(t: &mut Trace) -> [&mut Vec<f64>; 19] {
-    [
-        &mut t.t,
-        &mut t.theta_ref,
-        &mut t.omega_ref,
-        &mut t.theta,
-        &mut t.omega,
-        &mut t.theta_meas,
-        &mut t.omega_meas,
-        &mut t.iq_ref,
-        &mut t.iq,
-        &mut t.id,
-        &mut t.ud,
-        &mut t.uq,
-        &mut t.s,
-        &mut t.e_hat,
-        &mut t.load_torque,
-        &mut t.p_copper,
-        &mut t.u_eq,
-        &mut t.u_sw,
-        &mut t.u_ks,
-    ]
-}
-
 /// A whole trace as numbers, to hand a run to another instance of the module (a Web Worker):
 /// `ts, decimation, rows`, then the 19 numeric columns, `saturated`, `event` (0/1) and the
 /// fault bits, each as `n` and `n` numbers: `n = rows`, or `n = 1` for a column whose rows
@@ -386,9 +361,9 @@ pub fn pack(trace: &Trace) -> Vec<f64> {
         push_column(&mut out, c.iter().copied());
     }
     let flag = |b: &bool| f64::from(u8::from(*b));
-    push_column(&mut out, trace.saturated.iter().map(flag));
-    push_column(&mut out, trace.event.iter().map(flag));
-    push_column(&mut out, trace.fault.iter().map(|f| f64::from(f.0)));
+    push_column(&mut out, trace.saturated().iter().map(flag));
+    push_column(&mut out, trace.event().iter().map(flag));
+    push_column(&mut out, trace.fault().iter().map(|f| f64::from(f.0)));
     out
 }
 
@@ -424,18 +399,22 @@ pub fn unpack(data: &[f64]) -> Option<Trace> {
         rest = tail;
         Some(if n == rows { c.to_vec() } else { vec![c[0]; rows] })
     };
-    let mut t = Trace::new(decimation as u32);
-    t.ts = ts;
+    let mut t = Trace::zeroed(decimation as u32, ts, rows);
     if rows == 0 {
         return Some(t);
     }
-    for c in columns_mut(&mut t) {
-        *c = column()?;
+    for c in t.columns_mut() {
+        c.copy_from_slice(&column()?);
     }
-    let flags = |c: Vec<f64>| c.into_iter().map(|x| x != 0.0).collect();
-    t.saturated = flags(column()?);
-    t.event = flags(column()?);
-    t.fault = column()?.into_iter().map(|x| Fault(x as u16)).collect();
+    let (saturated, event) = t.flags_mut();
+    for flags in [saturated, event] {
+        for (f, x) in flags.iter_mut().zip(column()?) {
+            *f = x != 0.0;
+        }
+    }
+    for (f, x) in t.fault_mut().iter_mut().zip(column()?) {
+        *f = Fault(x as u16);
+    }
     rest.is_empty().then_some(t)
 }
 
@@ -713,20 +692,22 @@ fn answer(
     let mut columns = Vec::new();
     let mut series = serde_json::Map::new();
     let mut columns_of = |key: &str, y: &[f64]| {
-        let pts =
-            pmsm_output::decimate_min_max(trace.t.iter().copied().zip(y.iter().copied()), buckets);
+        let pts = pmsm_output::decimate_min_max(
+            trace.t().iter().copied().zip(y.iter().copied()),
+            buckets,
+        );
         series.insert(key.into(), json!({"at": columns.len(), "n": pts.len()}));
         columns.extend(pts.iter().map(|p| p.0));
         columns.extend(pts.iter().map(|p| p.1));
     };
-    columns_of("theta", &trace.theta);
-    columns_of("theta_ref", &trace.theta_ref);
-    columns_of("iq_ref", &trace.iq_ref);
+    columns_of("theta", trace.theta());
+    columns_of("theta_ref", trace.theta_ref());
+    columns_of("iq_ref", trace.iq_ref());
     if drive {
-        columns_of("iq", &trace.iq);
+        columns_of("iq", trace.iq());
     }
-    columns_of("s", &trace.s);
-    columns_of("e_hat", &trace.e_hat);
+    columns_of("s", trace.s());
+    columns_of("e_hat", trace.e_hat());
     let json = json!({
         "ok": true,
         "metrics": run.metrics,

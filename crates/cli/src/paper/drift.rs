@@ -84,8 +84,8 @@ pub(super) fn job(sets: &[String]) -> Result<Job> {
 /// Ê at time `t` of a decimated trace (the last row at or before t).
 fn e_hat_at(run: &ControllerRun, t: f64) -> Option<f64> {
     let tr = &run.trace;
-    let i = tr.t.iter().rposition(|&x| x <= t + 1e-9)?;
-    tr.e_hat.get(i).copied()
+    let i = tr.t().iter().rposition(|&x| x <= t + 1e-9)?;
+    tr.e_hat().get(i).copied()
 }
 
 /// The measured notes: per variant Ê at ⅙, ½ and the end of the run, its max, drift and
@@ -175,8 +175,8 @@ pub(super) fn write(out: &Path, r: &Results<'_>) -> Result<(Written, Staging)> {
             .skip(skip)
             .map(|(i, run)| Series {
                 label: run.name.clone(),
-                t: &run.trace.t,
-                y: &run.trace.e_hat,
+                t: run.trace.t(),
+                y: run.trace.e_hat(),
                 color: PALETTE[i % PALETTE.len()],
             })
             .collect()
