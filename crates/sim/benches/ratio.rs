@@ -102,20 +102,22 @@ fn main() {
         black_box(m.finish());
         th
     };
-    // A trace sink kept across runs: `begin` clears it and keeps its capacity, so the run
-    // does not fault in fresh pages for its ~6 MB of columns.
+    // A trace sink kept across runs: `begin` clears it and keeps its buffers (≈ 6 MB of
+    // columns for 40,000 rows). The fresh trace of `run_trace` gets its buffers from the
+    // allocator each run: glibc hands back the previous run's (one 6 MB block, not trimmed),
+    // zeroed by `calloc`, so it pays a 6 MB memset but no page faults.
     let mut kept = Trace::new(1);
     let mut run_trace_kept = || {
         let mut c = sim.controller(0).unwrap();
         let th = sim.run(&mut c, &mut kept).unwrap().state.theta;
-        black_box(kept.len());
+        black_box(&kept);
         th
     };
     let run_trace = || {
         let mut c = sim.controller(0).unwrap();
         let mut t = Trace::new(1);
         let th = sim.run(&mut c, &mut t).unwrap().state.theta;
-        black_box(t.len());
+        black_box(&t);
         th
     };
 

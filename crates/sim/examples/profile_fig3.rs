@@ -44,7 +44,7 @@ fn one(sim: &Simulation, which: &str) -> f64 {
         "trace" => {
             let mut t = Trace::new(1);
             let th = sim.run(&mut c, &mut t).expect("run").state.theta;
-            black_box(t.len());
+            black_box(&t);
             th
         }
         other => {

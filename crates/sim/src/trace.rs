@@ -253,8 +253,10 @@ impl Trace {
             self.grow();
         }
         let n = self.stride;
-        for (col, x) in self.values.chunks_exact_mut(n).zip(Self::numeric(r)) {
-            col[i] = x;
+        // Row i of every column: `values[i]`, `values[i + n]`, … (one bounds check each).
+        let values = &mut self.values[i..];
+        for (c, x) in Self::numeric(r).into_iter().enumerate() {
+            values[c * n] = x;
         }
         self.flags[i] = r.saturated;
         self.flags[n + i] = r.event;
