@@ -2,17 +2,35 @@
 
 use crate::sink::{Row, RunInfo, Sink};
 use pmsm_control::Fault;
+use std::cell::Cell;
 
 /// Number of numeric columns ([`Trace::columns`]).
 const NUMERIC: usize = 19;
+
+/// The largest trace (rows per column) whose buffers [`SPARE`] keeps: 131,072 rows, ≈ 20 MB
+/// (13 s at T_s = 100 µs).
+const SPARE_MAX_ROWS: usize = 1 << 17;
+
+/// Buffers of a trace: numeric columns, flags, faults (see [`Trace`]'s fields).
+type Buffers = (Vec<f64>, Vec<bool>, Vec<Fault>);
+
+thread_local! {
+    /// The buffers of the last trace dropped on this thread (at most [`SPARE_MAX_ROWS`]
+    /// rows), for the next trace of the same length: a new trace's buffers must otherwise be
+    /// allocated zeroed (safe code cannot hand out memory it has not written), a 6 MB memset
+    /// for a 40,000-row trace, which the trace then overwrites.
+    static SPARE: Cell<Option<Buffers>> = const { Cell::new(None) };
+}
 
 /// Every `decimation`-th row of a run, column by column. Row `i` of the trace is run row
 /// `k = i·decimation`, at `t = k·T_s`; see [`Row`] for what each column holds and its unit.
 ///
 /// The numeric columns live in one buffer, column after column with a stride of the row
 /// count the run announced ([`Sink::begin`]), the flags and faults in two more: a row is one
-/// length check and 22 stores, and a new trace is three allocations (not 22), which the
-/// allocator can hand back whole to the next trace of the same size.
+/// length check and 22 stores, and a new trace is three allocations (not 22; glibc returns
+/// 22 freed 320 KB columns to the kernel and faults them in again for the next trace). A
+/// dropped trace leaves its buffers to the next trace of the same length on the same thread
+/// (a thread-local spare), which then needs no zeroed memory.
 #[derive(Clone, Default)]
 pub struct Trace {
     /// Keep every this-many rows (≥ 1).
@@ -102,7 +120,9 @@ numeric_columns! {
 impl Trace {
     /// An empty trace keeping every `decimation`-th row (0 is treated as 1).
     pub fn new(decimation: u32) -> Self {
-        Self { decimation: decimation.max(1), ..Self::default() }
+        let mut t = Self::default();
+        t.decimation = decimation.max(1);
+        t
     }
 
     /// A trace of `rows` rows whose numbers are all 0 and flags and faults clear, to be
@@ -111,7 +131,7 @@ impl Trace {
     pub fn zeroed(decimation: u32, ts: f64, rows: usize) -> Self {
         let mut t = Self::new(decimation);
         t.ts = ts;
-        t.reserve_exact(rows);
+        t.reserve_exact(rows, false);
         t.len = rows;
         t
     }
@@ -222,16 +242,31 @@ impl Trace {
     }
 
     /// Makes room for exactly `rows` rows per column, keeping the rows held. Keeps the
-    /// buffers (and their memory) when the stride does not change.
-    fn reserve_exact(&mut self, rows: usize) {
+    /// buffers (and their memory) when the stride does not change; with `reuse`, takes the
+    /// [`SPARE`] buffers if they have that stride (their old numbers are never read: a row
+    /// is written before `len` covers it), else allocates zeroed ones.
+    fn reserve_exact(&mut self, rows: usize, reuse: bool) {
         let rows = rows.max(self.len);
         if rows == self.stride {
             return;
         }
+        let len = self.len;
+        if reuse && len == 0 {
+            let spare = SPARE.try_with(Cell::take).ok().flatten();
+            match spare {
+                Some((values, flags, faults)) if faults.len() == rows => {
+                    (self.values, self.flags, self.faults, self.stride) =
+                        (values, flags, faults, rows);
+                    return;
+                }
+                other => {
+                    let _ = SPARE.try_with(|s| s.set(other));
+                }
+            }
+        }
         let mut values = vec![0.0; NUMERIC * rows];
         let mut flags = vec![false; 2 * rows];
         let mut faults = vec![Fault::default(); rows];
-        let len = self.len;
         if len > 0 {
             for (new, old) in
                 values.chunks_exact_mut(rows).zip(self.values.chunks_exact(self.stride))
@@ -266,7 +301,7 @@ impl Trace {
 
     #[cold]
     fn grow(&mut self) {
-        self.reserve_exact((2 * self.stride).max(16));
+        self.reserve_exact((2 * self.stride).max(16), false);
     }
 }
 
@@ -278,6 +313,21 @@ impl PartialEq for Trace {
             && self.ts == other.ts
             && self.columns() == other.columns()
             && self.flags_eq(other)
+    }
+}
+
+/// Hands the buffers to a thread-local spare for the next trace of this length on this thread.
+impl Drop for Trace {
+    fn drop(&mut self) {
+        if self.stride > 0 && self.stride <= SPARE_MAX_ROWS {
+            let spare = (
+                std::mem::take(&mut self.values),
+                std::mem::take(&mut self.flags),
+                std::mem::take(&mut self.faults),
+            );
+            // A trace dropped while the thread's locals are torn down just frees its buffers.
+            let _ = SPARE.try_with(|s| s.set(Some(spare)));
+        }
     }
 }
 
@@ -307,7 +357,7 @@ impl Sink for Trace {
         self.ts = info.ts;
         self.next = 0;
         self.len = 0;
-        self.reserve_exact((info.n_ticks / self.decimation.max(1) as u64 + 1) as usize);
+        self.reserve_exact((info.n_ticks / self.decimation.max(1) as u64 + 1) as usize, true);
     }
 
     #[inline]
@@ -449,6 +499,36 @@ mod tests {
         assert!(!tr.identical(&first));
         feed(&mut tr, 500, 500);
         assert!(tr.identical(&first));
+    }
+
+    #[test]
+    fn a_trace_on_a_dropped_traces_buffers_holds_only_its_own_rows() {
+        // Same length announced: the second trace takes the first one's buffers (whose old
+        // numbers must not show), `zeroed` does not (all zeros whatever was dropped).
+        let mut first = Trace::new(1);
+        feed(&mut first, 500, 500);
+        let old = first.clone();
+        drop(first);
+        let mut tr = Trace::new(1);
+        tr.begin(&RunInfo { ts: 1e-3, n_ticks: 500 });
+        tr.record(&Row { k: 0, theta: 7.0, ..Row::default() });
+        assert_eq!(tr.len(), 1);
+        assert_eq!(tr.theta(), [7.0]);
+        assert_eq!(tr.rows().collect::<Vec<_>>(), [Row { k: 0, theta: 7.0, ..Row::default() }]);
+        assert!(tr.columns().iter().all(|(_, c)| c.len() == 1));
+        drop(tr);
+        drop(old);
+        let z = Trace::zeroed(1, 1e-3, 501);
+        assert!(z.columns().iter().all(|(_, c)| c.iter().all(|&x| x == 0.0)));
+        assert!(z.saturated().iter().chain(z.event()).all(|&f| !f));
+        assert!(z.fault().iter().all(|&f| f == Fault::NONE));
+        // A full run on recycled buffers equals one on fresh ones.
+        let mut a = Trace::new(1);
+        feed(&mut a, 500, 500);
+        drop(Trace::zeroed(1, 1.0, 501));
+        let mut b = Trace::new(1);
+        feed(&mut b, 500, 500);
+        assert!(a.identical(&b));
     }
 
     #[test]
