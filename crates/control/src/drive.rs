@@ -298,24 +298,19 @@ impl<T: Real> CurrentLoop<T> {
     /// One current-loop sample: reference `i_ref` (A; `i_ref.d = 0` for the paper's FOC),
     /// measured rotor-frame currents `i` (A) and rotor speed `omega_r` (mechanical rad/s).
     /// Straight-line code.
+    #[inline]
     pub fn update(&mut self, i_ref: Dq<T>, i: Dq<T>, omega_r: T) -> VoltageCommand<T> {
         let b = &self.cfg.bounds;
-        let mut fault = Fault::NONE;
-        for (x, bound) in [
-            (i_ref.d, b.current),
-            (i_ref.q, b.current),
-            (i.d, b.current),
-            (i.q, b.current),
-            (omega_r, b.speed),
-        ] {
-            if !x.is_finite() {
-                fault |= Fault::NON_FINITE_INPUT;
-            } else if x.abs() > bound {
-                fault |= Fault::ABSURD_INPUT;
-            }
-        }
-        if !fault.is_none() {
-            return VoltageCommand { u: Dq::default(), saturated: false, fault };
+        // Fast path (as `InputBounds::check`): the bounds are finite (validated), so
+        // `|x| <= bound` is false for NaN, ±∞ and absurd values alike; one branch-free
+        // conjunction decides the healthy case, `input_fault` only classifies the fault.
+        let healthy = (i_ref.d.abs() <= b.current)
+            & (i_ref.q.abs() <= b.current)
+            & (i.d.abs() <= b.current)
+            & (i.q.abs() <= b.current)
+            & (omega_r.abs() <= b.speed);
+        if !healthy {
+            return input_fault(b, i_ref, i, omega_r);
         }
         let w_e = self.pole_pairs * omega_r;
         let (ff_d, ff_q) = if self.cfg.decoupling {
@@ -336,7 +331,10 @@ impl<T: Real> CurrentLoop<T> {
             ud = ud * k;
             uq = uq * k;
         }
-        if !(ud.is_finite() && uq.is_finite() && sd.i.is_finite() && sq.i.is_finite()) {
+        // `ud` is finite here: `clamp_sym` maps NaN to 0 and clips to the finite `±vm`, and
+        // the rescale (only when `vm²` is finite) multiplies it by `k = vm/|u|` ≤ 1 to within
+        // a rounding. `uq` may not be (`vq` is ∞ when `vm²` overflows).
+        if !(uq.is_finite() && sd.i.is_finite() && sq.i.is_finite()) {
             return VoltageCommand {
                 u: Dq::default(),
                 saturated: false,
@@ -348,6 +346,33 @@ impl<T: Real> CurrentLoop<T> {
         let saturated = sd.clamped || sq.clamped || sd.u.abs() > vm || sq.u.abs() > vq;
         VoltageCommand { u: Dq { d: ud, q: uq }, saturated, fault: Fault::NONE }
     }
+}
+
+/// The zero voltage vector with the fault bits of [`CurrentLoop::update`]'s inputs (called
+/// only when one is non-finite or out of bounds).
+#[cold]
+#[inline(never)]
+fn input_fault<T: Real>(
+    b: &InputBounds<T>,
+    i_ref: Dq<T>,
+    i: Dq<T>,
+    omega_r: T,
+) -> VoltageCommand<T> {
+    let mut fault = Fault::NONE;
+    for (x, bound) in [
+        (i_ref.d, b.current),
+        (i_ref.q, b.current),
+        (i.d, b.current),
+        (i.q, b.current),
+        (omega_r, b.speed),
+    ] {
+        if !x.is_finite() {
+            fault |= Fault::NON_FINITE_INPUT;
+        } else if x.abs() > bound {
+            fault |= Fault::ABSURD_INPUT;
+        }
+    }
+    VoltageCommand { u: Dq::default(), saturated: false, fault }
 }
 
 /// `x` clamped to `[−m, m]` (`x` finite here; NaN maps to 0).

@@ -134,7 +134,13 @@ impl PlantParams {
     /// parameters are constant between samples) so each RK4 stage multiplies, not divides.
     #[inline(always)]
     fn coeffs(&self) -> Coeffs {
-        Coeffs { inv_j: 1.0 / self.j, inv_ld: 1.0 / self.ld, inv_lq: 1.0 / self.lq }
+        Coeffs {
+            inv_j: 1.0 / self.j,
+            inv_ld: 1.0 / self.ld,
+            inv_lq: 1.0 / self.lq,
+            te_k: 1.5 * self.pole_pairs,
+            ld_lq: self.ld - self.lq,
+        }
     }
 
     /// dω/dt with friction and cogging: `T_a = T_e − Bω − T_L + T_cog(θ)`,
@@ -169,7 +175,9 @@ impl PlantParams {
         let we = self.pole_pairs * omega;
         let did = (u.d - self.r * id + we * self.lq * iq) * c.inv_ld;
         let diq = (u.q - self.r * iq - we * (self.ld * id + self.lambda_af)) * c.inv_lq;
-        [omega, accel(self.torque(id, iq), omega), did, diq]
+        // `Self::torque` with its two parameter-only factors taken from `c` (the same values).
+        let te = c.te_k * (self.lambda_af * iq + c.ld_lq * id * iq);
+        [omega, accel(te, omega), did, diq]
     }
 
     /// Right-hand side of the ideal-current-mode state equations (eqs. 9, 11 + friction +
@@ -283,18 +291,43 @@ impl PlantParams {
     /// `n` RK4 substeps of length `h` of the dq plant with (u_d, u_q) held.
     #[inline]
     pub fn step_dq(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
-        let c = self.coeffs();
+        self.dq_rk4().step(x, u, h, n);
+    }
+
+    /// The RK4 step of [`Self::step_dq`] with its parameter-only work done once (for a
+    /// loop that integrates several current-loop samples with the same parameters).
+    #[inline(always)]
+    pub(crate) fn dq_rk4(&self) -> DqRk4<'_> {
+        DqRk4 { p: self, c: self.coeffs(), linear: self.is_linear() }
+    }
+}
+
+/// [`PlantParams::step_dq`] for parameters that stay fixed over several calls: the
+/// reciprocals and the friction dispatch computed once ([`PlantParams::dq_rk4`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DqRk4<'a> {
+    p: &'a PlantParams,
+    c: Coeffs,
+    /// No friction law, no cogging.
+    linear: bool,
+}
+
+impl DqRk4<'_> {
+    /// `n` RK4 substeps of length `h` with (u_d, u_q) held.
+    #[inline(always)]
+    pub(crate) fn step(&self, x: &mut [f64; 4], u: Dq<f64>, h: f64, n: u32) {
+        let (p, c) = (self.p, &self.c);
         // As in `step_ideal`: one friction dispatch per call, not per RK4 stage.
-        if self.is_linear() {
+        if self.linear {
             for _ in 0..n {
-                *x = rk4(x, h, |y| self.dq_rhs_frictionless(&c, y, u));
+                *x = rk4(x, h, |y| p.dq_rhs_frictionless(c, y, u));
             }
         } else {
             for _ in 0..n {
                 let w0 = x[1];
-                *x = rk4(x, h, |y| self.dq_rhs_with(&c, y, u));
-                let te = self.torque(x[2], x[3]);
-                self.hold(x[0], w0, &mut x[1], te, h);
+                *x = rk4(x, h, |y| p.dq_rhs_with(c, y, u));
+                let te = p.torque(x[2], x[3]);
+                p.hold(x[0], w0, &mut x[1], te, h);
             }
         }
     }
@@ -578,12 +611,17 @@ impl DqExp {
     }
 }
 
-/// Reciprocals of the parameters, for the right-hand sides.
+/// Reciprocals and products of the parameters, for the right-hand sides (computed once per
+/// integration call, each exactly as [`PlantParams::torque`] and the rest compute them).
 #[derive(Clone, Copy, Debug)]
 struct Coeffs {
     inv_j: f64,
     inv_ld: f64,
     inv_lq: f64,
+    /// `3P/2` of eq. 6.
+    te_k: f64,
+    /// `L_d − L_q` of eq. 6.
+    ld_lq: f64,
 }
 
 /// Exact zero-order-hold solution of the frictionless ideal-mode mechanics over one step.

@@ -356,6 +356,8 @@ where
                 let cmd = supervise(&mut self.supervisor, &r, &meas, fresh, cmd);
                 let sent = Sent::new(&cmd, self.imax);
                 let i_ref = Dq { d: 0.0, q: sent.iq_ref };
+                // The RK4 step's parameter-only work once per sample, not per current sample.
+                let rk4 = p.dq_rk4();
                 for j in 0..*m {
                     if j > 0 {
                         i_m = self.sensors.currents(x[2], x[3]);
@@ -374,7 +376,7 @@ where
                     }
                     match exp {
                         Some(e) => p.step_dq_exp(e, x, u, *sub),
-                        None => p.step_dq(x, u, self.h, *sub),
+                        None => rk4.step(x, u, self.h, *sub),
                     }
                 }
                 diverged(lim, (k + 1) as f64 * ts, x[0], x[1], x[2], x[3])
