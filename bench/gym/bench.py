@@ -21,8 +21,9 @@ Same motor on both sides: paper Table 1, P = 2 (R = 1.47 Ω, L_d = L_q = 5.33 mH
 * The vector environment steps N = 64 plants in one call (``PositionVectorEnv``), with its
   default ``copy=True`` (fresh arrays returned every step) and with ``copy=False`` (its own
   buffers returned), with its default ``threads=None`` (it times its steps and keeps the
-  faster of serial and 2 threads) and with ``threads=2`` (the calling thread and one
-  helper thread of the environment's, ``crates/crew``, each stepping its own half).
+  faster of serial and 2 threads), serially (``threads=1``) and with ``threads=2`` (the
+  calling thread and one helper thread of the environment's, ``crates/crew``, each stepping
+  its own half).
 
 Load on a shared machine distorts timings, so the environments are measured in turns: each
 of REPEATS rounds times every environment once for about BENCH_SECONDS (default 2) s, and
@@ -105,7 +106,7 @@ def main():
         cases.append((f"ours {label}, gymnasium.make env.step", made, single, False))
         raw = PositionEnv(scenario, set=sets, controller="adaptive")
         cases.append((f"ours {label}, PositionEnv.step (no wrappers)", raw, single, False))
-        for copy, threads in ((True, None), (False, None), (True, 2), (False, 2)):
+        for copy, threads in ((True, None), (False, None), (True, 1), (False, 1), (True, 2), (False, 2)):
             vec = PositionVectorEnv(N_VEC, scenario, set=sets, controller="adaptive", copy=copy, threads=threads)
             what = f"copy={copy}" + ("" if threads is None else f" threads={threads}")
             cases.append((f"ours {label}, PositionVectorEnv N={N_VEC} {what}", vec, batch, True))

@@ -32,12 +32,16 @@ use pmsm_crew::{AutoThreads, Crew};
 const DEFAULT_CURRENT_LIMIT: f64 = 11.1;
 
 /// The parallel candidate of `threads = None` for `n` plants: every core
-/// ([`std::thread::available_parallelism`]), but at most one thread per two pieces
-/// ([`PIECE_PLANTS`]); 1 (always serial) below 2 threads.
+/// ([`std::thread::available_parallelism`]), but at most one thread per
+/// [`AUTO_MIN_PLANTS_PER_THREAD`] plants; 1 (always serial) below 2 threads.
 fn auto_parallel(n: usize) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    cores.min(n / (2 * PIECE_PLANTS)).max(1)
+    cores.min(n / AUTO_MIN_PLANTS_PER_THREAD).max(1)
 }
+
+/// Fewest plants per thread `threads = None` considers parallel for (≈ 5 µs of drive-mode
+/// work each: below it the hand-over costs about what a second thread saves).
+const AUTO_MIN_PLANTS_PER_THREAD: usize = 16;
 
 /// The constants of an environment.
 #[derive(Clone, Copy, Debug)]
@@ -228,15 +232,17 @@ fn step_panicked() -> PyErr {
     )
 }
 
-/// Plants per piece of a parallel vector step (≈ 2–3 µs of drive-mode work): small enough
-/// that the thread waiting for the last piece waits little, large enough that claiming a
-/// piece (two atomic operations and a lock) costs nothing next to it.
-const PIECE_PLANTS: usize = 8;
+/// Pieces per thread of a parallel vector step: each thread steps the pieces of its own
+/// block, so more pieces only help when a thread stalls mid-block (the caller then takes
+/// its unclaimed pieces), and each costs a lock and copies of its inputs and outputs. Two
+/// measured faster than pieces of 8 plants for N = 64 on 2 threads (4.8 against 4.2 M
+/// steps/s, 3 alternating pairs, 2026-12-18 03:30 UTC, machine otherwise idle).
+const PIECES_PER_THREAD: usize = 2;
 
 impl PositionCore {
     /// One vector step of every plant on `threads` threads: the plants are cut into m
-    /// contiguous pieces (piece i holds plants [n·i/m, n·(i+1)/m), about [`PIECE_PLANTS`]
-    /// each, at least 2 per thread), which the calling thread and the crew's
+    /// contiguous pieces (piece i holds plants [n·i/m, n·(i+1)/m), [`PIECES_PER_THREAD`]
+    /// per thread, at most one per plant), which the calling thread and the crew's
     /// `threads − 1` workers step with [`step_chunk`] ([`Crew::run`]: each thread its own
     /// block of pieces, and those of a thread that is asleep or descheduled). Each
     /// plant's step reads and writes only its own state and buffer slots, so the result
@@ -253,7 +259,7 @@ impl PositionCore {
                 .map_err(|_| step_panicked());
         }
         if self.crew.as_ref().is_none_or(|c| c.workers() != threads - 1) {
-            let m = n.div_ceil(PIECE_PLANTS).max(2 * threads).min(n);
+            let m = (PIECES_PER_THREAD * threads).min(n);
             let pieces = (0..m).map(|_| Chunk::default()).collect();
             let crew = Crew::new(pieces, threads - 1, Chunk::run).map_err(|e| {
                 PyValueError::new_err(format!("cannot start {threads} step threads: {e}"))
