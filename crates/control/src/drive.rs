@@ -1,5 +1,6 @@
 use crate::error::check;
 use crate::pid::{Pi, PiGains};
+use crate::signals::input_fault;
 use crate::state::{StateVisitor, Stateful};
 use crate::{ConfigError, ConfigErrorKind, Dq, Fault, InputBounds, Real};
 
@@ -310,7 +311,7 @@ impl<T: Real> CurrentLoop<T> {
             & (i.q.abs() <= b.current)
             & (omega_r.abs() <= b.speed);
         if !healthy {
-            return input_fault(b, i_ref, i, omega_r);
+            return inputs_fault(b, i_ref, i, omega_r);
         }
         let w_e = self.pole_pairs * omega_r;
         let (ff_d, ff_q) = if self.cfg.decoupling {
@@ -352,26 +353,17 @@ impl<T: Real> CurrentLoop<T> {
 /// only when one is non-finite or out of bounds).
 #[cold]
 #[inline(never)]
-fn input_fault<T: Real>(
+fn inputs_fault<T: Real>(
     b: &InputBounds<T>,
     i_ref: Dq<T>,
     i: Dq<T>,
     omega_r: T,
 ) -> VoltageCommand<T> {
-    let mut fault = Fault::NONE;
-    for (x, bound) in [
-        (i_ref.d, b.current),
-        (i_ref.q, b.current),
-        (i.d, b.current),
-        (i.q, b.current),
-        (omega_r, b.speed),
-    ] {
-        if !x.is_finite() {
-            fault |= Fault::NON_FINITE_INPUT;
-        } else if x.abs() > bound {
-            fault |= Fault::ABSURD_INPUT;
-        }
-    }
+    let fault = input_fault(i_ref.d, b.current)
+        | input_fault(i_ref.q, b.current)
+        | input_fault(i.d, b.current)
+        | input_fault(i.q, b.current)
+        | input_fault(omega_r, b.speed);
     VoltageCommand { u: Dq::default(), saturated: false, fault }
 }
 

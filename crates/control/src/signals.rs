@@ -261,22 +261,27 @@ impl<T: Real> InputBounds<T> {
         if healthy {
             return Fault::NONE;
         }
-        let mut f = Fault::NONE;
-        let mut one = |x: T, bound: T| {
-            if !x.is_finite() {
-                f |= Fault::NON_FINITE_INPUT;
-            } else if x.abs() > bound {
-                f |= Fault::ABSURD_INPUT;
-            }
-        };
-        one(r.theta, self.angle);
-        one(r.omega, self.speed);
-        one(r.alpha, self.accel);
-        one(m.theta, self.angle);
-        one(m.omega, self.speed);
-        one(cd, self.current);
-        one(cq, self.current);
-        f
+        input_fault(r.theta, self.angle)
+            | input_fault(r.omega, self.speed)
+            | input_fault(r.alpha, self.accel)
+            | input_fault(m.theta, self.angle)
+            | input_fault(m.omega, self.speed)
+            | input_fault(cd, self.current)
+            | input_fault(cq, self.current)
+    }
+}
+
+/// The fault of one input against its bound: [`Fault::NON_FINITE_INPUT`] if NaN or ±∞,
+/// [`Fault::ABSURD_INPUT`] if `|x| > bound`, else none (the slow path of
+/// [`InputBounds::check`] and of the current loop's input test).
+#[inline]
+pub(crate) fn input_fault<T: Real>(x: T, bound: T) -> Fault {
+    if !x.is_finite() {
+        Fault::NON_FINITE_INPUT
+    } else if x.abs() > bound {
+        Fault::ABSURD_INPUT
+    } else {
+        Fault::NONE
     }
 }
 
