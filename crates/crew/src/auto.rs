@@ -124,10 +124,15 @@ mod tests {
             .collect()
     }
 
+    /// Call times: `parallel` s with 2 threads, `serial` s with 1.
+    fn times(parallel: f64, serial: f64) -> impl FnMut(usize) -> f64 {
+        move |t| if t == 2 { parallel } else { serial }
+    }
+
     #[test]
     fn a_faster_parallel_step_is_chosen_after_the_first_probe() {
         let mut a = AutoThreads::new(2);
-        let used = drive(&mut a, 200, |t| if t == 2 { 6e-6 } else { 10e-6 });
+        let used = drive(&mut a, 200, times(6e-6, 10e-6));
         // MIN_PERIOD serial calls, then the probe, which wins.
         assert!(used[..MIN_PERIOD as usize].iter().all(|&t| t == 1));
         let after = (MIN_PERIOD + PROBE) as usize;
@@ -142,7 +147,7 @@ mod tests {
     fn a_slower_parallel_step_is_probed_ever_more_rarely() {
         let mut a = AutoThreads::new(2);
         let n = 100_000;
-        let used = drive(&mut a, n, |t| if t == 2 { 30e-6 } else { 10e-6 });
+        let used = drive(&mut a, n, times(30e-6, 10e-6));
         let parallel = used.iter().filter(|&&t| t == 2).count();
         // Periods 64, 128, …, 8192, then 8192 each: ≈ 20 probes of 8 calls in 100,000.
         assert!(parallel <= 25 * PROBE as usize, "{parallel} parallel calls");
@@ -153,11 +158,11 @@ mod tests {
     #[test]
     fn it_follows_the_machine_when_the_faster_mode_changes() {
         let mut a = AutoThreads::new(2);
-        drive(&mut a, 1000, |t| if t == 2 { 6e-6 } else { 10e-6 });
+        drive(&mut a, 1000, times(6e-6, 10e-6));
         assert_eq!(a.threads(), 2);
         // The cores fill up: parallel now 3× slower than serial. Within one period (the
         // longest after 1000 calls is 1024) plus a probe, it is back to serial.
-        let used = drive(&mut a, 2 * MAX_PERIOD as usize, |t| if t == 2 { 30e-6 } else { 10e-6 });
+        let used = drive(&mut a, 2 * MAX_PERIOD as usize, times(30e-6, 10e-6));
         assert_eq!(a.threads(), 1);
         // The first run of MIN_PERIOD serial calls (not a probe) starts within 1024 + PROBE.
         let back = used.windows(MIN_PERIOD as usize).position(|w| w.iter().all(|&t| t == 1));
@@ -184,7 +189,7 @@ mod tests {
     #[test]
     fn within_the_margin_it_keeps_the_current_mode() {
         let mut a = AutoThreads::new(2);
-        drive(&mut a, 10_000, |t| if t == 2 { 9.8e-6 } else { 10e-6 });
+        drive(&mut a, 10_000, times(9.8e-6, 10e-6));
         assert_eq!(a.threads(), 1);
     }
 

@@ -5,11 +5,11 @@
 //! `work` to every piece once, on the calling thread and the crew's workers.
 //!
 //! Why not rayon's pool: a vector step of 64 drive plants is ≈ 20 µs of work, and handing
-//! half of it to a pool thread that has gone to sleep costs a futex wake-up of several µs
-//! (tens on an oversubscribed host), which is why `threads = 2` lost to the serial step at
+//! half of it to a pool thread that has gone to sleep costs a futex wake-up of that thread,
+//! which is why rayon's `threads = 2` lost to the serial step at
 //! N = 64 (README, "Speed against gym-electric-motor"). Here
 //! * a worker spins for [`SPIN_IDLE`] after a run before it sleeps, so the next step of a
-//!   rollout finds it awake and it starts within ≈ 100 ns;
+//!   rollout finds it awake, polling the start flag, and no wake-up is needed;
 //! * the pieces are cut into one block per thread (the caller is thread 0, worker j is
 //!   thread j) and each thread claims the pieces of its own block, so that when all run,
 //!   each steps the same pieces every run and their data stays in its core's cache;

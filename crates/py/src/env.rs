@@ -39,8 +39,9 @@ fn auto_parallel(n: usize) -> usize {
     cores.min(n / AUTO_MIN_PLANTS_PER_THREAD).max(1)
 }
 
-/// Fewest plants per thread `threads = None` considers parallel for (≈ 5 µs of drive-mode
-/// work each: below it the hand-over costs about what a second thread saves).
+/// Fewest plants per thread `threads = None` considers parallel for (a choice, not a
+/// measured break-even: ≈ 4.5 µs of drive-mode work at the ≈ 0.28 µs per plant step
+/// measured serially; below it the hand-over's fixed costs weigh more).
 const AUTO_MIN_PLANTS_PER_THREAD: usize = 16;
 
 /// The constants of an environment.
@@ -177,11 +178,10 @@ struct Buffers<'a> {
     trunc: &'a mut [bool],
 }
 
-/// A piece of a parallel vector step: the constants, its plants (moved in for the step and
-/// back after it) and its own buffers, copied from and to the caller's.
-#[derive(Default)]
+/// A piece of a parallel vector step: the environment's constants, its plants (moved in for
+/// the step and back after it) and its own buffers, copied from and to the caller's.
 struct Chunk {
-    p: Option<Params>,
+    p: Params,
     d: usize,
     plants: Vec<Box<Plant>>,
     a: Vec<f32>,
@@ -193,9 +193,23 @@ struct Chunk {
 }
 
 impl Chunk {
+    /// An empty piece of an environment with constants `p` and observations of length `d`.
+    fn new(p: Params, d: usize) -> Self {
+        Chunk {
+            p,
+            d,
+            plants: Vec::new(),
+            a: Vec::new(),
+            obs: Vec::new(),
+            rewards: Vec::new(),
+            term: Vec::new(),
+            trunc: Vec::new(),
+            any_done: false,
+        }
+    }
+
     /// The work of a [`Crew`] piece: [`step_chunk`] on its plants.
     fn run(&mut self) {
-        let Some(p) = self.p else { return };
         let b = Buffers {
             a: &self.a,
             obs: &mut self.obs,
@@ -203,7 +217,7 @@ impl Chunk {
             term: &mut self.term,
             trunc: &mut self.trunc,
         };
-        self.any_done = step_chunk(&p, self.d, &mut self.plants, b);
+        self.any_done = step_chunk(&self.p, self.d, &mut self.plants, b);
     }
 }
 
@@ -260,7 +274,7 @@ impl PositionCore {
         }
         if self.crew.as_ref().is_none_or(|c| c.workers() != threads - 1) {
             let m = (PIECES_PER_THREAD * threads).min(n);
-            let pieces = (0..m).map(|_| Chunk::default()).collect();
+            let pieces = (0..m).map(|_| Chunk::new(p, d)).collect();
             let crew = Crew::new(pieces, threads - 1, Chunk::run).map_err(|e| {
                 PyValueError::new_err(format!("cannot start {threads} step threads: {e}"))
             })?;
@@ -273,7 +287,6 @@ impl PositionCore {
         for i in (0..m).rev() {
             let r = range(i);
             let mut c = crew.piece(i);
-            (c.p, c.d) = (Some(p), d);
             c.plants.extend(self.plants.drain(r.start..));
             c.a.clear();
             c.a.extend_from_slice(&b.a[r.clone()]);
@@ -511,9 +524,10 @@ impl PositionCore {
         py.detach(|| {
             let p = self.p;
             let bufs = Buffers { a, obs: &mut *obs, rewards, term, trunc };
-            let t0 = std::time::Instant::now();
+            // Only the automatic choice reads the step's duration.
+            let t0 = (self.threads == 0).then(std::time::Instant::now);
             let any_done = self.step_split(threads, bufs)?;
-            if self.threads == 0 {
+            if let Some(t0) = t0 {
                 self.auto.record(t0.elapsed().as_secs_f64());
             }
             if any_done {
